@@ -1,0 +1,99 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+namespace stamo::data {
+
+/// Row-major float matrix: one row per time step.
+using MatrixRowF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+/// One demonstration. images[t] is observed before actions.row(t) is applied
+/// (robomimic convention); all three have the same length T.
+struct Episode {
+  MatrixRowF actions;           ///< T x A
+  MatrixRowF states;            ///< T x S
+  std::vector<cv::Mat> images;  ///< T images, RGB CV_8UC3, all of one size
+  int length() const { return static_cast<int>(images.size()); }
+};
+
+/// File-level attributes (stored as HDF5 attributes on /data).
+struct DatasetMeta {
+  std::string env;                        ///< environment name ("" for foreign files)
+  std::vector<std::string> action_meaning;
+  std::vector<std::string> state_names;
+  Eigen::VectorXf action_low, action_high;
+  double control_hz = 0;
+  std::string camera = "top";             ///< obs key is "<camera>_image"
+  int width = 0, height = 0;
+  std::string policy;                     ///< e.g. "expert noise=0.3"
+  uint64_t seed = 0;
+};
+
+/// Writes a robomimic/LIBERO-layout HDF5 file crash-safely: everything goes
+/// to "<path>.partial" and is renamed onto `path` only by finish().
+/// Destroying an unfinished writer removes the partial file.
+class DatasetWriter {
+ public:
+  DatasetWriter(const std::filesystem::path& path, const DatasetMeta& meta);
+  ~DatasetWriter();
+  DatasetWriter(const DatasetWriter&) = delete;
+  DatasetWriter& operator=(const DatasetWriter&) = delete;
+  /// Appends data/demo_<n>; throws std::invalid_argument on inconsistent shapes.
+  void append(const Episode& episode);
+  /// Writes mask/train and mask/valid (every `valid_every`-th episode is
+  /// held out), closes, and renames into place.
+  void finish(int valid_every = 10);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Summary statistics of a dataset, as `stamo dataset info` prints.
+struct DatasetSummary {
+  int episodes = 0;
+  int total_steps = 0;
+  int min_length = 0, max_length = 0;
+  std::vector<std::string> obs_keys;
+  Eigen::VectorXf action_mean, action_std, action_min, action_max;
+  int train_episodes = 0, valid_episodes = 0;
+};
+
+/// Reads a robomimic/LIBERO-layout HDF5 file. Also reads real LIBERO files
+/// (obs keys such as "agentview_rgb"; the camera key is selectable). Throws
+/// std::runtime_error naming the file and the missing key or wrong shape.
+class Dataset {
+ public:
+  /// `obs_key`: the image dataset under obs/ ("" = "<meta.camera>_image", or
+  /// the first *_image / *_rgb key found).
+  explicit Dataset(const std::filesystem::path& path, const std::string& obs_key = "");
+  ~Dataset();
+  Dataset(Dataset&&) noexcept;
+  Dataset& operator=(Dataset&&) noexcept;
+
+  const DatasetMeta& meta() const;
+  const std::filesystem::path& path() const;
+  const std::string& obs_key() const;
+  int num_episodes() const;
+  /// Names of the demos in file order ("demo_0", ...).
+  const std::vector<std::string>& demo_names() const;
+  /// Indices of the train and held-out episodes (from mask/, or 90/10 by index).
+  const std::vector<int>& train_indices() const;
+  const std::vector<int>& valid_indices() const;
+  int episode_length(int index) const;
+  /// Loads one whole episode. Not thread-safe (HDF5 C++ is serialised).
+  Episode episode(int index) const;
+  DatasetSummary summary() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace stamo::data

@@ -1,0 +1,14 @@
+# The `stamo` program. Each part adds its cmd_*.cc to STAMO_CLI_SOURCES.
+set(STAMO_CLI_SOURCES
+  main.cc
+  cli_util.cc
+  cmd_collect.cc
+  cmd_dataset.cc
+  cmd_bench.cc
+)
+add_executable(stamo ${STAMO_CLI_SOURCES})
+target_include_directories(stamo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(stamo PRIVATE
+  stamo_headers stamo_idl
+  CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)
+stamo_warnings(stamo)

@@ -1,0 +1,31 @@
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <stdexcept>
+#include <string>
+
+namespace stamo::cli {
+
+/// Options every subcommand sees.
+struct GlobalOptions {
+  int verbosity = 0;   ///< -v count
+  bool json = false;   ///< --json where a command reports results
+};
+
+/// Bad usage or bad input: exit code 2 with a one-line message.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// Each subcommand file defines one `add_<name>_command(app, globals)` that
+/// registers its CLI11 subcommand and callback. Callbacks throw UsageError or
+/// std::invalid_argument for bad input (exit 2), anything else for internal
+/// failure (exit 1).
+void add_collect_command(CLI::App& app, GlobalOptions& g);
+void add_dataset_command(CLI::App& app, GlobalOptions& g);
+void add_bench_command(CLI::App& app, GlobalOptions& g);
+// Added by later parts (keep one line each; main.cc calls them in this order):
+// STAMO_CLI_COMMANDS
+
+}  // namespace stamo::cli

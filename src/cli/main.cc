@@ -1,0 +1,47 @@
+// The `stamo` program: one binary, subcommands registered by src/cli/cmd_*.cc.
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+#include <iostream>
+
+#include "commands.h"
+
+int main(int argc, char** argv) {
+  using namespace stamo::cli;
+  CLI::App app{"stamo: goal-conditioned planning over a compact latent state (StaMo)"};
+  app.require_subcommand(1);
+  app.set_help_all_flag("--help-all", "Help for every subcommand");
+  GlobalOptions g;
+  app.add_flag("-v,--verbose", g.verbosity, "More logging (repeat for more)");
+  app.add_flag("--json", g.json, "Machine-readable output where a command reports results");
+  app.fallthrough();
+
+  add_collect_command(app, g);
+  add_dataset_command(app, g);
+  add_bench_command(app, g);
+  // STAMO_CLI_REGISTER
+
+  app.parse_complete_callback([&] {
+    spdlog::set_level(g.verbosity >= 2 ? spdlog::level::trace
+                      : g.verbosity == 1 ? spdlog::level::debug
+                                         : spdlog::level::info);
+    spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+  });
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "stamo: error: %s\n", e.what());
+    return 2;
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "stamo: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "stamo: internal error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

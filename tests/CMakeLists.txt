@@ -1,0 +1,9 @@
+# Each part owns one folder below; folders are added once they exist.
+foreach(dir unit/sim unit/data unit/latent unit/planner unit/service integration comparison)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
+if(STAMO_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()
