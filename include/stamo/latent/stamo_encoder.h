@@ -1,0 +1,83 @@
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "stamo/latent/encoder.h"
+#include "stamo/latent/latent_state.h"
+
+namespace stamo {
+
+/// Shape of the built-in StaMo encoder (kind "stamo-builtin"): a conv backbone
+/// giving a grid x grid map of `feature_dim` patch features, a compressor to
+/// `tokens` x `dim`, and a spatial broadcast decoder used for training and
+/// for pictures (reconstruct, interpolate, plan --viz).
+struct StamoEncoderOptions {
+  int tokens = 2;               ///< T
+  int dim = 32;                 ///< D
+  int image_size = 64;          ///< input is image_size x image_size RGB
+  int feature_dim = 64;         ///< d of the dense patch features
+  int grid = 8;                 ///< patch grid side: N = grid * grid patch tokens
+  int heads = 4;                ///< attention heads of the compressor
+  std::string compressor = "attention";  ///< "attention" (queries + positional values) or "linear"
+  int decoder_grid = 32;        ///< the latent is tiled over decoder_grid x decoder_grid
+  int decoder_channels = 32;    ///< channels of the decoder's 3x3 convolutions
+};
+
+/// The built-in encoder. Images of another size than image_size x image_size
+/// are resized (INTER_AREA); empty or non-CV_8UC3 images throw
+/// std::invalid_argument. All const methods are thread-safe (no autograd,
+/// no shared mutable state).
+class StamoEncoder : public Encoder {
+ public:
+  /// A freshly initialised (untrained) encoder; weights drawn from `seed`.
+  explicit StamoEncoder(const StamoEncoderOptions& options = {}, uint64_t seed = 0);
+  ~StamoEncoder() override;
+  StamoEncoder(StamoEncoder&&) noexcept;
+  StamoEncoder& operator=(StamoEncoder&&) noexcept;
+
+  /// Loads `dir_or_file` (a bundle folder holding encoder.pt, or the file
+  /// itself). Throws std::runtime_error naming the file if it is missing,
+  /// truncated or not a stamo-builtin encoder.
+  static std::unique_ptr<StamoEncoder> load(const std::filesystem::path& dir_or_file);
+  /// Writes the encoder with its decoder to `dir_or_file` (a folder gets
+  /// encoder.pt; a path ending in .pt is used as is), atomically.
+  void save(const std::filesystem::path& dir_or_file) const;
+
+  EncoderInfo info() const override;
+  const StamoEncoderOptions& options() const;
+  LatentState encode(const cv::Mat& rgb) const override;
+  std::vector<LatentState> encode_batch(const std::vector<cv::Mat>& rgb) const override;
+  /// N x d patch features (N = grid^2, row r = patch (r / grid, r % grid)).
+  MatrixRowF dense_features(const cv::Mat& rgb) const override;
+  std::vector<MatrixRowF> dense_features_batch(const std::vector<cv::Mat>& rgb) const override;
+
+  /// Decodes a latent (T x D of this encoder) to an image_size RGB CV_8UC3
+  /// image. Throws std::invalid_argument on a shape mismatch.
+  cv::Mat decode(const LatentState& z) const;
+  std::vector<cv::Mat> decode_batch(const std::vector<LatentState>& z) const;
+
+  /// Implementation (libtorch modules); used by encoder training only.
+  struct Impl;
+  Impl& impl();
+  const Impl& impl() const;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The bundle loader's entry for kind "stamo-builtin": StamoEncoder::load.
+/// To decode, dynamic_cast the result to StamoEncoder.
+std::unique_ptr<Encoder> load_stamo_encoder(const std::filesystem::path& dir_or_file);
+
+/// Writes `encoder` to `dir_or_file` (see StamoEncoder::save).
+void save_stamo_encoder(const StamoEncoder& encoder, const std::filesystem::path& dir_or_file);
+
+/// File name of the built-in encoder inside a bundle folder ("encoder.pt").
+inline constexpr const char* kStamoEncoderFile = "encoder.pt";
+
+}  // namespace stamo
