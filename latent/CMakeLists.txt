@@ -1,1 +1,11 @@
-# Owned by the part in this folder; filled in as it is built.
+# Library stamo_latent: LatentState, Encoder interface, encoders, model bundle.
+add_library(stamo_latent STATIC
+  latent_state.cc
+  encoder.cc
+)
+target_link_libraries(stamo_latent PUBLIC stamo_headers Threads::Threads
+  PRIVATE stamo_torch spdlog::spdlog nlohmann_json::nlohmann_json)
+if(TARGET stamo_data)
+  target_link_libraries(stamo_latent PUBLIC stamo_data)
+endif()
+stamo_warnings(stamo_latent)
