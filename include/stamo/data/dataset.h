@@ -33,6 +33,9 @@ struct DatasetMeta {
   int width = 0, height = 0;
   std::string policy;                     ///< e.g. "expert noise=0.3"
   uint64_t seed = 0;
+  /// Extra key/values (a JSON object, "" = none) stored in the env_args
+  /// attribute's "env_kwargs", e.g. visual variation and episode seed rule.
+  std::string extra_json;
 };
 
 /// Writes a robomimic/LIBERO-layout HDF5 file crash-safely: everything goes
@@ -87,8 +90,10 @@ class Dataset {
   const std::vector<int>& train_indices() const;
   const std::vector<int>& valid_indices() const;
   int episode_length(int index) const;
-  /// Loads one whole episode. Not thread-safe (HDF5 C++ is serialised).
+  /// Loads one whole episode. Thread-safe: file access is serialised by a mutex.
   Episode episode(int index) const;
+  /// Loads only the actions of one episode (T x A), without images.
+  MatrixRowF episode_actions(int index) const;
   DatasetSummary summary() const;
 
  private:

@@ -1,0 +1,216 @@
+#include "h5_util.h"
+
+#include <cstring>
+#include <mutex>
+
+namespace stamo::data::h5 {
+
+void silence_errors() {
+  static std::once_flag once;
+  std::call_once(once, [] { H5::Exception::dontPrint(); });
+}
+
+namespace {
+
+H5::StrType vlen_string_type() {
+  H5::StrType t(H5::PredType::C_S1, H5T_VARIABLE);
+  t.setCset(H5T_CSET_UTF8);
+  return t;
+}
+
+bool has_attr(const H5::H5Object& obj, const std::string& name) {
+  return obj.attrExists(name);
+}
+
+}  // namespace
+
+void write_string_attr(H5::H5Object& obj, const std::string& name, const std::string& value) {
+  const H5::StrType t = vlen_string_type();
+  H5::Attribute a = obj.createAttribute(name, t, H5::DataSpace(H5S_SCALAR));
+  a.write(t, value);
+}
+
+void write_string_list_attr(H5::H5Object& obj, const std::string& name,
+                            const std::vector<std::string>& values) {
+  const H5::StrType t = vlen_string_type();
+  if (values.empty()) {
+    obj.createAttribute(name, t, H5::DataSpace(H5S_NULL));
+    return;
+  }
+  const hsize_t n = values.size();
+  H5::Attribute a = obj.createAttribute(name, t, H5::DataSpace(1, &n));
+  std::vector<const char*> ptrs;
+  ptrs.reserve(values.size());
+  for (const auto& v : values) ptrs.push_back(v.c_str());
+  a.write(t, ptrs.data());
+}
+
+void write_double_attr(H5::H5Object& obj, const std::string& name, double value) {
+  H5::Attribute a =
+      obj.createAttribute(name, H5::PredType::IEEE_F64LE, H5::DataSpace(H5S_SCALAR));
+  a.write(H5::PredType::NATIVE_DOUBLE, &value);
+}
+
+void write_int_attr(H5::H5Object& obj, const std::string& name, int64_t value) {
+  H5::Attribute a = obj.createAttribute(name, H5::PredType::STD_I64LE, H5::DataSpace(H5S_SCALAR));
+  a.write(H5::PredType::NATIVE_INT64, &value);
+}
+
+void write_uint_attr(H5::H5Object& obj, const std::string& name, uint64_t value) {
+  H5::Attribute a = obj.createAttribute(name, H5::PredType::STD_U64LE, H5::DataSpace(H5S_SCALAR));
+  a.write(H5::PredType::NATIVE_UINT64, &value);
+}
+
+void write_float_array_attr(H5::H5Object& obj, const std::string& name,
+                            const std::vector<float>& values) {
+  if (values.empty()) {
+    obj.createAttribute(name, H5::PredType::IEEE_F32LE, H5::DataSpace(H5S_NULL));
+    return;
+  }
+  const hsize_t n = values.size();
+  H5::Attribute a = obj.createAttribute(name, H5::PredType::IEEE_F32LE, H5::DataSpace(1, &n));
+  a.write(H5::PredType::NATIVE_FLOAT, values.data());
+}
+
+void write_string_dataset(H5::Group& group, const std::string& name,
+                          const std::vector<std::string>& values) {
+  size_t width = 1;
+  for (const auto& v : values) width = std::max(width, v.size());
+  H5::StrType t(H5::PredType::C_S1, width);
+  t.setStrpad(H5T_STR_NULLPAD);
+  const hsize_t n = values.size();
+  H5::DataSet ds = group.createDataSet(name, t, H5::DataSpace(1, &n));
+  if (values.empty()) return;
+  std::vector<char> buf(values.size() * width, '\0');
+  for (size_t i = 0; i < values.size(); ++i)
+    std::memcpy(buf.data() + i * width, values[i].data(), values[i].size());
+  ds.write(buf.data(), t);
+}
+
+namespace {
+
+/// Reads `count` strings stored with type `t` through `read(mem_type, buffer)`.
+template <typename ReadFn>
+std::vector<std::string> read_strings(const H5::DataType& file_type, size_t count, ReadFn read) {
+  std::vector<std::string> out;
+  if (count == 0) return out;
+  const H5::StrType st(file_type.getId());
+  if (st.isVariableStr()) {
+    std::vector<char*> ptrs(count, nullptr);
+    read(st, static_cast<void*>(ptrs.data()));
+    for (char* p : ptrs) {
+      out.emplace_back(p ? p : "");
+      if (p) H5free_memory(p);
+    }
+  } else {
+    const size_t width = st.getSize();
+    std::vector<char> buf(count * width + 1, '\0');
+    read(st, static_cast<void*>(buf.data()));
+    for (size_t i = 0; i < count; ++i) {
+      const char* p = buf.data() + i * width;
+      out.emplace_back(p, strnlen(p, width));
+    }
+  }
+  return out;
+}
+
+size_t npoints(const H5::DataSpace& space) {
+  if (space.getSimpleExtentType() == H5S_NULL) return 0;
+  return static_cast<size_t>(space.getSimpleExtentNpoints());
+}
+
+}  // namespace
+
+std::optional<std::string> read_string_attr(const H5::H5Object& obj, const std::string& name) {
+  auto list = read_string_list_attr(obj, name);
+  if (!list || list->size() != 1) return std::nullopt;
+  return (*list)[0];
+}
+
+std::optional<std::vector<std::string>> read_string_list_attr(const H5::H5Object& obj,
+                                                              const std::string& name) {
+  if (!has_attr(obj, name)) return std::nullopt;
+  H5::Attribute a = obj.openAttribute(name);
+  if (a.getTypeClass() != H5T_STRING) return std::nullopt;
+  const H5::DataType t = a.getDataType();
+  return read_strings(t, npoints(a.getSpace()),
+                      [&](const H5::DataType& mem, void* buf) { a.read(mem, buf); });
+}
+
+std::optional<double> read_number_attr(const H5::H5Object& obj, const std::string& name) {
+  auto v = read_number_array_attr(obj, name);
+  if (!v || v->size() != 1) return std::nullopt;
+  return (*v)[0];
+}
+
+std::optional<std::vector<double>> read_number_array_attr(const H5::H5Object& obj,
+                                                          const std::string& name) {
+  if (!has_attr(obj, name)) return std::nullopt;
+  H5::Attribute a = obj.openAttribute(name);
+  const H5T_class_t c = a.getTypeClass();
+  if (c != H5T_INTEGER && c != H5T_FLOAT) return std::nullopt;
+  std::vector<double> v(npoints(a.getSpace()));
+  if (!v.empty()) a.read(H5::PredType::NATIVE_DOUBLE, v.data());
+  return v;
+}
+
+std::vector<std::string> read_string_dataset(const H5::DataSet& ds) {
+  if (ds.getTypeClass() != H5T_STRING)
+    throw std::runtime_error("dataset " + ds.getObjName() + " is not a string array");
+  const H5::DataType t = ds.getDataType();
+  return read_strings(t, npoints(ds.getSpace()),
+                      [&](const H5::DataType& mem, void* buf) { ds.read(buf, mem); });
+}
+
+std::vector<hsize_t> dims_of(const H5::DataSet& ds) {
+  const H5::DataSpace space = ds.getSpace();
+  if (space.getSimpleExtentType() != H5S_SIMPLE) return {};
+  std::vector<hsize_t> dims(static_cast<size_t>(space.getSimpleExtentNdims()));
+  if (!dims.empty()) space.getSimpleExtentDims(dims.data());
+  return dims;
+}
+
+std::string dims_str(const std::vector<hsize_t>& dims) {
+  std::string s = "[";
+  for (size_t i = 0; i < dims.size(); ++i) {
+    if (i) s += ",";
+    s += std::to_string(dims[i]);
+  }
+  return s + "]";
+}
+
+std::vector<std::string> member_names(const H5::Group& group) {
+  std::vector<std::string> names;
+  const hsize_t n = group.getNumObjs();
+  names.reserve(n);
+  for (hsize_t i = 0; i < n; ++i) names.push_back(group.getObjnameByIdx(i));
+  return names;
+}
+
+namespace {
+bool child_is(const H5::Group& group, const std::string& name, H5O_type_t type) {
+  if (H5Lexists(group.getId(), name.c_str(), H5P_DEFAULT) <= 0) return false;
+  try {
+    return group.childObjType(name) == type;
+  } catch (const H5::Exception&) {
+    return false;
+  }
+}
+}  // namespace
+
+bool has_dataset(const H5::Group& group, const std::string& name) {
+  return child_is(group, name, H5O_TYPE_DATASET);
+}
+
+bool has_group(const H5::Group& group, const std::string& name) {
+  return child_is(group, name, H5O_TYPE_GROUP);
+}
+
+std::string describe(const H5::Exception& e) {
+  std::string s = e.getFuncName();
+  const std::string d = e.getDetailMsg();
+  if (!d.empty()) s += (s.empty() ? "" : ": ") + d;
+  return s;
+}
+
+}  // namespace stamo::data::h5

@@ -1,0 +1,56 @@
+// Internal helpers around the HDF5 C++ API shared by the dataset writer and reader.
+#pragma once
+
+#include <H5Cpp.h>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace stamo::data::h5 {
+
+/// Turns off HDF5's automatic printing of its error stack (once per process).
+void silence_errors();
+
+/// Writes a scalar variable-length UTF-8 string attribute.
+void write_string_attr(H5::H5Object& obj, const std::string& name, const std::string& value);
+/// Writes a 1-D variable-length string array attribute (H5S_NULL when empty).
+void write_string_list_attr(H5::H5Object& obj, const std::string& name,
+                            const std::vector<std::string>& values);
+void write_double_attr(H5::H5Object& obj, const std::string& name, double value);
+void write_int_attr(H5::H5Object& obj, const std::string& name, int64_t value);
+void write_uint_attr(H5::H5Object& obj, const std::string& name, uint64_t value);
+void write_float_array_attr(H5::H5Object& obj, const std::string& name,
+                            const std::vector<float>& values);
+/// Writes a 1-D dataset of fixed-length NUL-padded strings (numpy "S<n>", as robomimic's masks).
+void write_string_dataset(H5::Group& group, const std::string& name,
+                          const std::vector<std::string>& values);
+
+/// Reads a string attribute (fixed or variable length); nullopt when absent or not a string.
+std::optional<std::string> read_string_attr(const H5::H5Object& obj, const std::string& name);
+/// Reads a string-list attribute (1-D array of strings, or one string); nullopt when absent.
+std::optional<std::vector<std::string>> read_string_list_attr(const H5::H5Object& obj,
+                                                              const std::string& name);
+/// Reads a numeric scalar attribute (any numeric type); nullopt when absent.
+std::optional<double> read_number_attr(const H5::H5Object& obj, const std::string& name);
+/// Reads a numeric 1-D attribute; nullopt when absent.
+std::optional<std::vector<double>> read_number_array_attr(const H5::H5Object& obj,
+                                                          const std::string& name);
+/// Reads a 1-D dataset of strings (fixed or variable length).
+std::vector<std::string> read_string_dataset(const H5::DataSet& ds);
+
+/// Dimensions of a dataset's dataspace.
+std::vector<hsize_t> dims_of(const H5::DataSet& ds);
+/// "[a,b,c]" for messages.
+std::string dims_str(const std::vector<hsize_t>& dims);
+/// Names of the links of a group, in HDF5's (alphabetical) order.
+std::vector<std::string> member_names(const H5::Group& group);
+/// Whether `name` is a direct child of `group` that is a dataset (or a group, for the second).
+bool has_dataset(const H5::Group& group, const std::string& name);
+bool has_group(const H5::Group& group, const std::string& name);
+
+/// "func: detail" from an HDF5 exception.
+std::string describe(const H5::Exception& e);
+
+}  // namespace stamo::data::h5

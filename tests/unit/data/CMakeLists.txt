@@ -1,0 +1,1 @@
+stamo_test(dataset_test SOURCES dataset_test.cc LIBS stamo_data stamo_hdf5 LABELS data TIMEOUT 120)
