@@ -1,0 +1,86 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "stamo/latent/latent_state.h"
+#include "stamo/planner/manifold.h"
+#include "stamo/planner/plan.h"
+
+namespace stamo {
+
+/// Number of segments for a latent distance: clamp(ceil(distance /
+/// motion_length), min_segments, max_segments). A non-positive or non-finite
+/// motion_length gives min_segments. Throws std::invalid_argument if
+/// min_segments < 1 or max_segments < min_segments.
+int choose_segments(double distance, double motion_length, int min_segments, int max_segments);
+
+/// Total Euclidean length of a polyline of latents.
+double path_length(const std::vector<LatentState>& path);
+
+/// `segments` + 1 states evenly spaced by arc length along `path` (first and
+/// last exactly the path's ends). Throws std::invalid_argument on an empty
+/// path or segments < 1.
+std::vector<LatentState> resample_by_arc_length(const std::vector<LatentState>& path, int segments);
+
+/// Options of one latent path query (plain struct).
+struct PathOptions {
+  std::string planner = "rrtconnect";  ///< "rrtconnect", "prm", "bitstar", or "none" (straight only)
+  int min_segments = 1;
+  int max_segments = 32;
+  /// Validity-check spacing in latent units (0: manifold radius / 2).
+  double resolution = 0;
+  /// Maximum edge length of RRT-style planners in latent units (0: 2 x the
+  /// manifold's motion length, or 4 x its radius if that is unknown).
+  double range = 0;
+  double time_limit_s = 1.0;  ///< OMPL solve budget
+  uint64_t seed = 1;          ///< used for the first OMPL call in the process (ompl::RNG::setSeed)
+  bool verbose = false;       ///< let OMPL print to the console
+};
+
+/// Result of a latent path query.
+struct LatentPathResult {
+  bool found = false;
+  std::string message;
+  PathMode mode = PathMode::kStraight;
+  bool straight_valid = true;  ///< whether the straight line stayed on the manifold
+  std::vector<LatentState> waypoints;  ///< K + 1 states, start and goal exactly included
+  double length = 0;                   ///< arc length of the waypoints
+  double confidence = 1;               ///< min over waypoints of LatentManifold::confidence
+};
+
+/// Plans a latent path from z0 to zg: the straight line if it stays near the
+/// data manifold, otherwise an OMPL path through it (simplified, re-checked
+/// and resampled into K segments by arc length). Without a manifold it is
+/// always the straight line. Thread-safe: every query builds its own OMPL
+/// objects.
+class LatentPathPlanner {
+ public:
+  /// `motion_length`: typical latent length of one action chunk (sets K; 0:
+  /// the manifold's value).
+  explicit LatentPathPlanner(std::shared_ptr<const LatentManifold> manifold = nullptr,
+                             double motion_length = 0);
+
+  /// Throws std::invalid_argument on a shape mismatch, non-finite latent or
+  /// unknown planner name.
+  LatentPathResult plan(const LatentState& z0, const LatentState& zg, const PathOptions& options) const;
+
+  const LatentManifold* manifold() const { return manifold_.get(); }
+  double motion_length() const { return motion_length_; }
+
+ private:
+  std::shared_ptr<const LatentManifold> manifold_;
+  double motion_length_ = 0;
+};
+
+/// Sets OMPL's global seed (first call in the process only; later calls are
+/// ignored as OMPL requires) and its console log level. Called by
+/// LatentPathPlanner::plan; call it earlier to fix the seed.
+void configure_ompl(uint64_t seed, bool verbose);
+
+/// Names accepted by PathOptions::planner.
+std::vector<std::string> path_planner_names();
+
+}  // namespace stamo

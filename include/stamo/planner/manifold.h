@@ -1,0 +1,94 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "stamo/latent/latent_state.h"
+
+namespace stamo {
+
+/// How the data manifold is built from a dataset's latents.
+struct ManifoldOptions {
+  int max_points = 4000;   ///< latents kept (uniform subsample without replacement)
+  int k = 5;               ///< the k of the k-nearest-neighbour distance
+  double quantile = 0.95;  ///< validity radius = this quantile of the leave-one-out kNN distances
+  /// Multiplies the quantile. Above 1 because a point between data latents
+  /// is farther from its k-th neighbour than a data latent is (leave-one-out).
+  double radius_scale = 1.5;
+};
+
+/// File name of the manifold inside a bundle folder.
+inline constexpr const char* kManifoldFile = "latents.bin";
+
+/// The data manifold used by the latent path planner: a set of dataset
+/// latents (row per latent, T*D values token after token), the k-NN distance
+/// to them (brute force), and a validity radius taken from the data's own
+/// leave-one-out k-NN distances. Immutable after construction; all const
+/// methods are thread-safe.
+class LatentManifold {
+ public:
+  LatentManifold() = default;
+  /// Builds from `latents` (all of one shape), keeping at most
+  /// options.max_points of them drawn with `rng`. `chunk` and `motion_length`
+  /// (typical |z_{t+k} - z_t| of the data, see motion_length()) are stored
+  /// alongside. Throws std::invalid_argument if there are fewer than k + 1
+  /// latents, shapes differ or a value is not finite.
+  static LatentManifold build(const std::vector<LatentState>& latents, const ManifoldOptions& options,
+                              std::mt19937_64& rng, int chunk = 0, double motion_length = 0);
+
+  /// Loads a file written by save(). Throws std::runtime_error naming the
+  /// file if it is missing, truncated or malformed.
+  static LatentManifold load(const std::filesystem::path& file);
+  /// Writes to `file` atomically (a JSON header line, then float32 rows).
+  void save(const std::filesystem::path& file) const;
+
+  int size() const { return static_cast<int>(points_.rows()); }
+  bool empty() const { return points_.rows() == 0; }
+  int tokens() const { return tokens_; }
+  int dim() const { return dim_; }
+  int k() const { return k_; }
+  /// Validity radius (latent units).
+  double radius() const { return radius_; }
+  double quantile() const { return quantile_; }
+  /// Actions per chunk the motion length refers to (0: unknown).
+  int chunk() const { return chunk_; }
+  /// Typical latent motion length of one action chunk in the data (median of
+  /// |z_{t+k} - z_t|); 0 if unknown.
+  double motion_length() const { return motion_length_; }
+  /// Content hash of the stored latents and radius (FNV-1a 64, hex).
+  std::string hash() const;
+  /// N x (T*D) latents, one per row.
+  const MatrixRowF& points() const { return points_; }
+
+  /// Distance from `z` (T*D values) to its k-th nearest stored latent.
+  double knn_distance(const Eigen::VectorXf& z) const;
+  /// k-th nearest distances of many points (rows of `zs`), one matrix product.
+  Eigen::VectorXd knn_distances(const MatrixRowF& zs) const;
+  /// Distance to the nearest stored latent and its row index.
+  double nearest(const Eigen::VectorXf& z, int* index = nullptr) const;
+  /// knn_distance(z) <= radius().
+  bool valid(const Eigen::VectorXf& z) const;
+  /// Whether every point along a -> b at spacing <= `resolution` (latent
+  /// units; 0: radius / 2), endpoints included, is valid.
+  bool segment_valid(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double resolution = 0) const;
+  /// In [0, 1]: 1 within the radius, radius / distance beyond it.
+  double confidence(const Eigen::VectorXf& z) const;
+
+ private:
+  void check_dim(long n, const char* what) const;
+
+  MatrixRowF points_;
+  Eigen::VectorXf sq_norms_;
+  int tokens_ = 0, dim_ = 0, k_ = 5, chunk_ = 0;
+  double radius_ = 0, quantile_ = 0.95, motion_length_ = 0;
+};
+
+/// Median latent motion length |z_{t+chunk} - z_t| over consecutive latents
+/// of episodes (each inner vector one episode in time order). 0 if no pair.
+double median_motion_length(const std::vector<std::vector<LatentState>>& episodes, int chunk);
+
+}  // namespace stamo

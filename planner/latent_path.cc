@@ -1,0 +1,339 @@
+#include "stamo/planner/latent_path.h"
+
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/SpaceInformation.h>
+#include <ompl/base/StateSampler.h>
+#include <ompl/base/objectives/PathLengthOptimizationObjective.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/PathSimplifier.h>
+#include <ompl/geometric/planners/informedtrees/BITstar.h>
+#include <ompl/geometric/planners/prm/PRM.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
+#include <ompl/util/Console.h>
+#include <ompl/util/RandomNumbers.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <mutex>
+#include <stdexcept>
+
+namespace stamo {
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+int choose_segments(double distance, double motion_length, int min_segments, int max_segments) {
+  if (min_segments < 1)
+    throw std::invalid_argument("choose_segments: min_segments must be >= 1, got " +
+                                std::to_string(min_segments));
+  if (max_segments < min_segments)
+    throw std::invalid_argument("choose_segments: max_segments " + std::to_string(max_segments) +
+                                " < min_segments " + std::to_string(min_segments));
+  if (!(motion_length > 0) || !std::isfinite(motion_length) || !std::isfinite(distance))
+    return min_segments;
+  const double k = std::ceil(std::max(0.0, distance) / motion_length - 1e-5);
+  if (k >= max_segments) return max_segments;
+  return std::clamp(static_cast<int>(k), min_segments, max_segments);
+}
+
+double path_length(const std::vector<LatentState>& path) {
+  double len = 0;
+  for (size_t i = 1; i < path.size(); ++i) len += path[i - 1].distance(path[i]);
+  return len;
+}
+
+std::vector<LatentState> resample_by_arc_length(const std::vector<LatentState>& path, int segments) {
+  if (path.empty()) throw std::invalid_argument("resample_by_arc_length: empty path");
+  if (segments < 1)
+    throw std::invalid_argument("resample_by_arc_length: segments must be >= 1, got " +
+                                std::to_string(segments));
+  std::vector<double> cum(path.size(), 0.0);
+  for (size_t i = 1; i < path.size(); ++i) cum[i] = cum[i - 1] + path[i - 1].distance(path[i]);
+  const double total = cum.back();
+  std::vector<LatentState> out;
+  out.reserve(static_cast<size_t>(segments) + 1);
+  out.push_back(path.front());
+  size_t j = 1;
+  for (int s = 1; s < segments; ++s) {
+    const double target = total * s / segments;
+    while (j + 1 < path.size() && cum[j] < target) ++j;
+    if (path.size() == 1 || total <= 0) {
+      out.push_back(path.front());
+      continue;
+    }
+    const double seg = cum[j] - cum[j - 1];
+    const float t = seg > 0 ? static_cast<float>((target - cum[j - 1]) / seg) : 0.0f;
+    out.emplace_back(MatrixRowF(path[j - 1].matrix() + std::clamp(t, 0.0f, 1.0f) *
+                                                           (path[j].matrix() - path[j - 1].matrix())));
+  }
+  out.push_back(path.back());
+  return out;
+}
+
+std::vector<std::string> path_planner_names() { return {"rrtconnect", "prm", "bitstar", "none"}; }
+
+void configure_ompl(uint64_t seed, bool verbose) {
+  static std::once_flag once;
+  std::call_once(once, [seed] {
+    ompl::RNG::setSeed(static_cast<std::uint_fast32_t>(seed == 0 ? 1 : seed));
+  });
+  ompl::msg::setLogLevel(verbose ? ompl::msg::LOG_INFO : ompl::msg::LOG_NONE);
+}
+
+namespace {
+
+/// The manifold's validity, relaxed around endpoints that lie off it: a ball
+/// around such an endpoint reaching its nearest data latent counts as valid,
+/// so that a path can leave an off-manifold start or reach an off-manifold goal.
+struct Validity {
+  const LatentManifold* m = nullptr;
+  Eigen::VectorXf z0, zg;
+  double r0 = 0, rg = 0;
+
+  bool relaxed(const Eigen::VectorXf& z, double knn) const {
+    if (knn <= m->radius()) return true;
+    if (r0 > 0 && (z - z0).norm() <= r0) return true;
+    if (rg > 0 && (z - zg).norm() <= rg) return true;
+    return false;
+  }
+  bool point(const Eigen::VectorXf& z) const { return relaxed(z, m->knn_distance(z)); }
+  /// Every point of a -> b at spacing <= res.
+  bool segment(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double res) const {
+    const double len = (b - a).norm();
+    const int steps = std::max(1, static_cast<int>(std::ceil(len / res)));
+    MatrixRowF zs(steps + 1, a.size());
+    for (int i = 0; i <= steps; ++i) {
+      const float t = static_cast<float>(i) / static_cast<float>(steps);
+      zs.row(i) = (a + t * (b - a)).transpose();
+    }
+    const Eigen::VectorXd d = m->knn_distances(zs);
+    for (int i = 0; i <= steps; ++i)
+      if (!relaxed(zs.row(i).transpose(), d[i])) return false;
+    return true;
+  }
+  bool polyline(const std::vector<LatentState>& p, double res) const {
+    for (size_t i = 1; i < p.size(); ++i)
+      if (!segment(p[i - 1].flat(), p[i].flat(), res)) return false;
+    return true;
+  }
+};
+
+Eigen::VectorXf to_eigen(const ob::State* s, int n) {
+  const auto* rv = s->as<ob::RealVectorStateSpace::StateType>();
+  Eigen::VectorXf v(n);
+  for (int i = 0; i < n; ++i) v[i] = static_cast<float>(rv->values[i]);
+  return v;
+}
+
+void from_eigen(const Eigen::VectorXf& v, ob::State* s) {
+  auto* rv = s->as<ob::RealVectorStateSpace::StateType>();
+  for (int i = 0; i < v.size(); ++i) rv->values[i] = v[i];
+}
+
+/// Draws near dataset latents: a random stored latent plus isotropic
+/// Gaussian noise of total norm ~ sigma_norm.
+class DataSampler : public ob::StateSampler {
+ public:
+  DataSampler(const ob::StateSpace* space, const LatentManifold* m, double sigma_norm)
+      : ob::StateSampler(space), m_(m),
+        sigma_(sigma_norm / std::sqrt(static_cast<double>(std::max<long>(1, m->points().cols())))) {}
+
+  void sampleUniform(ob::State* state) override {
+    const int i = rng_.uniformInt(0, m_->size() - 1);
+    auto* rv = state->as<ob::RealVectorStateSpace::StateType>();
+    const long n = m_->points().cols();
+    for (long d = 0; d < n; ++d) rv->values[d] = m_->points()(i, d) + rng_.gaussian(0.0, sigma_);
+    space_->enforceBounds(state);
+  }
+  void sampleUniformNear(ob::State* state, const ob::State* near, double distance) override {
+    const auto* c = near->as<ob::RealVectorStateSpace::StateType>();
+    auto* rv = state->as<ob::RealVectorStateSpace::StateType>();
+    const long n = m_->points().cols();
+    for (long d = 0; d < n; ++d) rv->values[d] = c->values[d] + rng_.uniformReal(-distance, distance);
+    space_->enforceBounds(state);
+  }
+  void sampleGaussian(ob::State* state, const ob::State* mean, double stddev) override {
+    const auto* c = mean->as<ob::RealVectorStateSpace::StateType>();
+    auto* rv = state->as<ob::RealVectorStateSpace::StateType>();
+    const long n = m_->points().cols();
+    for (long d = 0; d < n; ++d) rv->values[d] = c->values[d] + rng_.gaussian(0.0, stddev);
+    space_->enforceBounds(state);
+  }
+
+ private:
+  const LatentManifold* m_;
+  double sigma_;
+};
+
+/// A RealVector space whose default sampler draws near the data, so that
+/// every planner (BIT* included, which ignores setStateSamplerAllocator) uses it.
+class LatentSpace : public ob::RealVectorStateSpace {
+ public:
+  LatentSpace(unsigned int dim, const LatentManifold* m, double sigma_norm)
+      : ob::RealVectorStateSpace(dim), m_(m), sigma_norm_(sigma_norm) {}
+  ob::StateSamplerPtr allocDefaultStateSampler() const override {
+    return std::make_shared<DataSampler>(this, m_, sigma_norm_);
+  }
+
+ private:
+  const LatentManifold* m_;
+  double sigma_norm_;
+};
+
+class Checker : public ob::StateValidityChecker {
+ public:
+  Checker(const ob::SpaceInformationPtr& si, const Validity* v, int n)
+      : ob::StateValidityChecker(si), v_(v), n_(n) {}
+  bool isValid(const ob::State* s) const override { return v_->point(to_eigen(s, n_)); }
+
+ private:
+  const Validity* v_;
+  int n_;
+};
+
+}  // namespace
+
+LatentPathPlanner::LatentPathPlanner(std::shared_ptr<const LatentManifold> manifold,
+                                     double motion_length)
+    : manifold_(std::move(manifold)), motion_length_(motion_length) {
+  if (motion_length_ <= 0 && manifold_) motion_length_ = manifold_->motion_length();
+}
+
+LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentState& zg,
+                                         const PathOptions& options) const {
+  const auto names = path_planner_names();
+  if (std::find(names.begin(), names.end(), options.planner) == names.end())
+    throw std::invalid_argument("LatentPathPlanner: unknown path planner '" + options.planner +
+                                "' (known: rrtconnect, prm, bitstar, none)");
+  if (z0.tokens() != zg.tokens() || z0.dim() != zg.dim())
+    throw std::invalid_argument("LatentPathPlanner: start is " + std::to_string(z0.tokens()) + "x" +
+                                std::to_string(z0.dim()) + ", goal " + std::to_string(zg.tokens()) +
+                                "x" + std::to_string(zg.dim()));
+  if (z0.empty() || !z0.all_finite() || !zg.all_finite())
+    throw std::invalid_argument("LatentPathPlanner: start or goal latent is empty or not finite");
+  if (manifold_ && (manifold_->tokens() != z0.tokens() || manifold_->dim() != z0.dim()))
+    throw std::invalid_argument("LatentPathPlanner: latents are " + std::to_string(z0.tokens()) +
+                                "x" + std::to_string(z0.dim()) + " but the manifold is " +
+                                std::to_string(manifold_->tokens()) + "x" +
+                                std::to_string(manifold_->dim()));
+
+  LatentPathResult out;
+  const double dist = z0.distance(zg);
+  auto finish = [&](std::vector<LatentState> wp, PathMode mode) {
+    out.found = true;
+    out.mode = mode;
+    out.waypoints = std::move(wp);
+    out.length = path_length(out.waypoints);
+    out.confidence = 1;
+    if (manifold_)
+      for (const auto& w : out.waypoints)
+        out.confidence = std::min(out.confidence, manifold_->confidence(w.flat()));
+    return out;
+  };
+  const int k_straight =
+      choose_segments(dist, motion_length_, options.min_segments, options.max_segments);
+  if (!manifold_ || manifold_->empty()) {
+    out.straight_valid = true;
+    return finish(interpolate(z0, zg, k_straight), PathMode::kStraight);
+  }
+
+  Validity v;
+  v.m = manifold_.get();
+  v.z0 = z0.flat();
+  v.zg = zg.flat();
+  const double R = manifold_->radius();
+  const double res = options.resolution > 0 ? options.resolution : std::max(R * 0.5, 1e-9);
+  if (manifold_->knn_distance(v.z0) > R) v.r0 = manifold_->nearest(v.z0) + 0.5 * R;
+  if (manifold_->knn_distance(v.zg) > R) v.rg = manifold_->nearest(v.zg) + 0.5 * R;
+
+  out.straight_valid = v.segment(v.z0, v.zg, res);
+  if (out.straight_valid || options.planner == "none") {
+    if (!out.straight_valid) out.message = "straight line leaves the data manifold (path planner off)";
+    return finish(interpolate(z0, zg, k_straight), PathMode::kStraight);
+  }
+
+  // OMPL detour through the manifold.
+  configure_ompl(options.seed, options.verbose);
+  const int n = static_cast<int>(v.z0.size());
+  const MatrixRowF& P = manifold_->points();
+  Eigen::VectorXf lo = P.colwise().minCoeff().transpose(), hi = P.colwise().maxCoeff().transpose();
+  lo = lo.cwiseMin(v.z0).cwiseMin(v.zg).array() - static_cast<float>(R);
+  hi = hi.cwiseMax(v.z0).cwiseMax(v.zg).array() + static_cast<float>(R);
+  auto space = std::make_shared<LatentSpace>(static_cast<unsigned>(n), manifold_.get(), 0.5 * R);
+  ob::RealVectorBounds bounds(static_cast<unsigned>(n));
+  for (int i = 0; i < n; ++i) {
+    bounds.setLow(static_cast<unsigned>(i), lo[i]);
+    bounds.setHigh(static_cast<unsigned>(i), std::max(hi[i], lo[i] + 1e-6f));
+  }
+  space->setBounds(bounds);
+  space->setLongestValidSegmentFraction(std::min(1.0, res / space->getMaximumExtent()));
+  auto si = std::make_shared<ob::SpaceInformation>(space);
+  si->setStateValidityChecker(std::make_shared<Checker>(si, &v, n));
+  si->setup();
+
+  auto pdef = std::make_shared<ob::ProblemDefinition>(si);
+  ob::ScopedState<> start(space), goal(space);
+  from_eigen(v.z0, start.get());
+  from_eigen(v.zg, goal.get());
+  pdef->setStartAndGoalStates(start, goal, 1e-6);
+  auto objective = std::make_shared<ob::PathLengthOptimizationObjective>(si);
+  objective->setCostThreshold(ob::Cost(std::numeric_limits<double>::infinity()));  // first solution
+  pdef->setOptimizationObjective(objective);
+
+  const double range = options.range > 0       ? options.range
+                       : motion_length_ > 0 ? 2.0 * motion_length_
+                                            : 4.0 * R;
+  ob::PlannerPtr planner;
+  if (options.planner == "rrtconnect") {
+    auto p = std::make_shared<og::RRTConnect>(si);
+    p->setRange(range);
+    planner = p;
+  } else if (options.planner == "prm") {
+    planner = std::make_shared<og::PRM>(si);
+  } else {
+    planner = std::make_shared<og::BITstar>(si);
+  }
+  planner->setProblemDefinition(pdef);
+  planner->setup();
+  const ob::PlannerStatus st = planner->solve(std::max(1e-3, options.time_limit_s));
+  if (st != ob::PlannerStatus::EXACT_SOLUTION) {
+    out.found = false;
+    out.mode = PathMode::kOmpl;
+    out.message = std::string("no valid latent path found by ") + options.planner + " (" +
+                  st.asString() + ")";
+    return out;
+  }
+  auto* raw = pdef->getSolutionPath()->as<og::PathGeometric>();
+  auto to_states = [&](const og::PathGeometric& p) {
+    std::vector<LatentState> s;
+    for (size_t i = 0; i < p.getStateCount(); ++i)
+      s.push_back(LatentState::from_flat(to_eigen(p.getState(i), n), z0.tokens(), z0.dim()));
+    s.front() = z0;
+    s.back() = zg;
+    return s;
+  };
+  const std::vector<LatentState> unsimplified = to_states(*raw);
+  og::PathGeometric simplified(*raw);
+  og::PathSimplifier simplifier(si);
+  simplifier.simplify(simplified, std::min(0.05, options.time_limit_s));
+  std::vector<LatentState> poly = to_states(simplified);
+  if (!v.polyline(poly, res)) poly = unsimplified;  // simplification touched invalid space
+
+  const double len = path_length(poly);
+  int K = std::max(choose_segments(len, motion_length_, options.min_segments, options.max_segments),
+                   std::min(options.max_segments, static_cast<int>(poly.size()) - 1));
+  std::vector<LatentState> wp = resample_by_arc_length(poly, K);
+  // Resampled chords cut corners: refine K until they are valid too.
+  while (!v.polyline(wp, res) && K < options.max_segments) {
+    K = std::min(options.max_segments, 2 * K);
+    wp = resample_by_arc_length(poly, K);
+  }
+  if (!v.polyline(wp, res)) {
+    out.message = "resampled path cuts a corner of the manifold at max_segments " +
+                  std::to_string(options.max_segments);
+  }
+  return finish(std::move(wp), PathMode::kOmpl);
+}
+
+}  // namespace stamo
