@@ -1,0 +1,16 @@
+# Writes a header with the MJCF files embedded as raw string literals.
+# Usage: cmake -DOUT=<header> -DMODELS="a.xml;b.xml" -P embed_models.cmake
+set(body "#pragma once\n// Generated from src/sim/models/*.xml by src/sim/embed_models.cmake. Do not edit.\n#include <array>\n#include <utility>\nnamespace stamo::sim {\n")
+set(entries "")
+set(count 0)
+foreach(model ${MODELS})
+  get_filename_component(stem ${model} NAME_WE)
+  file(READ ${model} text)
+  string(APPEND body "inline constexpr const char* kModel_${stem} = R\"STAMOXML(${text})STAMOXML\";\n")
+  string(APPEND entries "  std::pair<const char*, const char*>{\"${stem}\", kModel_${stem}},\n")
+  math(EXPR count "${count}+1")
+endforeach()
+string(APPEND body "inline constexpr std::array<std::pair<const char*, const char*>, ${count}> kEmbeddedModels{{\n${entries}}};\n}  // namespace stamo::sim\n")
+file(WRITE ${OUT}.tmp "${body}")
+file(COPY_FILE ${OUT}.tmp ${OUT} ONLY_IF_DIFFERENT)
+file(REMOVE ${OUT}.tmp)
