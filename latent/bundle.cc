@@ -1,0 +1,311 @@
+#include "stamo/latent/bundle.h"
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+
+#include "stamo/latent/stamo_encoder.h"
+#include "stamo/latent/torchscript_encoder.h"
+
+namespace stamo {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+[[noreturn]] void fail(const std::string& origin, const std::string& what) {
+  throw std::runtime_error(origin + ": " + what);
+}
+
+const json& key(const json& j, const char* k, const std::string& origin, const std::string& where) {
+  auto it = j.find(k);
+  if (it == j.end()) fail(origin, "missing key '" + where + k + "'");
+  return *it;
+}
+
+template <class T>
+T get(const json& j, const char* k, const std::string& origin, const std::string& where) {
+  const json& v = key(j, k, origin, where);
+  try {
+    return v.get<T>();
+  } catch (const json::exception&) {
+    fail(origin, "key '" + where + k + "' has the wrong type (" + v.dump() + ")");
+  }
+}
+
+template <class T>
+T get_or(const json& j, const char* k, T fallback, const std::string& origin,
+         const std::string& where) {
+  if (!j.contains(k) || j.at(k).is_null()) return fallback;
+  return get<T>(j, k, origin, where);
+}
+
+json parse_object(const std::string& text, const std::string& origin, const std::string& what) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    fail(origin, what + " is not valid JSON (" + e.what() + ")");
+  }
+  if (!j.is_object()) fail(origin, what + " is not a JSON object");
+  return j;
+}
+
+std::string join_vec(const std::vector<double>& v) {
+  std::ostringstream s;
+  s << "[";
+  for (size_t i = 0; i < v.size(); ++i) s << (i ? ", " : "") << v[i];
+  s << "]";
+  return s.str();
+}
+
+}  // namespace
+
+std::string Manifest::to_json() const {
+  json j = parse_object(extra.empty() ? "{}" : extra, "Manifest::extra", "extra");
+  j["schema_version"] = schema_version;
+  j["env"] = env;
+  j["image"] = {{"width", image.width}, {"height", image.height}, {"camera", image.camera}};
+  j["encoder"] = {{"kind", encoder.kind},       {"tokens", encoder.tokens},
+                  {"dim", encoder.dim},         {"file", encoder.file},
+                  {"hash", encoder.hash},       {"sidecar", encoder.sidecar},
+                  {"sidecar_hash", encoder.sidecar_hash}};
+  j["action"] = {{"dim", action.dim},
+                 {"low", action.low},
+                 {"high", action.high},
+                 {"meaning", action.meaning}};
+  j["chunk"] = chunk;
+  json p = json::object();
+  for (const auto& [name, part] : parts) {
+    json e = parse_object(part.extra.empty() ? "{}" : part.extra, "part '" + name + "'", "extra");
+    e["file"] = part.file;
+    e["hash"] = part.hash;
+    e["encoder_hash"] = part.encoder_hash;
+    p[name] = std::move(e);
+  }
+  j["parts"] = std::move(p);
+  return j.dump(2) + "\n";
+}
+
+Manifest Manifest::from_json(const std::string& text, const std::string& origin) {
+  json j = parse_object(text, origin, "manifest");
+  Manifest m;
+  m.schema_version = get<int>(j, "schema_version", origin, "");
+  if (m.schema_version < 1 || m.schema_version > kManifestSchemaVersion)
+    fail(origin, "schema_version " + std::to_string(m.schema_version) +
+                     " is not supported (this build reads 1.." +
+                     std::to_string(kManifestSchemaVersion) + ")");
+  m.env = get<std::string>(j, "env", origin, "");
+
+  const json& im = key(j, "image", origin, "");
+  m.image.width = get<int>(im, "width", origin, "image.");
+  m.image.height = get<int>(im, "height", origin, "image.");
+  m.image.camera = get_or<std::string>(im, "camera", "", origin, "image.");
+  if (m.image.width <= 0 || m.image.height <= 0)
+    fail(origin, "image size " + std::to_string(m.image.width) + "x" +
+                     std::to_string(m.image.height) + " is not positive");
+
+  const json& en = key(j, "encoder", origin, "");
+  m.encoder.kind = get<std::string>(en, "kind", origin, "encoder.");
+  m.encoder.tokens = get<int>(en, "tokens", origin, "encoder.");
+  m.encoder.dim = get<int>(en, "dim", origin, "encoder.");
+  m.encoder.file = get<std::string>(en, "file", origin, "encoder.");
+  m.encoder.hash = get_or<std::string>(en, "hash", "", origin, "encoder.");
+  m.encoder.sidecar = get_or<std::string>(en, "sidecar", "", origin, "encoder.");
+  m.encoder.sidecar_hash = get_or<std::string>(en, "sidecar_hash", "", origin, "encoder.");
+  if (m.encoder.tokens <= 0 || m.encoder.dim <= 0)
+    fail(origin, "encoder shape " + std::to_string(m.encoder.tokens) + "x" +
+                     std::to_string(m.encoder.dim) + " is not positive");
+
+  const json& ac = key(j, "action", origin, "");
+  m.action.dim = get<int>(ac, "dim", origin, "action.");
+  m.action.low = get<std::vector<double>>(ac, "low", origin, "action.");
+  m.action.high = get<std::vector<double>>(ac, "high", origin, "action.");
+  m.action.meaning = get_or<std::string>(ac, "meaning", "", origin, "action.");
+  if (m.action.dim < 0 || m.action.low.size() != static_cast<size_t>(m.action.dim) ||
+      m.action.high.size() != static_cast<size_t>(m.action.dim))
+    fail(origin, "action bounds low " + join_vec(m.action.low) + " / high " +
+                     join_vec(m.action.high) + " do not have action.dim = " +
+                     std::to_string(m.action.dim) + " entries");
+  for (int i = 0; i < m.action.dim; ++i)
+    if (!(m.action.low[i] <= m.action.high[i]))
+      fail(origin, "action bound " + std::to_string(i) + ": low " +
+                       std::to_string(m.action.low[i]) + " > high " +
+                       std::to_string(m.action.high[i]));
+
+  m.chunk = get<int>(j, "chunk", origin, "");
+  if (m.chunk < 1) fail(origin, "chunk " + std::to_string(m.chunk) + " must be >= 1");
+
+  if (j.contains("parts")) {
+    const json& ps = j.at("parts");
+    if (!ps.is_object()) fail(origin, "key 'parts' is not an object");
+    for (const auto& [name, pj] : ps.items()) {
+      if (!pj.is_object()) fail(origin, "part '" + name + "' is not an object");
+      const std::string where = "parts." + name + ".";
+      PartSpec part;
+      part.file = get_or<std::string>(pj, "file", "", origin, where);
+      part.hash = get_or<std::string>(pj, "hash", "", origin, where);
+      part.encoder_hash = get_or<std::string>(pj, "encoder_hash", "", origin, where);
+      json rest = pj;
+      rest.erase("file");
+      rest.erase("hash");
+      rest.erase("encoder_hash");
+      part.extra = rest.dump();
+      m.parts.emplace(name, std::move(part));
+    }
+  }
+  json rest = j;
+  for (const char* k : {"schema_version", "env", "image", "encoder", "action", "chunk", "parts"})
+    rest.erase(k);
+  m.extra = rest.dump();
+  return m;
+}
+
+const PartSpec& Manifest::part(const std::string& name) const {
+  auto it = parts.find(name);
+  if (it == parts.end()) {
+    std::string have;
+    for (const auto& [n, p] : parts) have += (have.empty() ? "" : ", ") + n;
+    throw std::runtime_error("bundle has no part '" + name + "' (parts: " +
+                             (have.empty() ? "none" : have) + ")");
+  }
+  return it->second;
+}
+
+Manifest read_manifest(const fs::path& dir) {
+  const fs::path file = dir / kManifestFileName;
+  std::ifstream in(file, std::ios::binary);
+  if (!in) {
+    if (!fs::exists(dir)) throw std::runtime_error("bundle directory '" + dir.string() + "' does not exist");
+    throw std::runtime_error("cannot read '" + file.string() + "'");
+  }
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return Manifest::from_json(ss.str(), file.string());
+}
+
+void write_manifest(const fs::path& dir, const Manifest& m) {
+  const std::string text = m.to_json();
+  fs::create_directories(dir);
+  const fs::path file = dir / kManifestFileName;
+  const fs::path tmp = file.string() + ".partial";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error("cannot write '" + tmp.string() + "'");
+    out << text;
+    out.flush();
+    if (!out) throw std::runtime_error("cannot write '" + tmp.string() + "'");
+  }
+  fs::rename(tmp, file);
+}
+
+std::vector<FileCheck> check_files(const fs::path& dir, const Manifest& m) {
+  std::vector<FileCheck> out;
+  auto add = [&](const std::string& role, const std::string& file, const std::string& expected) {
+    FileCheck c;
+    c.role = role;
+    c.file = file;
+    c.expected = expected;
+    const fs::path p = dir / file;
+    c.exists = fs::is_regular_file(p);
+    if (c.exists) c.actual = file_hash(p);
+    out.push_back(std::move(c));
+  };
+  add("encoder", m.encoder.file, m.encoder.hash);
+  if (!m.encoder.sidecar.empty() || !m.encoder.sidecar_hash.empty())
+    add("encoder.sidecar",
+        m.encoder.sidecar.empty() ? m.encoder.file + ".json" : m.encoder.sidecar,
+        m.encoder.sidecar_hash);
+  for (const auto& [name, part] : m.parts)
+    if (!part.file.empty()) add("parts." + name, part.file, part.hash);
+  return out;
+}
+
+namespace {
+void throw_if_bad(const fs::path& dir, const FileCheck& c) {
+  if (c.ok()) return;
+  const fs::path p = dir / c.file;
+  if (!c.exists)
+    throw std::runtime_error("bundle file '" + p.string() + "' (" + c.role + ") is missing");
+  throw std::runtime_error("bundle file '" + p.string() + "' (" + c.role +
+                           ") has content hash " + c.actual + " but the manifest expects " +
+                           c.expected);
+}
+}  // namespace
+
+void verify(const fs::path& dir, const Manifest& m) {
+  for (const FileCheck& c : check_files(dir, m)) throw_if_bad(dir, c);
+}
+
+void check_part(const Manifest& m, const std::string& name) {
+  const PartSpec& p = m.part(name);
+  if (!p.encoder_hash.empty() && p.encoder_hash != m.encoder.hash)
+    throw std::runtime_error("part '" + name + "' (" + p.file + ") was trained for encoder " +
+                             p.encoder_hash + " but the bundle's encoder (" + m.encoder.file +
+                             ") is " + m.encoder.hash);
+}
+
+void check_encoder(const Manifest& m, const EncoderInfo& info) {
+  auto shape = [](int a, int b) { return std::to_string(a) + "x" + std::to_string(b); };
+  if (info.kind != m.encoder.kind)
+    throw std::runtime_error("encoder '" + m.encoder.file + "' is of kind '" + info.kind +
+                             "' but the manifest says '" + m.encoder.kind + "'");
+  if (info.tokens != m.encoder.tokens || info.dim != m.encoder.dim)
+    throw std::runtime_error("encoder '" + m.encoder.file + "' produces " +
+                             shape(info.tokens, info.dim) + " latents but the manifest says " +
+                             shape(m.encoder.tokens, m.encoder.dim));
+  if (info.width != m.image.width || info.height != m.image.height)
+    throw std::runtime_error("encoder '" + m.encoder.file + "' takes " +
+                             shape(info.width, info.height) +
+                             " images but the manifest's image size is " +
+                             shape(m.image.width, m.image.height));
+}
+
+std::unique_ptr<Encoder> load_encoder(const fs::path& dir) {
+  return load_encoder(dir, read_manifest(dir));
+}
+
+std::unique_ptr<Encoder> load_encoder(const fs::path& dir, const Manifest& m) {
+  for (const FileCheck& c : check_files(dir, m))
+    if (c.role == "encoder" || c.role == "encoder.sidecar") throw_if_bad(dir, c);
+  const fs::path file = dir / m.encoder.file;
+  std::unique_ptr<Encoder> enc;
+  if (m.encoder.kind == "torchscript") {
+    enc = load_torchscript_encoder(
+        file, m.encoder.sidecar.empty() ? fs::path() : dir / m.encoder.sidecar);
+  } else if (m.encoder.kind == "stamo-builtin") {
+    enc = load_stamo_encoder(file);
+  } else {
+    throw std::runtime_error((dir / kManifestFileName).string() + ": unknown encoder kind '" +
+                             m.encoder.kind + "' (expected torchscript or stamo-builtin)");
+  }
+  check_encoder(m, enc->info());
+  return enc;
+}
+
+void set_encoder(const fs::path& dir, Manifest& m, const EncoderInfo& info,
+                 const std::string& file, const std::string& sidecar) {
+  m.encoder.kind = info.kind;
+  m.encoder.tokens = info.tokens;
+  m.encoder.dim = info.dim;
+  m.encoder.file = file;
+  m.encoder.hash = file_hash(dir / file);
+  m.encoder.sidecar = sidecar;
+  m.encoder.sidecar_hash = sidecar.empty() ? "" : file_hash(dir / sidecar);
+  m.image.width = info.width;
+  m.image.height = info.height;
+}
+
+void add_part(const fs::path& dir, Manifest& m, const std::string& name, const std::string& file,
+              const std::string& extra_json) {
+  PartSpec p;
+  p.file = file;
+  p.hash = file.empty() ? "" : file_hash(dir / file);
+  p.encoder_hash = m.encoder.hash;
+  p.extra = parse_object(extra_json.empty() ? "{}" : extra_json, "part '" + name + "'", "extra")
+                .dump();
+  m.parts[name] = std::move(p);
+}
+
+}  // namespace stamo
