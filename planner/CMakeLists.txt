@@ -1,1 +1,25 @@
-# Owned by the part in this folder; filled in as it is built.
+# Library stamo_planner: action heads, probing, forward model, refiner (NLopt),
+# latent path (OMPL), planner facade, DINO-WM baseline, closed-loop runner.
+# One source per line; each part adds its own lines.
+add_library(stamo_planner STATIC
+  ridge.cc
+  tuples.cc
+  action_head.cc
+  mlp_head.cc
+  forward_model.cc
+  refiner.cc
+  manifold.cc
+  latent_path.cc
+  dinowm_predictor.cc
+  dinowm_planner.cc
+  plan.cc
+)
+target_link_libraries(stamo_planner
+  PUBLIC stamo_headers stamo_latent NLopt::nlopt nlohmann_json::nlohmann_json
+  PRIVATE stamo_torch stamo_ompl spdlog::spdlog)
+foreach(dep stamo_data stamo_sim)
+  if(TARGET ${dep})
+    target_link_libraries(stamo_planner PUBLIC ${dep})
+  endif()
+endforeach()
+stamo_warnings(stamo_planner)
