@@ -1,1 +1,17 @@
-# Owned by the part in this folder; filled in as it is built.
+# Library stamo_service: the DDS planning service (server, client, discovery)
+# over the Cyclone DDS C API, and the PlanBackend interface with a
+# deterministic test backend.
+add_library(stamo_service STATIC
+  dds.cc
+  codec.cc
+  plan_backend.cc
+  test_backend.cc
+  plan_server.cc
+  plan_client.cc
+  service_status.cc
+)
+target_include_directories(stamo_service PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(stamo_service
+  PUBLIC stamo_headers stamo_idl stamo_latent CycloneDDS::ddsc Threads::Threads
+  PRIVATE spdlog::spdlog)
+stamo_warnings(stamo_service)

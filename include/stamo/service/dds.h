@@ -1,0 +1,95 @@
+#pragma once
+
+// RAII C++ over the Cyclone DDS C API (0.10): every entity is deleted when its
+// owner goes out of scope; failures throw std::runtime_error naming the call
+// and Cyclone's error string. Only what the planning service needs.
+
+#include <dds/dds.h>
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+namespace stamo::service::dds {
+
+/// Throws std::runtime_error("<what>: <dds error>") when `rc` < 0; returns rc.
+dds_return_t check(dds_return_t rc, const char* what);
+
+/// Owns one dds_entity_t (participant, topic, reader, writer, condition,
+/// waitset); move-only. Deleting a participant deletes its children, so a
+/// child Entity must be destroyed before (or together with) its participant.
+class Entity {
+ public:
+  Entity() = default;
+  /// Takes ownership of `handle`; throws if it is a negative (error) code.
+  Entity(dds_entity_t handle, const char* what);
+  ~Entity() { reset(); }
+  Entity(Entity&& o) noexcept : h_(o.h_) { o.h_ = 0; }
+  Entity& operator=(Entity&& o) noexcept;
+  Entity(const Entity&) = delete;
+  Entity& operator=(const Entity&) = delete;
+
+  dds_entity_t get() const { return h_; }
+  explicit operator bool() const { return h_ > 0; }
+  /// Deletes the entity now (idempotent).
+  void reset();
+
+ private:
+  dds_entity_t h_ = 0;
+};
+
+/// Owns a dds_qos_t.
+class Qos {
+ public:
+  Qos() : q_(dds_create_qos()) {}
+  ~Qos() { dds_delete_qos(q_); }
+  Qos(const Qos&) = delete;
+  Qos& operator=(const Qos&) = delete;
+  dds_qos_t* get() const { return q_; }
+
+  Qos& reliable(std::chrono::milliseconds max_blocking = std::chrono::milliseconds(100));
+  Qos& best_effort();
+  Qos& keep_last(int depth);
+  Qos& keep_all();
+  Qos& volatile_durability();
+  Qos& transient_local();
+
+ private:
+  dds_qos_t* q_;
+};
+
+/// A domain participant on `domain` (-1: DDS_DOMAIN_DEFAULT, i.e. the
+/// CYCLONEDDS_URI configuration's id).
+Entity make_participant(int domain);
+/// A topic of the generated type `desc`.
+Entity make_topic(const Entity& participant, const dds_topic_descriptor_t* desc,
+                  const std::string& name, const Qos* qos = nullptr);
+Entity make_reader(const Entity& participant, const Entity& topic, const Qos& qos);
+Entity make_writer(const Entity& participant, const Entity& topic, const Qos& qos);
+
+/// Number of currently matched remote readers of `writer`.
+uint32_t matched_readers(const Entity& writer);
+/// Number of currently matched remote writers of `reader`.
+uint32_t matched_writers(const Entity& reader);
+
+/// A waitset with a guard condition that another thread can trigger to wake
+/// it (used for shutdown), plus any number of attached conditions.
+class WaitSet {
+ public:
+  explicit WaitSet(const Entity& participant);
+  /// Attaches `condition` (owned by the caller) with `arg` returned by wait().
+  void attach(const Entity& condition, intptr_t arg);
+  /// Blocks until a condition triggers or `timeout`; returns how many did.
+  int wait(std::chrono::nanoseconds timeout);
+  /// Wakes wait() (thread-safe); it stays triggered until clear_wake().
+  void wake();
+  void clear_wake();
+  /// The argument attached with the guard condition.
+  static constexpr intptr_t kWakeArg = -1;
+
+ private:
+  Entity guard_;
+  Entity ws_;
+};
+
+}  // namespace stamo::service::dds

@@ -1,0 +1,236 @@
+// PlanServer and PlanClient in one process over loopback DDS (domain 61).
+#include "stamo/service/plan_server.h"
+
+#include <gtest/gtest.h>
+
+#include <future>
+#include <limits>
+#include <thread>
+
+#include "codec.h"
+#include "stamo/service/dds.h"
+#include "stamo/service/plan_client.h"
+#include "stamo/service/service_status.h"
+#include "test_dds_env.h"
+
+namespace stamo::service {
+namespace {
+
+using namespace std::chrono_literals;
+constexpr int kDomain = 61;
+
+cv::Mat gradient(int shift, int size = 64) {
+  cv::Mat m(size, size, CV_8UC3);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) m.at<cv::Vec3b>(y, x) = cv::Vec3b((x + shift) * 3, y * 4, (x * y) % 251);
+  return m;
+}
+
+PlanRequestData image_request(const std::string& model = "test") {
+  PlanRequestData q;
+  q.model = model;
+  q.start = ImageData::png(gradient(0));
+  q.goal = ImageData::png(gradient(9));
+  return q;
+}
+
+class PlanServerTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { testing::use_loopback_dds(); }
+
+  void start(ServerOptions o = {}, std::vector<TestBackendOptions> models = {{}}) {
+    BackendRegistry reg;
+    for (auto& m : models) reg.add(make_test_backend(m));
+    o.domain = kDomain;
+    if (o.workers == 0) o.workers = 2;
+    o.log_requests = false;
+    server_ = std::make_unique<PlanServer>(std::move(reg), o);
+    ClientOptions co;
+    co.domain = kDomain;
+    co.timeout = 5000ms;
+    client_ = std::make_unique<PlanClient>(co);
+    ASSERT_TRUE(client_->wait_for_service(5s));
+  }
+  void TearDown() override {
+    client_.reset();
+    if (server_) server_->stop();
+  }
+  std::unique_ptr<PlanServer> server_;
+  std::unique_ptr<PlanClient> client_;
+};
+
+TEST_F(PlanServerTest, PlanOverDdsEqualsInProcessPlanBitForBit) {
+  start();
+  const PlanRequestData q = image_request();
+  const PlanReplyData r = client_->plan(q);
+  ASSERT_EQ(r.status, ReplyStatus::kOk) << r.message;
+  PlanInput in;
+  in.start_image = gradient(0);
+  in.goal_image = gradient(9);
+  const PlanResult local = make_test_backend()->plan(in);
+  ASSERT_TRUE(local);
+  ASSERT_EQ(r.result.actions.rows(), local.actions.rows());
+  EXPECT_TRUE((r.result.actions.array() == local.actions.array()).all());
+  ASSERT_EQ(r.result.waypoints.size(), local.waypoints.size());
+  for (size_t i = 0; i < local.waypoints.size(); ++i) {
+    EXPECT_TRUE((r.result.waypoints[i].matrix().array() == local.waypoints[i].matrix().array()).all());
+  }
+  EXPECT_EQ(r.result.confidence, local.confidence);
+  EXPECT_EQ(r.guid, client_->guid());
+  EXPECT_EQ(r.model_hash, make_test_backend()->description().hash);
+  EXPECT_EQ(r.service_id, server_->service_id());
+}
+
+TEST_F(PlanServerTest, RawRgbAndLatentRequestsArePlanned) {
+  start();
+  PlanRequestData q;
+  q.model = "test";
+  q.start = ImageData::raw(gradient(0));
+  q.goal = ImageData::raw(gradient(3));
+  EXPECT_EQ(client_->plan(q).status, ReplyStatus::kOk);
+  PlanRequestData l;
+  l.model = "test";
+  l.start_latent = LatentState(2, 8);
+  l.goal_latent = LatentState(2, 8);
+  l.goal_latent.matrix().setConstant(0.5f);
+  l.return_waypoints = false;
+  const PlanReplyData r = client_->plan(l);
+  EXPECT_EQ(r.status, ReplyStatus::kOk) << r.message;
+  EXPECT_TRUE(r.result.waypoints.empty());
+}
+
+TEST_F(PlanServerTest, MalformedRequestsGetInvalidRequestWithAMessageAndServingContinues) {
+  ServerOptions o;
+  o.max_request_bytes = 200000;
+  start(o);
+  auto expect_invalid = [&](PlanRequestData q, const std::string& needle) {
+    const PlanReplyData r = client_->plan(q);
+    EXPECT_EQ(r.status, ReplyStatus::kInvalidRequest) << needle;
+    EXPECT_NE(r.message.find(needle), std::string::npos) << "message: " << r.message;
+  };
+  PlanRequestData q = image_request();
+  q.start = ImageData::encoded({1, 2, 3, 4, 5});
+  expect_invalid(q, "cannot decode 5 bytes");
+  q = image_request();
+  q.goal = ImageData::png(gradient(0, 32));
+  expect_invalid(q, "goal image is 32x32 but model 'test' expects 64x64");
+  expect_invalid(image_request("nope"), "unknown model 'nope'");
+  q = image_request();
+  q.start = ImageData::raw(gradient(0));
+  q.start.bytes.pop_back();
+  expect_invalid(q, "needs 12288 bytes, got 12287");
+  PlanRequestData l;
+  l.model = "test";
+  l.start_latent = LatentState(2, 8);
+  l.goal_latent = LatentState(2, 8);
+  l.goal_latent.matrix()(0, 3) = std::numeric_limits<float>::quiet_NaN();
+  expect_invalid(l, "goal latent contains NaN");
+  l.goal_latent = LatentState(3, 8);
+  expect_invalid(l, "goal latent is 3x8 but model 'test' expects 2x8");
+  q = image_request();
+  q.start = ImageData::encoded(std::vector<uint8_t>(300000, 7));
+  expect_invalid(q, "over the limit of 200000");
+  q = image_request();
+  q.options.max_waypoints = 0;
+  expect_invalid(q, "waypoints must satisfy");
+  EXPECT_EQ(client_->plan(image_request()).status, ReplyStatus::kOk);
+  EXPECT_EQ(server_->stats().invalid, 8u);
+}
+
+TEST_F(PlanServerTest, FullQueueAnswersBusyAndEveryRequestIsAnswered) {
+  ServerOptions o;
+  o.workers = 1;
+  o.queue_capacity = 1;
+  start(o, {{.name = "test", .delay_ms = 150}});
+  std::vector<std::future<PlanReplyData>> fs;
+  for (int i = 0; i < 5; ++i) fs.push_back(std::async(std::launch::async, [&] { return client_->plan(image_request()); }));
+  int ok = 0, busy = 0;
+  for (auto& f : fs) {
+    const PlanReplyData r = f.get();
+    ok += r.status == ReplyStatus::kOk;
+    busy += r.status == ReplyStatus::kBusy;
+  }
+  EXPECT_EQ(ok + busy, 5);
+  EXPECT_GE(busy, 1);
+  EXPECT_GE(ok, 2);  // one planning, one queued
+}
+
+TEST_F(PlanServerTest, PlanningPastTheDeadlineIsDeadlineExceeded) {
+  start({}, {{.name = "test", .delay_ms = 80}});
+  PlanRequestData q = image_request();
+  q.options.deadline_ms = 20;
+  const PlanReplyData r = client_->plan(q);
+  EXPECT_EQ(r.status, ReplyStatus::kDeadlineExceeded) << r.message;
+  EXPECT_EQ(r.result.actions.size(), 0);
+  q.options.deadline_ms = 2000;
+  EXPECT_EQ(client_->plan(q).status, ReplyStatus::kOk);
+}
+
+TEST_F(PlanServerTest, RepeatedHeaderIsPlannedOnceAndItsReplyResent) {
+  start();
+  // A raw writer/reader pair, to send the same header twice.
+  auto p = dds::make_participant(kDomain);
+  auto rq = dds::make_topic(p, &stamo_msg_PlanRequest_desc, kRequestTopic);
+  auto rr = dds::make_topic(p, &stamo_msg_PlanReply_desc, kReplyTopic);
+  dds::Qos q;
+  q.reliable().keep_last(kHistoryDepth);
+  auto w = dds::make_writer(p, rq, q);
+  auto rd = dds::make_reader(p, rr, q);
+  for (int i = 0; i < 500 && (dds::matched_readers(w) == 0 || dds::matched_writers(rd) == 0); ++i) {
+    std::this_thread::sleep_for(10ms);
+  }
+  std::this_thread::sleep_for(100ms);
+  const PlanRequestData req = image_request();
+  stamo_msg_PlanRequest msg;
+  detail::request_to_msg(req, 777, 1, msg);
+  ASSERT_GE(dds_write(w.get(), &msg), 0);
+  std::this_thread::sleep_for(200ms);
+  ASSERT_GE(dds_write(w.get(), &msg), 0);
+  std::vector<PlanReplyData> got;
+  for (int i = 0; i < 200 && got.size() < 2; ++i) {
+    void* s[4] = {nullptr};
+    dds_sample_info_t info[4];
+    const int n = dds_take(rd.get(), s, info, 4, 4);
+    for (int k = 0; k < n; ++k) {
+      if (info[k].valid_data) {
+        const auto& m = *static_cast<const stamo_msg_PlanReply*>(s[k]);
+        if (m.header.guid == 777) got.push_back(detail::reply_from_msg(m));
+      }
+    }
+    if (n > 0) dds_return_loan(rd.get(), s, n);
+    std::this_thread::sleep_for(10ms);
+  }
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[0].seq, 1);
+  EXPECT_TRUE((got[0].result.actions.array() == got[1].result.actions.array()).all());
+  const ServerStats st = server_->stats();
+  EXPECT_EQ(st.received, 1u);
+  EXPECT_EQ(st.duplicates, 1u);
+  EXPECT_EQ(st.ok, 1u);
+}
+
+TEST_F(PlanServerTest, StatusDiscoveryListsTheServiceAndItsModelsUntilItStops) {
+  start({}, {{.name = "alpha"}, {.name = "beta", .dim = 16}});
+  auto found = discover_services(kDomain, 800ms);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].service_id, server_->service_id());
+  ASSERT_EQ(found[0].models.size(), 2u);
+  EXPECT_EQ(found[0].models[1].name, "beta");
+  EXPECT_EQ(found[0].models[1].dim, 16);
+  client_.reset();
+  server_->stop();
+  EXPECT_TRUE(discover_services(kDomain, 500ms).empty());
+}
+
+TEST_F(PlanServerTest, ClientTimesOutWithAMessageWhenNoServiceRuns) {
+  testing::use_loopback_dds();
+  ClientOptions co;
+  co.domain = kDomain + 1;
+  PlanClient c(co);
+  const PlanReplyData r = c.plan(image_request(), 300ms);
+  EXPECT_EQ(r.status, ReplyStatus::kTimeout);
+  EXPECT_NE(r.message.find("no planning service matched"), std::string::npos) << r.message;
+}
+
+}  // namespace
+}  // namespace stamo::service
