@@ -12,7 +12,7 @@ namespace stamo::sim::tasks {
 
 namespace reach {
 inline constexpr double kStep = 0.008;       ///< max |delta| per axis and step
-inline constexpr double kRadius = 0.03;     ///< effector sphere radius
+inline constexpr double kRadius = 0.035;    ///< effector sphere radius
 inline constexpr double kThreshold = 0.02;  ///< success distance
 inline constexpr int kMaxSteps = 80;
 }  // namespace reach
