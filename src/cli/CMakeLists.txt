@@ -11,4 +11,5 @@ target_include_directories(stamo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(stamo PRIVATE
   stamo_headers stamo_idl
   CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)
+target_link_libraries(stamo PRIVATE stamo_sim stamo_data Threads::Threads)  # collect, dataset
 stamo_warnings(stamo)

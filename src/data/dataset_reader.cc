@@ -129,7 +129,7 @@ void Dataset::Impl::read_meta(const H5::Group& data) {
   else if (auto k = kw_number({"control_hz", "control_freq"}))
     meta.control_hz = *k;
   if (auto v = h5::read_string_attr(data, "policy")) meta.policy = *v;
-  if (auto v = h5::read_number_attr(data, "seed")) meta.seed = static_cast<uint64_t>(*v);
+  if (auto v = h5::read_uint_attr(data, "seed")) meta.seed = *v;
   if (auto v = h5::read_string_attr(data, "camera")) meta.camera = *v;
   else meta.camera.clear();
   // Extra keys of our own env_args (everything not already a field).
@@ -355,6 +355,9 @@ Episode Dataset::episode(int index) const {
       ep.states = MatrixRowF(T, 0);
     cv::Mat all(T * H, W, CV_8UC3);
     demo.openGroup("obs").openDataSet(d.obs_key).read(all.data, H5::PredType::NATIVE_UINT8);
+    if (auto g = h5::read_number_array_attr(demo, "goal")) ep.goal = to_eigen(*g);
+    if (auto v = h5::read_number_attr(demo, "success")) ep.success = *v != 0;
+    if (auto v = h5::read_uint_attr(demo, "seed")) ep.seed = *v;
     ep.images.reserve(static_cast<size_t>(T));
     for (int t = 0; t < T; ++t) ep.images.push_back(all.rowRange(t * H, (t + 1) * H));
   } catch (const H5::Exception& e) {
@@ -396,6 +399,22 @@ DatasetSummary Dataset::summary() const {
   const Eigen::VectorXd mean = sum / n;
   s.action_mean = mean.cast<float>();
   s.action_std = (sum2 / n - mean.cwiseProduct(mean)).cwiseMax(0.0).cwiseSqrt().cast<float>();
+  s.state_dim = d.state_dim;
+  {
+    std::lock_guard lock(d.mutex);
+    try {
+      for (const auto& name : d.demos) {
+        const auto v = h5::read_number_attr(d.file.openGroup("data/" + name), "success");
+        if (!v) {
+          s.successes = -1;
+          break;
+        }
+        s.successes = std::max(s.successes, 0) + (*v != 0 ? 1 : 0);
+      }
+    } catch (const H5::Exception& e) {
+      d.fail("reading success attributes: " + h5::describe(e));
+    }
+  }
   s.train_episodes = static_cast<int>(d.train.size());
   s.valid_episodes = static_cast<int>(d.valid.size());
   return s;

@@ -168,6 +168,9 @@ void DatasetWriter::append(const Episode& ep) {
     const std::string name = "demo_" + std::to_string(d.count);
     H5::Group demo = d.data.createGroup(name);
     h5::write_int_attr(demo, "num_samples", T);
+    h5::write_int_attr(demo, "success", ep.success ? 1 : 0);
+    h5::write_uint_attr(demo, "seed", ep.seed);
+    if (ep.goal.size() > 0) h5::write_float_array_attr(demo, "goal", to_vector(ep.goal));
     {
       const hsize_t dims[2] = {static_cast<hsize_t>(T), static_cast<hsize_t>(ep.actions.cols())};
       H5::DataSet ds = demo.createDataSet("actions", H5::PredType::IEEE_F32LE, H5::DataSpace(2, dims));

@@ -143,6 +143,15 @@ std::optional<double> read_number_attr(const H5::H5Object& obj, const std::strin
   return (*v)[0];
 }
 
+std::optional<uint64_t> read_uint_attr(const H5::H5Object& obj, const std::string& name) {
+  if (!has_attr(obj, name)) return std::nullopt;
+  H5::Attribute a = obj.openAttribute(name);
+  if (a.getTypeClass() != H5T_INTEGER || npoints(a.getSpace()) != 1) return std::nullopt;
+  uint64_t v = 0;
+  a.read(H5::PredType::NATIVE_UINT64, &v);
+  return v;
+}
+
 std::optional<std::vector<double>> read_number_array_attr(const H5::H5Object& obj,
                                                           const std::string& name) {
   if (!has_attr(obj, name)) return std::nullopt;

@@ -34,6 +34,8 @@ std::optional<std::vector<std::string>> read_string_list_attr(const H5::H5Object
                                                               const std::string& name);
 /// Reads a numeric scalar attribute (any numeric type); nullopt when absent.
 std::optional<double> read_number_attr(const H5::H5Object& obj, const std::string& name);
+/// Reads an integer scalar attribute exactly as uint64; nullopt when absent or not an integer.
+std::optional<uint64_t> read_uint_attr(const H5::H5Object& obj, const std::string& name);
 /// Reads a numeric 1-D attribute; nullopt when absent.
 std::optional<std::vector<double>> read_number_array_attr(const H5::H5Object& obj,
                                                           const std::string& name);

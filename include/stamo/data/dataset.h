@@ -19,6 +19,9 @@ struct Episode {
   MatrixRowF actions;           ///< T x A
   MatrixRowF states;            ///< T x S
   std::vector<cv::Mat> images;  ///< T images, RGB CV_8UC3, all of one size
+  Eigen::VectorXf goal;         ///< the episode's goal state (size 0 = unknown)
+  bool success = false;         ///< the goal was reached (stored as attribute "success")
+  uint64_t seed = 0;            ///< the environment seed of the episode (attribute "seed")
   int length() const { return static_cast<int>(images.size()); }
 };
 
@@ -63,6 +66,8 @@ struct DatasetSummary {
   int episodes = 0;
   int total_steps = 0;
   int min_length = 0, max_length = 0;
+  int state_dim = 0;                    ///< S (0 when the file has no states)
+  int successes = -1;                   ///< episodes with success=1 (-1: not recorded)
   std::vector<std::string> obs_keys;
   Eigen::VectorXf action_mean, action_std, action_min, action_max;
   int train_episodes = 0, valid_episodes = 0;

@@ -57,6 +57,9 @@ Episode random_episode(std::mt19937_64& rng, int T, int w = 16, int h = 12) {
     cv::randu(im, 0, 256);
     ep.images.push_back(im);
   }
+  ep.goal = Eigen::VectorXf::Constant(3, u(rng));
+  ep.success = T % 2 == 0;
+  ep.seed = rng();
   return ep;
 }
 
@@ -160,6 +163,9 @@ TEST(DatasetRoundTrip, WrittenEpisodesAndMetaReadBackBitExact) {
     for (int t = 0; t < e.length(); ++t)
       EXPECT_TRUE(same_image(e.images[t], eps[i].images[t])) << "episode " << i << " t " << t;
     EXPECT_EQ(ds.episode_actions(i), eps[i].actions);
+    EXPECT_EQ(e.goal, eps[i].goal);
+    EXPECT_EQ(e.success, eps[i].success);
+    EXPECT_EQ(e.seed, eps[i].seed);
   }
   // Every 10th episode is held out: demo_9 valid, the other 11 train.
   EXPECT_EQ(ds.valid_indices(), std::vector<int>{9});
@@ -181,6 +187,8 @@ TEST(DatasetRoundTrip, SummaryStatisticsMatchTheActions) {
   EXPECT_EQ(s.min_length, 4);
   EXPECT_EQ(s.max_length, 6);
   EXPECT_EQ(s.obs_keys, std::vector<std::string>{"top_image"});
+  EXPECT_EQ(s.state_dim, 3);
+  EXPECT_EQ(s.successes, 2);  // lengths 4 and 6 are even: random_episode marks them successful
   EXPECT_EQ(s.train_episodes, 1);  // with fewer than 10 episodes, the last one is held out
   EXPECT_EQ(s.valid_episodes, 1);
   MatrixRowF all(10, 2);

@@ -1,0 +1,187 @@
+// Runs the built `stamo` binary: collect, dataset info/sheet, bad usage, Ctrl-C during collect.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+#include <thread>
+
+#include "stamo/data/dataset.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CmdResult {
+  int code = -1;
+  std::string out, err;
+};
+
+fs::path temp_dir() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  fs::path dir = fs::temp_directory_path() /
+                 ("stamo_cli_data_" + std::string(info->test_suite_name()) + "_" + info->name());
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+/// Runs `stamo <args>` through the shell, capturing stdout, stderr and the exit code.
+CmdResult run_stamo(const std::string& args) {
+  const fs::path dir = fs::temp_directory_path() / ("stamo_cli_run_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  const std::string cmd = std::string("'") + STAMO_BIN + "' " + args + " >'" +
+                          (dir / "out").string() + "' 2>'" + (dir / "err").string() + "'";
+  const int status = std::system(cmd.c_str());
+  CmdResult r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(dir / "out");
+  r.err = slurp(dir / "err");
+  return r;
+}
+
+int count_lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+}  // namespace
+
+TEST(CliCollect, CollectThenDatasetInfoJsonDescribesTheFile) {
+  const fs::path out = temp_dir() / "push.hdf5";
+  const CmdResult c = run_stamo("collect --env push_cube --episodes 4 --policy expert --noise 0.3 --seed 3 "
+                      "--size 32 --max-steps 25 --out '" + out.string() + "'");
+  ASSERT_EQ(c.code, 0) << c.err;
+  ASSERT_TRUE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+
+  const CmdResult i = run_stamo("dataset info --json '" + out.string() + "'");
+  ASSERT_EQ(i.code, 0) << i.err;
+  const nlohmann::json j = nlohmann::json::parse(i.out);
+  EXPECT_EQ(j["env"], "push_cube");
+  EXPECT_EQ(j["episodes"], 4);
+  EXPECT_EQ(j["obs_key"], "top_image");
+  EXPECT_EQ(j["image"]["width"], 32);
+  EXPECT_EQ(j["image"]["height"], 32);
+  EXPECT_GE(j["length"]["min"].get<int>(), 1);
+  EXPECT_LE(j["length"]["max"].get<int>(), 25);
+  EXPECT_EQ(j["split"]["train"].get<int>() + j["split"]["valid"].get<int>(), 4);
+  const int A = j["actions"]["dim"];
+  EXPECT_GT(A, 0);
+  EXPECT_EQ(j["actions"]["meaning"].size(), static_cast<size_t>(A));
+  for (int k = 0; k < A; ++k) {  // recorded actions are clipped to the bounds
+    EXPECT_GE(j["actions"]["min"][k].get<double>(), j["actions"]["low"][k].get<double>() - 1e-6);
+    EXPECT_LE(j["actions"]["max"][k].get<double>(), j["actions"]["high"][k].get<double>() + 1e-6);
+  }
+  EXPECT_EQ(j["meta"]["seed"], 3);
+  EXPECT_EQ(j["meta"]["extra"]["episode_seed_rule"], "seed * 1000003 + i (uint64)");
+  EXPECT_GT(j["states"]["dim"].get<int>(), 0);
+
+  const fs::path png = out.parent_path() / "sheet.png";
+  const CmdResult s = run_stamo("dataset sheet '" + out.string() + "' --out '" + png.string() +
+                      "' --episodes 4 --frames 5 --cell 64");
+  ASSERT_EQ(s.code, 0) << s.err;
+  const cv::Mat img = cv::imread(png.string());
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.rows, 2 + 4 * (64 + 2));
+  EXPECT_EQ(img.cols, 64 + 2 + 5 * (64 + 2));
+}
+
+TEST(CliCollect, OutputDoesNotDependOnTheNumberOfThreads) {
+  const fs::path dir = temp_dir();
+  const std::string common = "collect --env push_cube --episodes 5 --seed 11 --size 24 --max-steps 15 ";
+  ASSERT_EQ(run_stamo(common + "-j 1 --out '" + (dir / "a.hdf5").string() + "'").code, 0);
+  ASSERT_EQ(run_stamo(common + "-j 2 --out '" + (dir / "b.hdf5").string() + "'").code, 0);
+  const stamo::data::Dataset a(dir / "a.hdf5"), b(dir / "b.hdf5");
+  ASSERT_EQ(a.num_episodes(), b.num_episodes());
+  for (int i = 0; i < a.num_episodes(); ++i) {
+    const auto ea = a.episode(i), eb = b.episode(i);
+    ASSERT_EQ(ea.length(), eb.length()) << "episode " << i;
+    EXPECT_EQ(ea.actions, eb.actions) << "episode " << i;
+    EXPECT_EQ(ea.states, eb.states) << "episode " << i;
+    EXPECT_EQ(ea.seed, 11u * 1000003u + static_cast<uint64_t>(i));
+    for (int t = 0; t < ea.length(); ++t)
+      EXPECT_EQ(cv::norm(ea.images[t], eb.images[t], cv::NORM_INF), 0) << "episode " << i << " t " << t;
+  }
+}
+
+TEST(CliBadUsage, UnknownEnvironmentExitsTwoNamingIt) {
+  const fs::path out = temp_dir() / "x.hdf5";
+  const CmdResult r = run_stamo("collect --env no_such_env --episodes 2 --out '" + out.string() + "'");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(count_lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("no_such_env"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(CliBadUsage, UnknownPolicyAndCameraExitTwo) {
+  const fs::path out = temp_dir() / "x.hdf5";
+  const CmdResult p = run_stamo("collect --env reach --episodes 1 --policy clever --out '" + out.string() + "'");
+  EXPECT_EQ(p.code, 2);
+  EXPECT_NE(p.err.find("clever"), std::string::npos) << p.err;
+  const CmdResult c = run_stamo("collect --env reach --episodes 1 --camera nowhere --out '" + out.string() + "'");
+  EXPECT_EQ(c.code, 2) << c.err;
+  EXPECT_NE(c.err.find("nowhere"), std::string::npos) << c.err;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+}
+
+TEST(CliBadUsage, MissingOrNonHdf5DatasetExitsTwoNamingTheFile) {
+  const fs::path dir = temp_dir();
+  const fs::path missing = dir / "missing.hdf5";
+  const CmdResult m = run_stamo("dataset info '" + missing.string() + "'");
+  EXPECT_EQ(m.code, 2);
+  EXPECT_EQ(count_lines(m.err), 1) << m.err;
+  EXPECT_NE(m.err.find(missing.string()), std::string::npos) << m.err;
+
+  const fs::path text = dir / "notes.hdf5";
+  std::ofstream(text) << "hello\n";
+  const CmdResult t = run_stamo("dataset sheet '" + text.string() + "' --out '" + (dir / "s.png").string() + "'");
+  EXPECT_EQ(t.code, 2);
+  EXPECT_NE(t.err.find("not an HDF5 file"), std::string::npos) << t.err;
+  EXPECT_FALSE(fs::exists(dir / "s.png"));
+}
+
+TEST(CliCollect, CtrlCStopsCleanlyAndLeavesNoFile) {
+  const fs::path out = temp_dir() / "big.hdf5";
+  const fs::path partial = out.string() + ".partial";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    dup2(devnull, 1);
+    dup2(devnull, 2);
+    const std::string o = out.string();
+    execl(STAMO_BIN, STAMO_BIN, "collect", "--env", "reach", "--episodes", "100000", "--size", "32",
+          "--out", o.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Wait until collection is under way (the partial file exists), then interrupt.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!fs::exists(partial) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(fs::exists(partial));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  kill(pid, SIGINT);
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by a signal instead of stopping cleanly";
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(partial));
+}
