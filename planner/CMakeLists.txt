@@ -8,11 +8,15 @@ add_library(stamo_planner STATIC
   mlp_head.cc
   forward_model.cc
   refiner.cc
+  features.cc
+  probe.cc
   manifold.cc
   latent_path.cc
   dinowm_predictor.cc
   dinowm_planner.cc
   plan.cc
+  planner.cc
+  runner.cc
 )
 target_link_libraries(stamo_planner
   PUBLIC stamo_headers stamo_latent NLopt::nlopt nlohmann_json::nlohmann_json
