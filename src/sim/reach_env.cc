@@ -20,16 +20,16 @@ TaskSpec reach_spec() {
   t.action.high = Eigen::VectorXd::Constant(3, kStep);
   t.action.meaning = {"dx [m]", "dy [m]", "dz [m]"};
   t.action.control_hz = 10.0;
-  t.target_low = Eigen::Vector3d(-0.22, -0.22, 0.04);
-  t.target_high = Eigen::Vector3d(0.22, 0.22, 0.32);
+  t.target_low = Eigen::Vector3d(-0.2, -0.2, 0.04);
+  t.target_high = Eigen::Vector3d(0.2, 0.2, 0.25);
   t.distractor_center = Eigen::Vector2d(0.0, 0.0);
-  t.distractor_radius = 0.2;
+  t.distractor_radius = 0.18;
   t.distractor_z = 0.0;
   return t;
 }
 
 Eigen::Vector3d sample_point(std::mt19937_64& rng) {
-  return {uniform(rng, -0.18, 0.18), uniform(rng, -0.18, 0.18), uniform(rng, 0.06, 0.28)};
+  return {uniform(rng, -0.16, 0.16), uniform(rng, -0.16, 0.16), uniform(rng, 0.06, 0.22)};
 }
 
 /// Point effector above a table; goal = a point above the table at least 10 cm away.

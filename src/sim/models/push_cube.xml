@@ -20,7 +20,7 @@
   </asset>
   <worldbody>
     <light name="sun" directional="true" pos="0 0 2" dir="0.3 0.4 -1" diffuse="0.4 0.4 0.4" specular="0 0 0" castshadow="false"/>
-    <geom name="table" type="plane" pos="0 0 0" size="0.32 0.32 0.02" material="table" friction="0.5 0.005 0.0001"/>
+    <geom name="table" type="plane" pos="0 0 0" size="0.4 0.4 0.02" material="table" friction="0.5 0.005 0.0001"/>
     <camera name="top" pos="0 0 1.25" xyaxes="1 0 0 0 1 0" fovy="29"/>
     <body name="effector" pos="0 0 0.035">
       <joint name="ee_x" type="slide" axis="1 0 0" damping="16"/>

@@ -19,8 +19,8 @@
   </asset>
   <worldbody>
     <light name="sun" directional="true" pos="0 0 2" dir="0.3 0.4 -1" diffuse="0.4 0.4 0.4" specular="0 0 0" castshadow="false"/>
-    <geom name="table" type="box" pos="0 0 -0.02" size="0.3 0.3 0.02" material="table" contype="0" conaffinity="0"/>
-    <camera name="top" pos="0 -0.50 0.64" xyaxes="1 0 0 0 0.73 0.68" fovy="42"/>
+    <geom name="table" type="box" pos="0 0.1 -0.02" size="0.6 0.6 0.02" material="table" contype="0" conaffinity="0"/>
+    <camera name="top" pos="0 -0.842 1.288" xyaxes="1 0 0 0 0.8192 0.5736" fovy="24"/>
     <body name="effector" pos="0 0 0">
       <joint name="ee_x" type="slide" axis="1 0 0" damping="16"/>
       <joint name="ee_y" type="slide" axis="0 1 0" damping="16"/>
