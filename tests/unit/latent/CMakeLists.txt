@@ -3,3 +3,9 @@ stamo_test(latent_state_test
   SOURCES latent_state_test.cc
   LIBS stamo_latent
   LABELS unit latent)
+
+stamo_test(stamo_encoder_test
+  SOURCES stamo_encoder_test.cc
+  LIBS stamo_latent
+  LABELS unit latent
+  TIMEOUT 300)

@@ -1,0 +1,177 @@
+#include "stamo/latent/encoder_training.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+
+#include "stamo_net.h"
+
+namespace stamo {
+
+namespace {
+
+double one_cycle_lr(const EncoderTrainingOptions& o, int step) {
+  const double lo = o.lr / 25.0, fin = lo / 1e4;
+  const double warm = std::max(1.0, o.warmup_fraction * o.steps);
+  if (step < warm) return lo + (o.lr - lo) * 0.5 * (1 - std::cos(M_PI * step / warm));
+  const double t = std::min(1.0, (step - warm) / std::max(1.0, o.steps - warm));
+  return fin + (o.lr - fin) * 0.5 * (1 + std::cos(M_PI * t));
+}
+
+std::string training_key(const EncoderTrainingOptions& o) {
+  return options_to_json(o.model) + " steps=" + std::to_string(o.steps) + " batch=" + std::to_string(o.batch) +
+         " seed=" + std::to_string(o.seed);
+}
+
+void set_backbone_frozen(StamoNet& net, bool frozen) {
+  for (auto& p : net->backbone->parameters()) {
+    p.set_requires_grad(!frozen);
+    if (frozen) p.mutable_grad() = torch::Tensor();
+  }
+}
+
+}  // namespace
+
+TrainingResult train_stamo_encoder(const std::vector<cv::Mat>& frames, const EncoderTrainingOptions& o,
+                                   const std::filesystem::path& checkpoint, bool resume,
+                                   const std::function<void(const TrainingProgress&)>& progress) {
+  if (frames.empty()) throw std::invalid_argument("train_stamo_encoder: no frames");
+  if (o.steps < 1) throw std::invalid_argument("train_stamo_encoder: steps " + std::to_string(o.steps));
+  if (o.batch < 1) throw std::invalid_argument("train_stamo_encoder: batch " + std::to_string(o.batch));
+  if (!(o.lr > 0)) throw std::invalid_argument("train_stamo_encoder: lr " + std::to_string(o.lr));
+  const auto t0 = std::chrono::steady_clock::now();
+  at::set_num_threads(std::max(1, o.threads));
+  const int s = o.model.image_size;
+
+  TrainingResult res{StamoEncoder(o.model, o.seed), {}, 0, 0, 0, 0, 0};
+  StamoNet& net = res.encoder.impl().net;
+
+  // Frames as one uint8 tensor [N,S,S,3] (validates and resizes).
+  const int64_t n = static_cast<int64_t>(frames.size());
+  auto data = torch::empty({n, s, s, 3}, torch::kUInt8);
+  for (int64_t lo = 0; lo < n; lo += 256) {
+    const int64_t hi = std::min(n, lo + 256);
+    std::vector<cv::Mat> part(frames.begin() + lo, frames.begin() + hi);
+    auto x = images_to_tensor(part, s).mul(255.0f).round().to(torch::kUInt8).permute({0, 2, 3, 1});
+    data.narrow(0, lo, hi - lo).copy_(x);
+  }
+  {
+    std::vector<cv::Mat> resized;
+    if (frames.front().cols == s && frames.front().rows == s) {
+      res.background = estimate_background(frames, o.background_frames, o.seed);
+    } else {
+      auto sub = data.narrow(0, 0, std::min<int64_t>(n, o.background_frames)).contiguous();
+      for (int64_t i = 0; i < sub.size(0); ++i) {
+        cv::Mat m(s, s, CV_8UC3);
+        std::memcpy(m.data, sub[i].data_ptr<uint8_t>(), size_t(s) * s * 3);
+        resized.push_back(m);
+      }
+      res.background = estimate_background(resized, o.background_frames, o.seed);
+    }
+  }
+  auto bg = images_to_tensor({res.background}, s);  // [1,3,S,S]
+
+  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(o.lr));
+  int start = 0;
+  float ema = 0;
+  const int freeze_step = static_cast<int>(std::lround(o.freeze_backbone_at * o.steps));
+  const std::string key = training_key(o);
+
+  if (resume && !checkpoint.empty() && std::filesystem::exists(checkpoint)) {
+    torch::serialize::InputArchive ar;
+    try {
+      ar.load_from(checkpoint.string());
+    } catch (const std::exception& e) {
+      throw std::runtime_error("train_stamo_encoder: cannot read checkpoint " + checkpoint.string());
+    }
+    c10::IValue k, st, em;
+    ar.read("training_key", k);
+    if (k.toStringRef() != key)
+      throw std::invalid_argument("train_stamo_encoder: checkpoint " + checkpoint.string() +
+                                  " was made with other options (" + k.toStringRef() + ") than now (" + key + ")");
+    ar.read("step", st);
+    ar.read("loss_ema", em);
+    torch::serialize::InputArchive model_ar, opt_ar;
+    ar.read("model", model_ar);
+    ar.read("optimizer", opt_ar);
+    net->load(model_ar);
+    adam.load(opt_ar);
+    start = static_cast<int>(st.toInt());
+    ema = static_cast<float>(em.toDouble());
+    res.resumed_from = start;
+  }
+
+  auto save_checkpoint = [&](int step) {
+    torch::serialize::OutputArchive ar, model_ar, opt_ar;
+    net->save(model_ar);
+    adam.save(opt_ar);
+    ar.write("model", model_ar);
+    ar.write("optimizer", opt_ar);
+    ar.write("training_key", c10::IValue(key));
+    ar.write("step", c10::IValue(static_cast<int64_t>(step)));
+    ar.write("loss_ema", c10::IValue(static_cast<double>(ema)));
+    if (checkpoint.has_parent_path()) std::filesystem::create_directories(checkpoint.parent_path());
+    const auto tmp = checkpoint.string() + ".tmp";
+    ar.save_to(tmp);
+    std::filesystem::rename(tmp, checkpoint);
+  };
+
+  net->train();
+  bool frozen = false;
+  if (start >= freeze_step && o.freeze_backbone_at < 1.0) {
+    set_backbone_frozen(net, true);
+    frozen = true;
+  }
+  for (int step = start; step < o.steps; ++step) {
+    if (!frozen && step >= freeze_step && o.freeze_backbone_at < 1.0) {
+      set_backbone_frozen(net, true);
+      frozen = true;
+    }
+    const double lr = one_cycle_lr(o, step);
+    for (auto& g : adam.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+
+    std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(step) + 1);
+    std::uniform_int_distribution<int64_t> pick(0, n - 1);
+    auto ix = torch::empty({o.batch}, torch::kInt64);
+    for (int b = 0; b < o.batch; ++b) ix[b] = pick(rng);
+    auto x = data.index_select(0, ix).permute({0, 3, 1, 2}).to(torch::kFloat32).div_(255.0f);
+    auto w = 1.0f + (o.fg_weight - 1.0f) * (x - bg).abs().amax(1, true).gt(o.fg_threshold).to(torch::kFloat32);
+
+    torch::Tensor feats;
+    if (frozen) {
+      torch::NoGradGuard ng;
+      feats = net->backbone(x);
+    } else {
+      feats = net->backbone(x);
+    }
+    auto recon = net->decoder(net->compressor(feats));
+    auto loss = (w * (recon - x).square()).mean();
+    adam.zero_grad();
+    loss.backward();
+    adam.step();
+
+    const float l = loss.item<float>();
+    if (!std::isfinite(l))
+      throw std::runtime_error("train_stamo_encoder: loss became " + std::to_string(l) + " at step " +
+                               std::to_string(step + 1));
+    ema = (step == 0 && start == 0) ? l : 0.98f * ema + 0.02f * l;
+    if (step + 1 == std::min(o.steps, 50)) res.first_loss_ema = ema;
+    if (progress) progress({step + 1, o.steps, l, ema, lr, frozen});
+    if (!checkpoint.empty() && o.checkpoint_every > 0 && (step + 1) % o.checkpoint_every == 0 &&
+        step + 1 < o.steps)
+      save_checkpoint(step + 1);
+  }
+  if (!checkpoint.empty()) save_checkpoint(o.steps);
+  set_backbone_frozen(net, false);
+  net->eval();
+  res.final_loss_ema = ema;
+  res.steps_done = o.steps - start;
+  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return res;
+}
+
+}  // namespace stamo
