@@ -2,6 +2,8 @@
 
 #include <mujoco/mujoco.h>
 
+#include <opencv2/imgproc.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -164,11 +166,18 @@ cv::Mat MujocoEnv::render(const RenderOptions& options) {
   if (options.width < 1 || options.height < 1 || options.width > 4096 || options.height > 4096)
     throw std::invalid_argument("render size " + std::to_string(options.width) + "x" +
                                 std::to_string(options.height) + " is out of range [1, 4096]");
+  if (options.supersample < 1 || options.supersample > 4)
+    throw std::invalid_argument("render supersample must be in [1, 4], got " + std::to_string(options.supersample));
   if (!renderer_) renderer_ = std::make_unique<Renderer>(model_.get());
-  return renderer_->render(data_.get(), cam, options.width, options.height, [this](mjvScene& scene) {
+  const int ss = options.supersample;
+  cv::Mat image = renderer_->render(data_.get(), cam, options.width * ss, options.height * ss, [this](mjvScene& scene) {
     decorate(scene);
     if (variation_) apply_variation(scene);
   });
+  if (ss == 1) return image;
+  cv::Mat small;
+  cv::resize(image, small, cv::Size(options.width, options.height), 0, 0, cv::INTER_AREA);
+  return small;
 }
 
 void MujocoEnv::sample_variation(uint64_t episode_seed) {

@@ -39,6 +39,9 @@ struct RenderOptions {
   int width = 64;
   int height = 64;
   std::string camera = "top";  ///< every environment has "top"
+  /// Anti-aliasing: the scene is drawn at supersample x the size and area-averaged
+  /// down (1 = off, at most 4). Cheaper than GL multisampling on llvmpipe.
+  int supersample = 2;
 };
 
 /// Result of one Environment::step.

@@ -15,7 +15,7 @@
   <visual>
     <global offwidth="256" offheight="256"/>
     <headlight ambient="0.45 0.45 0.45" diffuse="0.45 0.45 0.45" specular="0 0 0"/>
-    <quality shadowsize="0" offsamples="4"/>
+    <quality shadowsize="0" offsamples="0"/>
   </visual>
   <default>
     <geom solref="0.005 1" contype="2" conaffinity="2" condim="1"/>

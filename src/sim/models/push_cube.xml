@@ -11,7 +11,7 @@
   <visual>
     <global offwidth="256" offheight="256"/>
     <headlight ambient="0.45 0.45 0.45" diffuse="0.45 0.45 0.45" specular="0 0 0"/>
-    <quality shadowsize="0" offsamples="4"/>
+    <quality shadowsize="0" offsamples="0"/>
   </visual>
   <asset>
     <material name="table" rgba="0.86 0.84 0.78 1" specular="0" shininess="0"/>
