@@ -55,6 +55,14 @@ std::array<float, 3> get3(const json& j, const char* k, std::array<float, 3> fal
   return {v[0], v[1], v[2]};
 }
 
+/// The last non-empty line (TorchScript interpreter errors end with the cause).
+std::string last_line(const std::string& s) {
+  size_t end = s.find_last_not_of(" \n");
+  if (end == std::string::npos) return s;
+  const size_t start = s.rfind('\n', end);
+  return s.substr(start == std::string::npos ? 0 : start + 1, end + 1 - (start == std::string::npos ? 0 : start + 1));
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------- sidecar
@@ -230,6 +238,10 @@ std::unique_ptr<TorchScriptEncoder> TorchScriptEncoder::load(const fs::path& fil
       throw std::runtime_error("TorchScript module '" + file.string() + "': " + method +
                                " fails on the sidecar's input " + shape_str(in_shape) + " (" +
                                first_line(e.what_without_backtrace()) + ")");
+    } catch (const std::runtime_error& e) {  // torch::jit::JITException: interpreter traceback
+      throw std::runtime_error("TorchScript module '" + file.string() + "': " + method +
+                               " fails on the sidecar's input " + shape_str(in_shape) + " (" +
+                               last_line(e.what()) + ")");
     }
     const bool rank_ok = out.dim() == 3 && out.size(0) == 1;
     bool ok = rank_ok;

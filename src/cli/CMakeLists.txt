@@ -5,6 +5,8 @@ set(STAMO_CLI_SOURCES
   cmd_collect.cc
   cmd_dataset.cc
   cmd_bench.cc
+  cmd_encode.cc
+  cmd_bundle.cc
 )
 add_executable(stamo ${STAMO_CLI_SOURCES})
 target_include_directories(stamo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -12,4 +14,5 @@ target_link_libraries(stamo PRIVATE
   stamo_headers stamo_idl
   CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)
 target_link_libraries(stamo PRIVATE stamo_sim stamo_data Threads::Threads)  # collect, dataset
+target_link_libraries(stamo PRIVATE stamo_latent)  # encode, bundle
 stamo_warnings(stamo)

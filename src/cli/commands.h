@@ -26,6 +26,8 @@ void add_collect_command(CLI::App& app, GlobalOptions& g);
 void add_dataset_command(CLI::App& app, GlobalOptions& g);
 void add_bench_command(CLI::App& app, GlobalOptions& g);
 // Added by later parts (keep one line each; main.cc calls them in this order):
+void add_encode_command(CLI::App& app, GlobalOptions& g);
+void add_bundle_command(CLI::App& app, GlobalOptions& g);
 // STAMO_CLI_COMMANDS
 
 }  // namespace stamo::cli

@@ -21,6 +21,8 @@ int main(int argc, char** argv) {
   add_collect_command(app, g);
   add_dataset_command(app, g);
   add_bench_command(app, g);
+  add_encode_command(app, g);
+  add_bundle_command(app, g);
   // STAMO_CLI_REGISTER
 
   app.parse_complete_callback([&] {

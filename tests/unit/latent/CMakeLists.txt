@@ -9,3 +9,15 @@ stamo_test(stamo_encoder_test
   LIBS stamo_latent
   LABELS unit latent
   TIMEOUT 300)
+
+stamo_test(torchscript_encoder_test
+  SOURCES torchscript_encoder_test.cc
+  LIBS stamo_latent stamo_torch nlohmann_json::nlohmann_json
+  LABELS unit latent
+  TIMEOUT 300)
+
+stamo_test(bundle_test
+  SOURCES bundle_test.cc
+  LIBS stamo_latent stamo_torch nlohmann_json::nlohmann_json
+  LABELS unit latent
+  TIMEOUT 300)
