@@ -15,3 +15,11 @@ target_link_libraries(stamo_service
   PUBLIC stamo_headers stamo_idl stamo_latent CycloneDDS::ddsc Threads::Threads
   PRIVATE spdlog::spdlog)
 stamo_warnings(stamo_service)
+
+# The real backend (a model bundle planned with the Planner facade); a
+# separate library so that stamo_service and its tests do not need the planner.
+add_library(stamo_service_bundles STATIC bundle_backend.cc)
+target_link_libraries(stamo_service_bundles
+  PUBLIC stamo_service
+  PRIVATE stamo_planner stamo_latent spdlog::spdlog)
+stamo_warnings(stamo_service_bundles)

@@ -58,7 +58,6 @@ struct PlanClient::Impl {
         std::fill(std::begin(samples), std::end(samples), nullptr);
         const int n = dds_take(reader.get(), samples, infos, kMax, kMax);
         if (n <= 0) break;
-        const auto now = Clock::now();
         for (int i = 0; i < n; ++i) {
           if (!infos[i].valid_data) continue;
           const auto& m = *static_cast<const stamo_msg_PlanReply*>(samples[i]);
@@ -79,7 +78,6 @@ struct PlanClient::Impl {
             p->reply = std::move(d);
             p->done = true;
           }
-          (void)now;
         }
         dds_return_loan(reader.get(), samples, n);
         cv.notify_all();
@@ -169,7 +167,10 @@ PlanReplyData PlanClient::plan(const PlanRequestData& request, std::optional<std
   stamo_msg_PlanRequest msg;
   detail::request_to_msg(request, c.guid, seq, msg);
   dds_write(c.writer.get(), &msg);  // a failed write is retried by the re-send below
-  auto interval = c.opt.first_resend;
+  // Large requests take a while to transfer: do not re-send before the
+  // first copy can have arrived (~200 ns per byte, i.e. 3.4 s for 17 MB).
+  const auto payload = std::chrono::milliseconds(static_cast<long>(detail::request_payload_bytes(msg) / 5000));
+  auto interval = std::max(c.opt.first_resend, payload);
   auto next_send = Clock::now() + interval;
   std::unique_lock lk(c.mu);
   for (;;) {
@@ -185,7 +186,7 @@ PlanReplyData PlanClient::plan(const PlanRequestData& request, std::optional<std
       dds_write(c.writer.get(), &msg);
       ++c.resends;
     }
-    interval = std::min(interval * 2, c.opt.max_resend);
+    interval = std::max(std::min(interval * 2, c.opt.max_resend), payload);
     next_send = Clock::now() + interval;
     lk.lock();
   }

@@ -6,13 +6,13 @@
 #  sources configuring.)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/service_process_test.cc)
 add_executable(service_test_server service_test_server.cc)
-target_link_libraries(service_test_server PRIVATE stamo_service)
+target_link_libraries(service_test_server PRIVATE stamo_service spdlog::spdlog)
 stamo_warnings(service_test_server)
 add_executable(service_test_client service_test_client.cc)
 target_link_libraries(service_test_client PRIVATE stamo_service)
 stamo_warnings(service_test_client)
 stamo_test(service_process_test SOURCES service_process_test.cc
-  LIBS stamo_service LABELS service integration TIMEOUT 120)
+  LIBS stamo_service LABELS integration TIMEOUT 120)
 target_compile_definitions(service_process_test PRIVATE
   STAMO_TEST_CLIENT="$<TARGET_FILE:service_test_client>"
   STAMO_TEST_SERVER="$<TARGET_FILE:service_test_server>")
@@ -22,7 +22,7 @@ endif()
 # Data part: `stamo collect` and `stamo dataset` end to end through the built binary.
 stamo_test(cli_data_test SOURCES cli_data_test.cc
   LIBS stamo_data nlohmann_json::nlohmann_json opencv_imgcodecs
-  LABELS integration data TIMEOUT 300)
+  LABELS integration TIMEOUT 300)
 target_compile_definitions(cli_data_test PRIVATE STAMO_BIN="$<TARGET_FILE:stamo>")
 add_dependencies(cli_data_test stamo)
 

@@ -1,0 +1,65 @@
+// A small planning server with the deterministic test backend only, used by
+// the service integration tests (same PlanServer as `stamo serve`, without
+// linking every part). Usage:
+//   service_test_server --domain N [--workers W] [--queue Q] [--stats FILE]
+//                       --test-backend NAME[:DELAY_MS] ...
+// SIGINT/SIGTERM: drain, write the stats file, exit 0.
+#include <pthread.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <string>
+
+#include "stamo/service/plan_server.h"
+
+int main(int argc, char** argv) {
+  using namespace stamo::service;
+  // Block the signals first (every thread inherits the mask); sigwait below.
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  ServerOptions o;
+  BackendRegistry reg;
+  std::string stats_file;
+  spdlog::set_default_logger(spdlog::stderr_color_mt("stderr"));  // stdout is for results
+  try {
+    for (int i = 1; i < argc; ++i) {
+      const std::string a = argv[i];
+      auto next = [&]() -> std::string {
+        if (i + 1 >= argc) throw std::invalid_argument("missing value after " + a);
+        return argv[++i];
+      };
+      if (a == "--domain") o.domain = std::stoi(next());
+      else if (a == "--workers") o.workers = std::stoi(next());
+      else if (a == "--queue") o.queue_capacity = std::stoi(next());
+      else if (a == "--stats") stats_file = next();
+      else if (a == "--quiet") o.log_requests = false;
+      else if (a == "--test-backend") reg.add(make_test_backend(parse_test_backend_spec(next())));
+      else throw std::invalid_argument("unknown argument " + a);
+    }
+    PlanServer server(std::move(reg), o);
+    int sig = 0;
+    sigwait(&set, &sig);
+    server.stop();
+    if (!stats_file.empty()) {
+      const ServerStats s = server.stats();
+      std::ofstream f(stats_file);
+      f << "{\"received\":" << s.received << ",\"duplicates\":" << s.duplicates << ",\"ok\":" << s.ok
+        << ",\"busy\":" << s.busy << ",\"invalid\":" << s.invalid << ",\"deadline\":" << s.deadline
+        << ",\"internal\":" << s.internal << "}\n";
+    }
+    return 0;
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "service_test_server: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "service_test_server: internal error: %s\n", e.what());
+    return 1;
+  }
+}
