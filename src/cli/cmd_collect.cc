@@ -16,6 +16,7 @@
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <thread>
 
 #include "cli_util.h"
@@ -175,7 +176,13 @@ CollectResult run_collect(const CollectArgs& a, int threads) {
     meta.extra_json = extra.dump();
   }
 
-  data::DatasetWriter writer(a.out, meta);
+  std::optional<data::DatasetWriter> writer_slot;
+  try {
+    writer_slot.emplace(a.out, meta);
+  } catch (const std::runtime_error& e) {
+    throw UsageError(e.what());  // e.g. an unwritable destination folder
+  }
+  data::DatasetWriter& writer = *writer_slot;
   Pipeline p;
   const int max_ahead = 4 * threads;
   auto worker = [&] {
