@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -394,6 +395,8 @@ cv::Mat StamoEncoder::decode(const LatentState& z) const { return decode_batch({
 std::unique_ptr<Encoder> load_stamo_encoder(const std::filesystem::path& dir_or_file) {
   return StamoEncoder::load(dir_or_file);
 }
+
+void set_torch_threads(int threads) { at::set_num_threads(std::max(1, threads)); }
 
 void save_stamo_encoder(const StamoEncoder& encoder, const std::filesystem::path& dir_or_file) {
   encoder.save(dir_or_file);

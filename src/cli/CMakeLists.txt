@@ -7,6 +7,9 @@ set(STAMO_CLI_SOURCES
   cmd_bench.cc
   cmd_encode.cc
   cmd_bundle.cc
+  cmd_train_encoder.cc
+  cmd_reconstruct.cc
+  cmd_encoder_report.cc
 )
 add_executable(stamo ${STAMO_CLI_SOURCES})
 target_include_directories(stamo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

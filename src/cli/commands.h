@@ -28,6 +28,10 @@ void add_bench_command(CLI::App& app, GlobalOptions& g);
 // Added by later parts (keep one line each; main.cc calls them in this order):
 void add_encode_command(CLI::App& app, GlobalOptions& g);
 void add_bundle_command(CLI::App& app, GlobalOptions& g);
+void add_train_encoder_command(CLI::App& app, GlobalOptions& g);
+void add_reconstruct_command(CLI::App& app, GlobalOptions& g);
+void add_interpolate_command(CLI::App& app, GlobalOptions& g);
+void add_encoder_report_command(CLI::App& app, GlobalOptions& g);
 // STAMO_CLI_COMMANDS
 
 }  // namespace stamo::cli

@@ -23,6 +23,10 @@ int main(int argc, char** argv) {
   add_bench_command(app, g);
   add_encode_command(app, g);
   add_bundle_command(app, g);
+  add_train_encoder_command(app, g);
+  add_reconstruct_command(app, g);
+  add_interpolate_command(app, g);
+  add_encoder_report_command(app, g);
   // STAMO_CLI_REGISTER
 
   app.parse_complete_callback([&] {

@@ -77,6 +77,11 @@ std::unique_ptr<Encoder> load_stamo_encoder(const std::filesystem::path& dir_or_
 /// Writes `encoder` to `dir_or_file` (see StamoEncoder::save).
 void save_stamo_encoder(const StamoEncoder& encoder, const std::filesystem::path& dir_or_file);
 
+/// Sets libtorch's intra-op thread count for the whole process
+/// (at::set_num_threads): 1 for lowest per-image latency next to other work,
+/// 2 for training on this machine.
+void set_torch_threads(int threads);
+
 /// File name of the built-in encoder inside a bundle folder ("encoder.pt").
 inline constexpr const char* kStamoEncoderFile = "encoder.pt";
 

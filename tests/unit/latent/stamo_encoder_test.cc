@@ -184,8 +184,9 @@ TEST(EncoderTraining, AFewStepsOnMovingDiscsLowerTheLoss) {
   const auto frames = testing::disc_frames(256, 64, 11);
   EncoderTrainingOptions o;
   o.model.dim = 16;
+  o.model.decoder_grid = 16;  // a cheaper decoder keeps the test short
   o.steps = 60;
-  o.batch = 16;
+  o.batch = 8;
   o.lr = 2e-3;
   o.seed = 3;
   o.threads = 2;
@@ -206,6 +207,7 @@ TEST(EncoderTraining, ResumeFromACheckpointContinuesWhereItStopped) {
   const auto frames = testing::disc_frames(64, 64, 12);
   EncoderTrainingOptions o;
   o.model.dim = 8;
+  o.model.decoder_grid = 8;
   o.steps = 12;
   o.batch = 4;
   o.seed = 5;
