@@ -1,0 +1,261 @@
+// DINO-WM style planning: CEM / gradient descent over action chunks through the predictor.
+#include "stamo/planner/dinowm_planner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+
+#include "stamo/latent/bundle.h"
+
+namespace stamo {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+void need(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument("DinoWmPlanOptions: " + what);
+}
+
+}  // namespace
+
+void DinoWmPlanOptions::validate() const {
+  need(method == "cem" || method == "gd", "method must be \"cem\" or \"gd\", got \"" + method + "\"");
+  need(horizon >= 1 && horizon <= 50, "horizon must be in [1, 50], got " + std::to_string(horizon));
+  need(samples >= 2 && samples <= 100000, "samples must be in [2, 100000], got " + std::to_string(samples));
+  need(topk >= 1 && topk <= samples,
+       "topk must be in [1, samples = " + std::to_string(samples) + "], got " + std::to_string(topk));
+  need(iterations >= 1 && iterations <= 10000, "iterations must be in [1, 10000], got " + std::to_string(iterations));
+  need(std::isfinite(init_std) && init_std > 0 && init_std <= 10,
+       "init_std must be in (0, 10], got " + std::to_string(init_std));
+  need(std::isfinite(min_std) && min_std >= 0 && min_std <= init_std,
+       "min_std must be in [0, init_std], got " + std::to_string(min_std));
+  need(gd_steps >= 1 && gd_steps <= 100000, "gd_steps must be in [1, 100000], got " + std::to_string(gd_steps));
+  need(std::isfinite(gd_lr) && gd_lr > 0 && gd_lr <= 10, "gd_lr must be in (0, 10], got " + std::to_string(gd_lr));
+  need(gd_restarts >= 1 && gd_restarts <= 1000, "gd_restarts must be in [1, 1000], got " + std::to_string(gd_restarts));
+}
+
+DinoWmPlanner::DinoWmPlanner(std::shared_ptr<const Encoder> encoder, std::shared_ptr<const DinoWmPredictor> predictor)
+    : encoder_(std::move(encoder)), predictor_(std::move(predictor)) {
+  if (!encoder_ || !predictor_) throw std::invalid_argument("DinoWmPlanner: null encoder or predictor");
+  const auto info = encoder_->info();
+  const auto& o = predictor_->options();
+  if (info.dense_tokens != o.tokens || info.dense_dim != o.feature_dim)
+    throw std::invalid_argument("DinoWmPlanner: the encoder's dense features are " + std::to_string(info.dense_tokens) +
+                                "x" + std::to_string(info.dense_dim) + " but the predictor was trained on " +
+                                std::to_string(o.tokens) + "x" + std::to_string(o.feature_dim));
+}
+
+PlanResult DinoWmPlanner::plan(const cv::Mat& start, const cv::Mat& goal, const DinoWmPlanOptions& options,
+                               std::mt19937_64& rng, DinoWmPlanInfo* info) const {
+  options.validate();
+  const auto t0 = Clock::now();
+  PlanResult r;
+  if (start.empty() || goal.empty() || start.type() != CV_8UC3 || goal.type() != CV_8UC3) {
+    r.status = PlanStatus::kInvalidInput;
+    r.message = std::string("DinoWmPlanner: ") + (start.empty() || start.type() != CV_8UC3 ? "start" : "goal") +
+                " image is empty or not RGB CV_8UC3";
+    return r;
+  }
+  std::vector<MatrixRowF> f;
+  try {
+    f = encoder_->dense_features_batch({start, goal});
+  } catch (const std::invalid_argument& e) {
+    r.status = PlanStatus::kInvalidInput;
+    r.message = e.what();
+    return r;
+  }
+  const double enc = ms_since(t0);
+  DinoWmPlanInfo local;
+  DinoWmPlanInfo* inf = info ? info : &local;
+  r = plan_features({f[0]}, f[1], options, rng, inf);
+  inf->encode_ms = enc;
+  inf->total_ms = ms_since(t0);
+  r.timings.encode_ms = enc;
+  r.timings.total_ms = inf->total_ms;
+  return r;
+}
+
+PlanResult DinoWmPlanner::plan_features(const std::vector<MatrixRowF>& history, const MatrixRowF& goal,
+                                        const DinoWmPlanOptions& options, std::mt19937_64& rng,
+                                        DinoWmPlanInfo* info, const Eigen::MatrixXd* warm_start) const {
+  options.validate();
+  const auto t0 = Clock::now();
+  PlanResult r;
+  const auto& po = predictor_->options();
+  const int k = po.frameskip, a = po.action_dim, H = options.horizon, D = H * k * a;
+  auto invalid = [&](const std::string& msg) {
+    r.status = PlanStatus::kInvalidInput;
+    r.message = "DinoWmPlanner: " + msg;
+    return r;
+  };
+  if (history.empty()) return invalid("empty feature history");
+  try {
+    for (const auto& h : history) predictor_->check_features(h, "start features");
+    predictor_->check_features(goal, "goal features");
+  } catch (const std::invalid_argument& e) {
+    return invalid(e.what());
+  }
+  if (!goal.allFinite() || !history.back().allFinite()) return invalid("non-finite features");
+  const Eigen::VectorXf& low = predictor_->action_low();
+  const Eigen::VectorXf& high = predictor_->action_high();
+  // Normalised u in [-1, 1] <-> raw actions; element i of a plan is action dim i % a.
+  Eigen::RowVectorXf lo(D), span(D);
+  for (int i = 0; i < D; ++i) {
+    lo[i] = low[i % a];
+    span[i] = high[i % a] - low[i % a];
+  }
+  auto to_raw = [&](const Eigen::RowVectorXf& u) -> Eigen::RowVectorXf {
+    return lo.array() + (u.array() + 1.f) * 0.5f * span.array();
+  };
+  Eigen::RowVectorXf mu = Eigen::RowVectorXf::Zero(D);
+  if (warm_start) {
+    if (warm_start->cols() != a || warm_start->rows() < 1)
+      return invalid("warm start has " + std::to_string(warm_start->cols()) + " columns, expected " +
+                     std::to_string(a));
+    for (int i = 0; i < D; ++i) {
+      const int row = std::min<int>(i / a, static_cast<int>(warm_start->rows()) - 1);
+      const float raw = static_cast<float>((*warm_start)(row, i % a));
+      mu[i] = std::clamp(2.f * (raw - lo[i]) / span[i] - 1.f, -1.f, 1.f);
+    }
+  }
+  DinoWmPlanInfo local;
+  DinoWmPlanInfo* inf = info ? info : &local;
+  inf->cost_trace.clear();
+  inf->rollouts = 0;
+  std::normal_distribution<float> normal(0.f, 1.f);
+  Eigen::RowVectorXf best_u = mu;
+  double best_cost = 0;
+
+  if (options.method == "cem") {
+    Eigen::RowVectorXf sigma = Eigen::RowVectorXf::Constant(D, static_cast<float>(options.init_std));
+    const int S = options.samples, K = options.topk;
+    Eigen::MatrixXf u(S, D), raw(S, D);
+    std::vector<int> order(S);
+    for (int it = 0; it < options.iterations; ++it) {
+      for (int s = 0; s < S; ++s)
+        for (int i = 0; i < D; ++i) {
+          // Candidate 0 is the current mean (as DINO-WM's CEM); the rest are drawn.
+          const float v = s == 0 ? mu[i] : mu[i] + sigma[i] * normal(rng);
+          u(s, i) = std::clamp(v, -1.f, 1.f);
+        }
+      for (int s = 0; s < S; ++s) raw.row(s) = to_raw(u.row(s));
+      const Eigen::VectorXf cost = predictor_->rollout_cost(history, raw, H, goal);
+      inf->rollouts += S;
+      std::iota(order.begin(), order.end(), 0);
+      std::partial_sort(order.begin(), order.begin() + K, order.end(),
+                        [&](int x, int y) { return cost[x] < cost[y]; });
+      if (it == 0 || cost[order[0]] < best_cost) {
+        best_cost = cost[order[0]];
+        best_u = u.row(order[0]);
+      }
+      Eigen::RowVectorXf m = Eigen::RowVectorXf::Zero(D);
+      for (int j = 0; j < K; ++j) m += u.row(order[j]);
+      m /= static_cast<float>(K);
+      Eigen::RowVectorXf var = Eigen::RowVectorXf::Zero(D);
+      for (int j = 0; j < K; ++j) var.array() += (u.row(order[j]) - m).array().square();
+      var /= static_cast<float>(std::max(1, K - 1));
+      mu = m;
+      sigma = var.array().sqrt().max(static_cast<float>(options.min_std));
+      inf->cost_trace.push_back(best_cost);
+    }
+    // DINO-WM returns the final mean; keep it unless an evaluated candidate was better.
+    const Eigen::VectorXf mc = predictor_->rollout_cost(history, to_raw(mu), H, goal);
+    inf->rollouts += 1;
+    if (mc[0] <= best_cost) {
+      best_cost = mc[0];
+      best_u = mu;
+    }
+  } else {  // gradient descent with Adam in normalised action units
+    const float half = 0.5f;
+    for (int rs = 0; rs < options.gd_restarts; ++rs) {
+      Eigen::RowVectorXf u = mu;
+      if (rs > 0 || !warm_start)
+        for (int i = 0; i < D; ++i)
+          u[i] = std::clamp(mu[i] + static_cast<float>(options.init_std) * half * normal(rng), -1.f, 1.f);
+      Eigen::RowVectorXf m1 = Eigen::RowVectorXf::Zero(D), m2 = Eigen::RowVectorXf::Zero(D), g;
+      double rbest = 0;
+      Eigen::RowVectorXf rbest_u = u;
+      for (int st = 0; st < options.gd_steps; ++st) {
+        const double c = predictor_->rollout_cost_grad(history, to_raw(u), H, goal, &g);
+        inf->rollouts += 1;
+        if (st == 0 || c < rbest) {
+          rbest = c;
+          rbest_u = u;
+        }
+        g = g.array() * span.array() * 0.5f;  // d cost / d u
+        m1 = 0.9f * m1 + 0.1f * g;
+        m2 = 0.999f * m2 + 0.001f * g.cwiseProduct(g);
+        const float b1 = 1.f - std::pow(0.9f, st + 1), b2 = 1.f - std::pow(0.999f, st + 1);
+        u = (u.array() - static_cast<float>(options.gd_lr) * (m1.array() / b1) / ((m2.array() / b2).sqrt() + 1e-8f))
+                .max(-1.f)
+                .min(1.f);
+      }
+      const double c = predictor_->rollout_cost(history, to_raw(u), H, goal)[0];
+      inf->rollouts += 1;
+      if (c < rbest) {
+        rbest = c;
+        rbest_u = u;
+      }
+      if (rs == 0 || rbest < best_cost) {
+        best_cost = rbest;
+        best_u = rbest_u;
+      }
+      inf->cost_trace.push_back(best_cost);
+    }
+  }
+  const Eigen::RowVectorXf best = to_raw(best_u);
+  r.actions.resize(H * k, a);
+  for (int i = 0; i < D; ++i)
+    r.actions(i / a, i % a) = std::clamp(static_cast<double>(best[i]), static_cast<double>(low[i % a]),
+                                         static_cast<double>(high[i % a]));
+  r.chunk = k;
+  r.status = PlanStatus::kOk;
+  r.mode = PathMode::kStraight;
+  r.confidence = std::exp(-best_cost);
+  inf->cost = best_cost;
+  inf->search_ms = ms_since(t0);
+  inf->total_ms = inf->search_ms;
+  r.timings.path_ms = inf->search_ms;
+  r.timings.total_ms = inf->search_ms;
+  return r;
+}
+
+DinoWmPlanner load_dinowm_planner(const std::string& bundle_dir) {
+  const Manifest m = read_manifest(bundle_dir);
+  if (!m.has_part("predictor")) {
+    std::string have;
+    for (const auto& [name, spec] : m.parts) have += (have.empty() ? "" : ", ") + name;
+    throw std::runtime_error("bundle " + bundle_dir + " has no \"predictor\" part (parts: " +
+                             (have.empty() ? "none" : have) +
+                             "); train one with `stamo train-predictor --model " + bundle_dir + " --data FILE`");
+  }
+  check_part(m, "predictor");
+  const auto& part = m.part("predictor");
+  const std::filesystem::path file = std::filesystem::path(bundle_dir) / (part.file.empty() ? kPredictorFile : part.file);
+  if (!part.hash.empty() && std::filesystem::exists(file) && file_hash(file) != part.hash)
+    throw std::runtime_error("predictor file " + file.string() + " has hash " + file_hash(file) +
+                             " but the manifest lists " + part.hash);
+  auto predictor = std::shared_ptr<const DinoWmPredictor>(DinoWmPredictor::load(file));
+  if (!predictor->encoder_hash().empty() && predictor->encoder_hash() != m.encoder.hash)
+    throw std::runtime_error("predictor " + file.string() + " was trained for encoder " + predictor->encoder_hash() +
+                             " but bundle " + bundle_dir + " has encoder " + m.encoder.hash);
+  auto encoder = std::shared_ptr<const Encoder>(load_encoder(bundle_dir, m));
+  const auto info = encoder->info();
+  const auto& o = predictor->options();
+  if (info.dense_tokens != o.tokens || info.dense_dim != o.feature_dim)
+    throw std::runtime_error("predictor " + file.string() + " expects " + std::to_string(o.tokens) + "x" +
+                             std::to_string(o.feature_dim) + " dense features but the encoder of " + bundle_dir +
+                             " gives " + std::to_string(info.dense_tokens) + "x" + std::to_string(info.dense_dim));
+  if (o.action_dim != m.action.dim)
+    throw std::runtime_error("predictor " + file.string() + " has action_dim " + std::to_string(o.action_dim) +
+                             " but bundle " + bundle_dir + " has action dim " + std::to_string(m.action.dim));
+  return DinoWmPlanner(encoder, predictor);
+}
+
+}  // namespace stamo

@@ -1,0 +1,164 @@
+// Tests of the DINO-WM style CEM / gradient planner on the synthetic disc world.
+#include "stamo/planner/dinowm_planner.h"
+
+#include <gtest/gtest.h>
+
+#include "dinowm_fixtures.h"
+
+namespace stamo {
+namespace {
+
+using testing::disc_image;
+using testing::disc_step;
+
+std::shared_ptr<const DinoWmPredictor> predictor() {
+  static auto p = std::make_shared<const DinoWmPredictor>(testing::trained_disc_predictor());
+  return p;
+}
+
+DinoWmPlanner planner() { return DinoWmPlanner(std::make_shared<testing::PooledEncoder>(), predictor()); }
+
+Eigen::Vector2d execute(Eigen::Vector2d p, const Eigen::MatrixXd& actions) {
+  for (int t = 0; t < actions.rows(); ++t) p = disc_step(p, actions.row(t).transpose().cast<double>());
+  return p;
+}
+
+DinoWmPlanOptions small_cem() {
+  DinoWmPlanOptions o;
+  o.horizon = 3;
+  o.samples = 100;
+  o.topk = 10;
+  o.iterations = 10;
+  return o;
+}
+
+TEST(DinoWmPlanner, CemPlanFromImagesMovesTheDiscToTheGoal) {
+  const auto pl = planner();
+  int reached = 0;
+  for (int trial = 0; trial < 4; ++trial) {
+    const Eigen::Vector2d s(0.3f + 0.1f * trial, 0.35f), g(0.55f, 0.6f - 0.05f * trial);
+    std::mt19937_64 rng(trial);
+    DinoWmPlanInfo info;
+    const PlanResult r = pl.plan(disc_image(s), disc_image(g), small_cem(), rng, &info);
+    ASSERT_TRUE(r) << r.message;
+    EXPECT_EQ(r.actions.rows(), 3 * 2);
+    EXPECT_EQ(r.chunk, 2);
+    EXPECT_EQ(info.rollouts, 100 * 10 + 1);
+    EXPECT_LE(info.cost_trace.back(), info.cost_trace.front());
+    const float before = (g - s).norm(), after = (g - execute(s, r.actions)).norm();
+    if (after < 0.35f * before) ++reached;
+  }
+  EXPECT_GE(reached, 3);
+}
+
+TEST(DinoWmPlanner, ActionsStayWithinTheBounds) {
+  const auto pl = planner();
+  std::mt19937_64 rng(3);
+  auto o = small_cem();
+  o.init_std = 5.0;  // wide sampling, clipped
+  const PlanResult r = pl.plan(disc_image({0.2f, 0.2f}), disc_image({0.8f, 0.8f}), o, rng);
+  ASSERT_TRUE(r);
+  EXPECT_LE(r.actions.maxCoeff(), testing::kDiscStep + 1e-7);
+  EXPECT_GE(r.actions.minCoeff(), -testing::kDiscStep - 1e-7);
+}
+
+TEST(DinoWmPlanner, SameSeedSamePlanOtherSeedOtherPlan) {
+  const auto pl = planner();
+  const auto s = disc_image({0.3f, 0.4f}), g = disc_image({0.6f, 0.5f});
+  std::mt19937_64 a(42), b(42), c(43);
+  const auto ra = pl.plan(s, g, small_cem(), a), rb = pl.plan(s, g, small_cem(), b), rc = pl.plan(s, g, small_cem(), c);
+  EXPECT_EQ(ra.actions, rb.actions);
+  EXPECT_NE(ra.actions, rc.actions);
+}
+
+TEST(DinoWmPlanner, GradientDescentLowersTheCostOfItsStart) {
+  const auto pl = planner();
+  testing::PooledEncoder enc;
+  const auto fs = enc.dense_features(disc_image({0.3f, 0.3f})), fg = enc.dense_features(disc_image({0.5f, 0.6f}));
+  DinoWmPlanOptions o;
+  o.method = "gd";
+  o.horizon = 3;
+  o.gd_steps = 60;
+  std::mt19937_64 rng(1);
+  DinoWmPlanInfo info;
+  const auto r = pl.plan_features({fs}, fg, o, rng, &info);
+  ASSERT_TRUE(r) << r.message;
+  const double zero_cost = predictor()->rollout_cost({fs}, Eigen::MatrixXf::Zero(1, 12), 3, fg)[0];
+  EXPECT_LT(info.cost, 0.7 * zero_cost);
+  const Eigen::Vector2d g(0.5f, 0.6f), s(0.3f, 0.3f);
+  EXPECT_LT((g - execute(s, r.actions)).norm(), 0.6f * (g - s).norm());
+}
+
+TEST(DinoWmPlanner, WarmStartIsUsedAsTheInitialMean) {
+  const auto pl = planner();
+  testing::PooledEncoder enc;
+  const auto fs = enc.dense_features(disc_image({0.3f, 0.3f})), fg = enc.dense_features(disc_image({0.5f, 0.5f}));
+  auto o = small_cem();
+  o.iterations = 1;
+  o.init_std = 1e-4;  // the mean candidate dominates: the plan stays at the warm start
+  Eigen::MatrixXd warm = Eigen::MatrixXd::Constant(6, 2, 0.03);
+  std::mt19937_64 rng(1);
+  const auto r = pl.plan_features({fs}, fg, o, rng, nullptr, &warm);
+  ASSERT_TRUE(r);
+  EXPECT_NEAR(r.actions.mean(), 0.03, 1e-3);
+}
+
+TEST(DinoWmPlanner, OptionsOutOfRangeThrowNamingTheValue) {
+  const auto pl = planner();
+  std::mt19937_64 rng(1);
+  auto expect_named = [&](DinoWmPlanOptions o, const std::string& name) {
+    try {
+      pl.plan(disc_image({0.3f, 0.3f}), disc_image({0.5f, 0.5f}), o, rng);
+      ADD_FAILURE() << "no exception for " << name;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    }
+  };
+  auto o = small_cem();
+  o.horizon = 0;
+  expect_named(o, "horizon");
+  o = small_cem();
+  o.topk = o.samples + 1;
+  expect_named(o, "topk");
+  o = small_cem();
+  o.iterations = 0;
+  expect_named(o, "iterations");
+  o = small_cem();
+  o.samples = 1;
+  expect_named(o, "samples");
+  o = small_cem();
+  o.method = "mppi";
+  expect_named(o, "method");
+}
+
+TEST(DinoWmPlanner, BadImagesAndFeatureShapesAreInvalidInput) {
+  const auto pl = planner();
+  std::mt19937_64 rng(1);
+  const auto r = pl.plan(cv::Mat(), disc_image({0.5f, 0.5f}), small_cem(), rng);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("start"), std::string::npos);
+  const auto r2 = pl.plan_features({MatrixRowF::Zero(10, 3)}, MatrixRowF::Zero(64, 3), small_cem(), rng);
+  EXPECT_EQ(r2.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r2.message.find("10x3"), std::string::npos) << r2.message;
+}
+
+TEST(DinoWmPlanner, EncoderWithOtherDenseShapeIsRefusedNamingBothShapes) {
+  struct Other : testing::PooledEncoder {
+    EncoderInfo info() const override {
+      auto i = PooledEncoder::info();
+      i.dense_tokens = 16;
+      i.dense_dim = 64;
+      return i;
+    }
+  };
+  try {
+    DinoWmPlanner(std::make_shared<Other>(), predictor());
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("16x64"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("64x3"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace stamo
