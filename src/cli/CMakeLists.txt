@@ -10,6 +10,8 @@ set(STAMO_CLI_SOURCES
   cmd_train_encoder.cc
   cmd_reconstruct.cc
   cmd_encoder_report.cc
+  cmd_train_predictor.cc
+  cmd_compare.cc
 )
 add_executable(stamo ${STAMO_CLI_SOURCES})
 target_include_directories(stamo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

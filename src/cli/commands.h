@@ -32,6 +32,8 @@ void add_train_encoder_command(CLI::App& app, GlobalOptions& g);
 void add_reconstruct_command(CLI::App& app, GlobalOptions& g);
 void add_interpolate_command(CLI::App& app, GlobalOptions& g);
 void add_encoder_report_command(CLI::App& app, GlobalOptions& g);
+void add_train_predictor_command(CLI::App& app, GlobalOptions& g);
+void add_compare_command(CLI::App& app, GlobalOptions& g);
 // STAMO_CLI_COMMANDS
 
 }  // namespace stamo::cli

@@ -27,6 +27,8 @@ int main(int argc, char** argv) {
   add_reconstruct_command(app, g);
   add_interpolate_command(app, g);
   add_encoder_report_command(app, g);
+  add_train_predictor_command(app, g);
+  add_compare_command(app, g);
   // STAMO_CLI_REGISTER
 
   app.parse_complete_callback([&] {

@@ -1,0 +1,417 @@
+// `stamo compare`: StaMo (open loop, MPC) against the DINO-WM style baseline
+// (CEM open loop, CEM MPC) on identical start/goal pairs with the same
+// environment step budget. The execution loop is the same for every method
+// (and mirrors run_episode in planner/runner.cc): render, plan, execute the
+// whole plan (open) or `replan_every` chunks (MPC), stop at success or budget.
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "cli_util.h"
+#include "commands.h"
+#include "stamo/data/dataset.h"
+#include "stamo/latent/bundle.h"
+#include "stamo/planner/dinowm_planner.h"
+#include "stamo/planner/planner.h"
+#include "stamo/planner/runner.h"
+#include "stamo/sim/environment.h"
+
+namespace stamo::cli {
+
+// Defined in cmd_train_predictor.cc.
+std::vector<FeatureEpisode> dinowm_feature_episodes(const Encoder& enc, const data::Dataset& ds,
+                                                    const std::vector<int>& indices,
+                                                    std::vector<data::Episode>* keep);
+cv::Mat dinowm_nn_picture(const DinoWmPredictor& p, const std::vector<FeatureEpisode>& feats,
+                          const std::vector<data::Episode>& eps, int rows, int multi, uint64_t seed,
+                          double* nn_state_err, double* copy_state_err);
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+struct CompareArgs {
+  std::string env;
+  std::string model;  // default models/<env>
+  int episodes = 10;
+  uint64_t seed = 1000;
+  std::string out;    // chart PNG
+  std::string md;     // Markdown report file
+  std::string json_out;
+  std::string methods = "stamo-open,stamo-mpc,dinowm-open,dinowm-mpc";
+  std::string goals = "dset";
+  int budget = 0;         // 0: the environment's max_episode_steps
+  int replan_every = 1;   // chunks executed between MPC plans (both planners)
+  int cem_samples = 300;
+  int cem_topk = 30;
+  int cem_iters = 30;
+  int horizon = 5;
+  std::string dinowm_method = "cem";
+  std::string data;       // optional: recompute predictor errors + NN picture
+  std::string nn_out;
+};
+
+/// One method's episode outcomes.
+struct MethodStats {
+  std::vector<double> call_ms, episode_ms, steps;
+  std::vector<double> final_distance;
+  int successes = 0, episodes = 0, failed_plans = 0, plans = 0;
+};
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(pos)), hi = std::min(v.size() - 1, lo + 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+double mean(const std::vector<double>& v) {
+  if (v.empty()) return 0;
+  double s = 0;
+  for (double x : v) s += x;
+  return s / static_cast<double>(v.size());
+}
+
+/// A planning function: current image -> plan (the caller times it).
+using PlanFn = std::function<PlanResult(const cv::Mat& now)>;
+
+/// Executes one episode with `plan_fn`; the env is reset and its goal set.
+void run_one(sim::Environment& env, const PlanFn& plan_fn, bool open, int replan_every, int budget,
+             const sim::RenderOptions& ro, MethodStats& st) {
+  const Eigen::VectorXd goal = env.goal();
+  int steps = 0;
+  double plan_total = 0;
+  bool success = env.success();
+  while (!success && steps < budget) {
+    const cv::Mat now = env.render(ro).clone();
+    const auto t0 = Clock::now();
+    PlanResult plan = plan_fn(now);
+    const double ms = ms_since(t0);
+    plan_total += ms;
+    st.call_ms.push_back(ms);
+    ++st.plans;
+    if (!plan) {
+      ++st.failed_plans;
+      spdlog::debug("plan failed: {}", plan.message);
+      break;
+    }
+    const int rows = static_cast<int>(plan.actions.rows());
+    const int execute = open ? rows : std::min(rows, replan_every * std::max(1, plan.chunk));
+    if (execute == 0) break;
+    for (int t = 0; t < execute && steps < budget; ++t) {
+      const sim::StepResult s = env.step(plan.actions.row(t).transpose());
+      ++steps;
+      if (s.success || env.success()) {
+        success = true;
+        break;
+      }
+    }
+    if (open) break;
+  }
+  ++st.episodes;
+  if (success) ++st.successes;
+  st.episode_ms.push_back(plan_total);
+  st.steps.push_back(steps);
+  st.final_distance.push_back(goal_distance(env, goal));
+}
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+/// Bar chart: success rate per method (left) and plan-call latency p50 on a log scale (right).
+cv::Mat chart(const std::string& title, const std::vector<std::string>& names,
+              const std::map<std::string, MethodStats>& stats) {
+  const int W = 760, Hh = 360, top = 50, bottom = 300, panel_w = 340;
+  cv::Mat img(Hh, W, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::putText(img, title, cv::Point(10, 22), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  const cv::Scalar colours[4] = {cv::Scalar(31, 119, 180), cv::Scalar(120, 180, 230), cv::Scalar(214, 39, 40),
+                                 cv::Scalar(240, 150, 140)};  // RGB
+  auto axis = [&](int x0, const std::string& label) {
+    cv::line(img, {x0, top}, {x0, bottom}, cv::Scalar(0, 0, 0));
+    cv::line(img, {x0, bottom}, {x0 + panel_w - 20, bottom}, cv::Scalar(0, 0, 0));
+    cv::putText(img, label, cv::Point(x0 + 5, top - 8), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
+                cv::LINE_AA);
+  };
+  const int x_s = 50, x_l = 50 + panel_w + 40;
+  axis(x_s, "success rate");
+  axis(x_l, "plan call p50 (ms, log10)");
+  for (int i = 0; i <= 4; ++i) {
+    const int y = bottom - (bottom - top) * i / 4;
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "%.2f", i / 4.0);
+    cv::putText(img, buf, cv::Point(x_s - 40, y + 4), cv::FONT_HERSHEY_PLAIN, 0.9, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  }
+  // log axis from 10^-2 to 10^5 ms
+  const double lmin = -2, lmax = 5;
+  for (int e = static_cast<int>(lmin); e <= static_cast<int>(lmax); ++e) {
+    const int y = bottom - static_cast<int>((bottom - top) * (e - lmin) / (lmax - lmin));
+    cv::putText(img, "1e" + std::to_string(e), cv::Point(x_l - 38, y + 4), cv::FONT_HERSHEY_PLAIN, 0.9,
+                cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::line(img, {x_l, y}, {x_l + 4, y}, cv::Scalar(0, 0, 0));
+  }
+  const int n = static_cast<int>(names.size());
+  const int bw = std::max(10, (panel_w - 40) / std::max(1, n) - 12);
+  for (int i = 0; i < n; ++i) {
+    const auto& s = stats.at(names[i]);
+    const double rate = s.episodes ? static_cast<double>(s.successes) / s.episodes : 0;
+    const int xs = x_s + 15 + i * (bw + 12);
+    const int ys = bottom - static_cast<int>((bottom - top) * rate);
+    cv::rectangle(img, {xs, ys}, {xs + bw, bottom}, colours[i % 4], cv::FILLED);
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.2f", rate);
+    cv::putText(img, buf, cv::Point(xs, ys - 4), cv::FONT_HERSHEY_PLAIN, 0.9, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    const double p50 = percentile(s.call_ms, 0.5);
+    const double l = std::clamp(std::log10(std::max(p50, 1e-2)), lmin, lmax);
+    const int xl = x_l + 15 + i * (bw + 12);
+    const int yl = bottom - static_cast<int>((bottom - top) * (l - lmin) / (lmax - lmin));
+    cv::rectangle(img, {xl, yl}, {xl + bw, bottom}, colours[i % 4], cv::FILLED);
+    std::snprintf(buf, sizeof buf, p50 < 10 ? "%.2f" : "%.0f", p50);
+    cv::putText(img, buf, cv::Point(xl, yl - 4), cv::FONT_HERSHEY_PLAIN, 0.9, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    // legend
+    cv::rectangle(img, {10 + i * 185, 325}, {24 + i * 185, 339}, colours[i % 4], cv::FILLED);
+    cv::putText(img, names[i], cv::Point(30 + i * 185, 337), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
+                cv::LINE_AA);
+  }
+  return img;
+}
+
+void run(const CompareArgs& a, const GlobalOptions& g) {
+  namespace fs = std::filesystem;
+  const std::string model = a.model.empty() ? "models/" + a.env : a.model;
+  require_file(fs::path(model) / kManifestFileName, "bundle manifest");
+  if (a.episodes < 1) throw UsageError("--episodes must be >= 1, got " + std::to_string(a.episodes));
+  if (a.replan_every < 1) throw UsageError("--replan-every must be >= 1, got " + std::to_string(a.replan_every));
+  if (a.budget < 0) throw UsageError("--budget must be >= 0, got " + std::to_string(a.budget));
+  const auto methods = split(a.methods);
+  for (const auto& m : methods)
+    if (m != "stamo-open" && m != "stamo-mpc" && m != "dinowm-open" && m != "dinowm-mpc")
+      throw UsageError("unknown method '" + m + "' (known: stamo-open, stamo-mpc, dinowm-open, dinowm-mpc)");
+  if (methods.empty()) throw UsageError("--methods is empty");
+
+  DinoWmPlanOptions dopt;
+  dopt.method = a.dinowm_method;
+  dopt.samples = a.cem_samples;
+  dopt.topk = a.cem_topk;
+  dopt.iterations = a.cem_iters;
+  dopt.horizon = a.horizon;
+  dopt.validate();  // std::invalid_argument -> exit 2, naming the value
+
+  const Manifest manifest = read_manifest(model);
+  auto env = sim::make_environment(a.env);
+  if (!manifest.env.empty() && manifest.env != a.env)
+    throw UsageError("bundle " + model + " is for env '" + manifest.env + "', not '" + a.env + "'");
+  const sim::RenderOptions ro{manifest.image.width, manifest.image.height,
+                              manifest.image.camera.empty() ? "top" : manifest.image.camera};
+  const int budget = a.budget > 0 ? a.budget : env->max_episode_steps();
+
+  bool need_stamo = false, need_dwm = false;
+  for (const auto& m : methods) (m.rfind("stamo", 0) == 0 ? need_stamo : need_dwm) = true;
+  std::unique_ptr<Planner> stamo;
+  if (need_stamo) stamo = Planner::load(model);
+  std::unique_ptr<DinoWmPlanner> dwm;
+  if (need_dwm) dwm = std::make_unique<DinoWmPlanner>(load_dinowm_planner(model));
+
+  GoalOptions goals;
+  goals.kind = a.goals;
+  std::map<std::string, MethodStats> stats;
+  for (const auto& m : methods) stats[m];
+  ProgressBar bar("compare " + a.env, static_cast<long>(a.episodes) * static_cast<long>(methods.size()));
+  long done = 0;
+  for (int ep = 0; ep < a.episodes; ++ep) {
+    const uint64_t seed = a.seed * 1000003ull + static_cast<uint64_t>(ep);
+    for (const auto& m : methods) {
+      const Eigen::VectorXd goal_state = make_episode_goal(*env, seed, goals);
+      const cv::Mat goal_img = render_state(*env, goal_state, ro);
+      const bool open = m.find("open") != std::string::npos;
+      if (m.rfind("stamo", 0) == 0) {
+        PlanOptions po;
+        po.seed = seed;
+        bool fallback_used = false;
+        PlanFn fn = [&](const cv::Mat& now) {
+          PlanResult r = stamo->plan(now, goal_img, po);
+          if (!r && r.status == PlanStatus::kNoPath && !open) {  // as run_episode's straight_fallback
+            PlanOptions p2 = po;
+            p2.path_planner = "none";
+            r = stamo->plan(now, goal_img, p2);
+            fallback_used = true;
+          }
+          return r;
+        };
+        run_one(*env, fn, open, a.replan_every, budget, ro, stats[m]);
+      } else {
+        std::mt19937_64 rng(seed ^ 0xD1B54A32D192ED03ull);
+        const MatrixRowF goal_f = dwm->encoder().dense_features(goal_img);
+        const int k = dwm->predictor().options().frameskip;
+        const int hist_len = dwm->predictor().options().history;
+        std::vector<MatrixRowF> history;
+        Eigen::MatrixXd warm;
+        bool have_warm = false;
+        PlanFn fn = [&](const cv::Mat& now) {
+          const auto t0 = Clock::now();
+          history.push_back(dwm->encoder().dense_features(now));
+          if (static_cast<int>(history.size()) > hist_len) history.erase(history.begin());
+          const double enc_ms = ms_since(t0);
+          PlanResult r = dwm->plan_features(history, goal_f, dopt, rng, nullptr, have_warm ? &warm : nullptr);
+          r.timings.encode_ms = enc_ms;
+          if (r && !open) {
+            // MPC warm start: the rest of this plan, shifted by the executed chunks.
+            const int shift = std::min<int>(static_cast<int>(r.actions.rows()) - 1, a.replan_every * k);
+            warm = r.actions.bottomRows(r.actions.rows() - shift);
+            have_warm = true;
+          }
+          return r;
+        };
+        run_one(*env, fn, open, a.replan_every, budget, ro, stats[m]);
+      }
+      bar.update(++done);
+    }
+  }
+  bar.finish();
+
+  // Predictor facts from the bundle (recorded by train-predictor), optionally recomputed.
+  nlohmann::json pred_json = nlohmann::json::object();
+  if (manifest.has_part("predictor")) {
+    pred_json = nlohmann::json::parse(manifest.part("predictor").extra, nullptr, false);
+    if (pred_json.is_discarded()) pred_json = nlohmann::json::object();
+  }
+  if (dwm && !a.data.empty()) {
+    require_file(a.data, "dataset");
+    data::Dataset ds(a.data);
+    std::vector<data::Episode> eps;
+    auto valid = dinowm_feature_episodes(dwm->encoder(), ds, ds.valid_indices(), &eps);
+    const PredictorEval ev = evaluate_predictor(dwm->predictor(), valid, 5);
+    double nn = 0, cp = 0;
+    const cv::Mat pic = dinowm_nn_picture(dwm->predictor(), valid, eps, 6, 5, a.seed, &nn, &cp);
+    pred_json["valid_one_step_mse"] = ev.one_step_mse;
+    pred_json["valid_one_step_copy_mse"] = ev.one_step_copy_mse;
+    pred_json["valid_5_step_mse"] = ev.multi_step_mse;
+    pred_json["valid_5_step_copy_mse"] = ev.multi_step_copy_mse;
+    pred_json["valid_nn_state_error_5_step"] = nn;
+    pred_json["valid_copy_state_error_5_step"] = cp;
+    pred_json["recomputed_on"] = a.data;
+    if (!a.nn_out.empty()) write_rgb(a.nn_out, pic);
+  }
+
+  nlohmann::json j;
+  j["env"] = a.env;
+  j["model"] = model;
+  j["episodes"] = a.episodes;
+  j["seed"] = a.seed;
+  j["goals"] = a.goals;
+  j["step_budget"] = budget;
+  j["replan_every_chunks"] = a.replan_every;
+  j["dinowm_options"] = {{"method", dopt.method},     {"horizon", dopt.horizon}, {"samples", dopt.samples},
+                         {"topk", dopt.topk},         {"iterations", dopt.iterations}};
+  j["predictor"] = pred_json;
+  std::ostringstream md;
+  md << "### stamo compare --env " << a.env << " (" << a.episodes << " episodes, seed " << a.seed << ", goals "
+     << a.goals << ", budget " << budget << " steps)\n\n";
+  md << "| method | success | plan call p50 / p95 (ms) | planning per episode p50 / p95 (ms) | env steps (mean) | "
+        "plans / episode | final goal distance (mean) |\n|---|---|---|---|---|---|---|\n";
+  for (const auto& m : methods) {
+    const auto& s = stats[m];
+    const double rate = s.episodes ? static_cast<double>(s.successes) / s.episodes : 0;
+    j["methods"][m] = {{"success_rate", rate},
+                       {"successes", s.successes},
+                       {"episodes", s.episodes},
+                       {"plan_call_ms_p50", percentile(s.call_ms, 0.5)},
+                       {"plan_call_ms_p95", percentile(s.call_ms, 0.95)},
+                       {"episode_plan_ms_p50", percentile(s.episode_ms, 0.5)},
+                       {"episode_plan_ms_p95", percentile(s.episode_ms, 0.95)},
+                       {"env_steps_mean", mean(s.steps)},
+                       {"plans", s.plans},
+                       {"failed_plans", s.failed_plans},
+                       {"final_distance_mean", mean(s.final_distance)}};
+    char line[512];
+    std::snprintf(line, sizeof line, "| %s | %d/%d (%.0f%%) | %.3g / %.3g | %.3g / %.3g | %.1f | %.1f | %.4f |\n",
+                  m.c_str(), s.successes, s.episodes, 100 * rate, percentile(s.call_ms, 0.5),
+                  percentile(s.call_ms, 0.95), percentile(s.episode_ms, 0.5), percentile(s.episode_ms, 0.95),
+                  mean(s.steps), static_cast<double>(s.plans) / std::max(1, s.episodes), mean(s.final_distance));
+    md << line;
+  }
+  auto ratio = [&](const std::string& slow, const std::string& fast) -> double {
+    if (!stats.count(slow) || !stats.count(fast)) return 0;
+    const double f = percentile(stats[fast].call_ms, 0.5);
+    return f > 0 ? percentile(stats[slow].call_ms, 0.5) / f : 0;
+  };
+  const double r_open = ratio("dinowm-open", "stamo-open"), r_mpc = ratio("dinowm-mpc", "stamo-mpc");
+  j["speed_ratio_open_p50"] = r_open;
+  j["speed_ratio_mpc_p50"] = r_mpc;
+  if (r_open > 0 || r_mpc > 0) {
+    char line[256];
+    std::snprintf(line, sizeof line,
+                  "\nDINO-WM plan call / StaMo plan call (p50, same process): open %.0fx, MPC %.0fx\n", r_open, r_mpc);
+    md << line;
+  }
+  if (!pred_json.empty() && pred_json.contains("valid_one_step_mse")) {
+    char line[512];
+    std::snprintf(line, sizeof line,
+                  "\nPredictor (held-out, normalised feature MSE): 1 chunk %.4f (copy last frame %.4f); 5 chunks "
+                  "autoregressive %.4f (copy last %.4f)\n",
+                  pred_json.value("valid_one_step_mse", 0.0), pred_json.value("valid_one_step_copy_mse", 0.0),
+                  pred_json.value("valid_5_step_mse", 0.0), pred_json.value("valid_5_step_copy_mse", 0.0));
+    md << line;
+  }
+  md << "\nDINO-WM: " << dopt.method << ", H=" << dopt.horizon << ", " << dopt.samples << " samples, top-"
+     << dopt.topk << ", " << dopt.iterations << " iterations; MPC replans every " << a.replan_every
+     << " chunk(s), warm-started.\n";
+  j["markdown"] = md.str();
+
+  if (!a.out.empty()) {
+    std::vector<std::string> names = methods;
+    write_rgb(a.out, chart("stamo compare --env " + a.env + ", " + std::to_string(a.episodes) + " episodes", names,
+                           stats));
+  }
+  if (!a.md.empty()) write_text_atomic(a.md, md.str());
+  if (!a.json_out.empty()) write_text_atomic(a.json_out, j.dump(2) + "\n");
+  if (g.json)
+    std::cout << j.dump(2) << "\n";
+  else
+    std::cout << md.str();
+}
+
+}  // namespace
+
+void add_compare_command(CLI::App& app, GlobalOptions& g) {
+  auto a = std::make_shared<CompareArgs>();
+  auto* c = app.add_subcommand("compare",
+                               "StaMo vs the DINO-WM baseline on identical start/goal pairs (success, latency, steps)");
+  c->add_option("--env", a->env, "Built-in environment")->required();
+  c->add_option("--model", a->model, "Bundle with encoder, heads and predictor (default models/<env>)");
+  c->add_option("--episodes", a->episodes, "Episodes (each method runs the same start/goal pairs)");
+  c->add_option("--seed", a->seed, "Episode seeds: seed * 1000003 + i");
+  c->add_option("--out", a->out, "Chart (PNG)");
+  c->add_option("--md", a->md, "Also write the Markdown report here");
+  c->add_option("--json-out", a->json_out, "Also write the JSON report here");
+  c->add_option("--methods", a->methods, "Comma list of stamo-open, stamo-mpc, dinowm-open, dinowm-mpc");
+  c->add_option("--goals", a->goals, "dset (end of an expert segment) or random");
+  c->add_option("--budget", a->budget, "Environment step budget per episode (0: env default)");
+  c->add_option("--replan-every", a->replan_every, "MPC: chunks executed between plans (both planners)");
+  c->add_option("--cem-samples", a->cem_samples, "DINO-WM CEM samples per iteration (default 300)");
+  c->add_option("--cem-topk", a->cem_topk, "DINO-WM CEM elites (default 30)");
+  c->add_option("--cem-iters", a->cem_iters, "DINO-WM CEM iterations (default 30)");
+  c->add_option("--horizon", a->horizon, "DINO-WM horizon in chunks (default 5)");
+  c->add_option("--dinowm-method", a->dinowm_method, "cem or gd");
+  c->add_option("--data", a->data, "Dataset: recompute the predictor's held-out errors and the NN picture");
+  c->add_option("--nn-out", a->nn_out, "With --data: write the nearest-neighbour picture (PNG)");
+  c->callback([a, &g] { run(*a, g); });
+}
+
+}  // namespace stamo::cli
