@@ -195,7 +195,6 @@ cv::Mat chart(const std::string& title, const std::vector<std::string>& names,
 void run(const CompareArgs& a, const GlobalOptions& g) {
   namespace fs = std::filesystem;
   const std::string model = a.model.empty() ? "models/" + a.env : a.model;
-  require_file(fs::path(model) / kManifestFileName, "bundle manifest");
   if (a.episodes < 1) throw UsageError("--episodes must be >= 1, got " + std::to_string(a.episodes));
   if (a.replan_every < 1) throw UsageError("--replan-every must be >= 1, got " + std::to_string(a.replan_every));
   if (a.budget < 0) throw UsageError("--budget must be >= 0, got " + std::to_string(a.budget));
@@ -212,6 +211,8 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   dopt.iterations = a.cem_iters;
   dopt.horizon = a.horizon;
   dopt.validate();  // std::invalid_argument -> exit 2, naming the value
+  if (a.goals != "dset" && a.goals != "random") throw UsageError("--goals must be dset or random, got '" + a.goals + "'");
+  require_file(fs::path(model) / kManifestFileName, "bundle manifest");
 
   const Manifest manifest = read_manifest(model);
   auto env = sim::make_environment(a.env);

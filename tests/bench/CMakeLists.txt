@@ -25,3 +25,8 @@ stamo_warnings(planner_bench)
 add_executable(stamo_bench_encoder encoder_bench.cc)
 target_link_libraries(stamo_bench_encoder PRIVATE stamo_latent benchmark::benchmark)
 stamo_warnings(stamo_bench_encoder)
+
+# --- dinowm: DINO-WM baseline latency (batched predictor step, CEM call with the defaults)
+add_executable(dinowm_bench dinowm_bench.cc)
+target_link_libraries(dinowm_bench PRIVATE stamo_planner benchmark::benchmark)
+stamo_warnings(dinowm_bench)

@@ -1,0 +1,53 @@
+// The planner comparison on the shipped bundles (issue 6): on reach and wall,
+// StaMo's success is at least DINO-WM's on identical start/goal pairs, and a
+// StaMo planning call is faster than a DINO-WM CEM call (a ratio measured in
+// the same process; no absolute times). Runs `stamo compare --json`.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace {
+namespace fs = std::filesystem;
+
+/// Whether models/<env>/manifest.json lists a predictor and a head.
+bool shipped(const std::string& env) {
+  const fs::path m = fs::path(STAMO_SOURCE_DIR) / "models" / env / "manifest.json";
+  if (!fs::exists(m)) return false;
+  std::ifstream in(m);
+  const auto j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.contains("parts")) return false;
+  bool head = false;
+  for (const auto& [name, v] : j["parts"].items())
+    if (name.rfind("head", 0) == 0) head = true;
+  return head && j["parts"].contains("predictor");
+}
+
+nlohmann::json compare(const std::string& env) {
+  const fs::path out = fs::temp_directory_path() / ("compare_bundles_" + env + ".json");
+  const std::string cmd = std::string(STAMO_BIN) + " compare --env " + env + " --model " + STAMO_SOURCE_DIR +
+                          "/models/" + env + " --episodes 4 --seed 11 --methods stamo-open,dinowm-open --json-out " +
+                          out.string() + " > /dev/null";
+  const int status = std::system(cmd.c_str());
+  EXPECT_EQ(status, 0) << cmd;
+  std::ifstream in(out);
+  return nlohmann::json::parse(in);
+}
+
+void check(const std::string& env) {
+  if (!shipped(env)) GTEST_SKIP() << "models/" << env << " has no heads + predictor yet";
+  const auto j = compare(env);
+  const auto& s = j["methods"]["stamo-open"];
+  const auto& d = j["methods"]["dinowm-open"];
+  EXPECT_GE(s["success_rate"].get<double>(), d["success_rate"].get<double>()) << j.dump(2);
+  // Same process, same machine: StaMo's call is faster.
+  EXPECT_GT(j["speed_ratio_open_p50"].get<double>(), 1.0) << j.dump(2);
+}
+
+TEST(CompareBundles, StamoSucceedsAtLeastAsOftenAndPlansFasterOnReach) { check("reach"); }
+TEST(CompareBundles, StamoSucceedsAtLeastAsOftenAndPlansFasterOnWall) { check("wall"); }
+
+}  // namespace
