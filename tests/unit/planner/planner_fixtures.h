@@ -44,6 +44,14 @@ inline bool wall_free(double x, double y) {
   return !(x > 0.4 && x < 0.6 && y < 0.8);
 }
 
+/// The physical wall of the point world: thinner and lower than the data's
+/// hole (data keep a clearance from obstacles, as an agent of some radius does),
+/// so paths within the manifold's validity margin are collision-free.
+inline bool physically_free(double x, double y) {
+  if (x < -0.05 || x > 1.05 || y < -0.05 || y > 1.05) return false;
+  return !(x > 0.46 && x < 0.54 && y < 0.74);
+}
+
 /// Grid samples (spacing 0.02) of the free space, embedded.
 inline std::vector<LatentState> wall_latents(const Embedding& e) {
   std::vector<LatentState> out;

@@ -1,0 +1,100 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "stamo/latent/encoder.h"
+#include "stamo/latent/latent_state.h"
+#include "stamo/planner/latent_path.h"
+#include "stamo/planner/plan.h"
+#include "stamo/planner/refiner.h"
+
+namespace stamo {
+
+class ActionHead;
+class ForwardModel;
+class LatentManifold;
+struct Manifest;
+
+/// Everything a Planner is made of; Planner::load fills it from a bundle.
+/// Build one by hand to plan with custom parts (tests, other encoders).
+struct PlannerParts {
+  std::shared_ptr<const Encoder> encoder;          ///< may be null for plan_latent only
+  std::shared_ptr<const ActionHead> linear_head;   ///< "linear" (one of the heads is required)
+  std::shared_ptr<const ActionHead> mlp_head;      ///< "mlp"
+  std::string default_head;                        ///< "" = the one with the lower test_mse
+  std::shared_ptr<const ForwardModel> forward;     ///< null: refinement has no goal term
+  std::shared_ptr<const LatentManifold> manifold;  ///< null: always the straight line
+  RefinerOptions refiner;
+  Eigen::VectorXd action_low, action_high;  ///< a each
+  int chunk = 0;                            ///< k actions per segment
+  /// Typical latent length of one chunk's motion (sets K); 0: the manifold's.
+  double motion_length = 0;
+  /// Defaults of the latent path queries (time limit, resolution, range);
+  /// planner name, segment bounds and seed come from PlanOptions.
+  PathOptions path;
+  std::string name;  ///< a label for messages (bundle directory)
+};
+
+/// Bundle part names Planner::load reads (manifest.json "parts").
+inline constexpr const char* kLatentsPart = "latents";      ///< LatentManifold file
+inline constexpr const char* kLinearHeadPart = "head_linear";
+inline constexpr const char* kMlpHeadPart = "head_mlp";
+inline constexpr const char* kForwardPart = "forward";
+
+/// The goal-image planner: encode start and goal, plan a latent path
+/// (straight, or an OMPL detour through the data manifold), decode each
+/// segment's motion into an action chunk with the head, refine with NLopt.
+/// All const methods are thread-safe (the service calls plan() from several
+/// workers at once).
+class Planner {
+ public:
+  /// Checks the parts (a head, chunk and bounds consistent with it, latent
+  /// shapes); throws std::invalid_argument naming the mismatch.
+  explicit Planner(PlannerParts parts);
+  ~Planner();
+
+  /// Loads a bundle directory: manifest.json, the encoder, the heads
+  /// ("head_linear", "head_mlp", or any part named "head*"), "forward" and
+  /// "latents" if present. Refuses (std::runtime_error naming both sides) a
+  /// part trained for another encoder, a head whose latent shape or chunk
+  /// differs from the manifest, or a file whose hash changed.
+  static std::unique_ptr<Planner> load(const std::filesystem::path& bundle_dir);
+
+  /// Plans from two RGB CV_8UC3 images of the encoder's input size. Expected
+  /// failures are statuses, never exceptions: kInvalidInput (empty, wrong
+  /// type or size, no encoder, unknown head), kNoPath, kDeadlineExceeded.
+  PlanResult plan(const cv::Mat& start_rgb, const cv::Mat& goal_rgb, const PlanOptions& options = {}) const;
+  /// Same from latents (kInvalidInput on a shape mismatch or a non-finite value).
+  PlanResult plan_latent(const LatentState& z0, const LatentState& zg, const PlanOptions& options = {}) const;
+
+  /// Null if the planner was built without an encoder.
+  const Encoder* encoder() const;
+  const LatentManifold* manifold() const;
+  const ForwardModel* forward() const;
+  /// The head `name` ("linear", "mlp", "" = default); null if absent.
+  const ActionHead* head(const std::string& name = "") const;
+  /// Names of the heads present.
+  std::vector<std::string> heads() const;
+  const std::string& default_head() const;
+  int chunk() const;
+  int action_dim() const;
+  const Eigen::VectorXd& action_low() const;
+  const Eigen::VectorXd& action_high() const;
+  double motion_length() const;
+  int tokens() const;
+  int dim() const;
+  /// The manifest when loaded from a bundle, else null.
+  const Manifest* manifest() const;
+  const std::filesystem::path& bundle_dir() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace stamo

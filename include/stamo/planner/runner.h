@@ -1,0 +1,70 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "stamo/planner/plan.h"
+#include "stamo/sim/environment.h"
+
+namespace stamo {
+
+class Planner;
+
+/// How plans are executed in an environment.
+struct RunOptions {
+  std::string mode = "mpc";  ///< "open" (plan once, execute it) or "mpc" (closed loop)
+  int replan_every = 1;      ///< mpc: chunks executed between two plans (>= 1)
+  int max_steps = 0;         ///< step budget (0: the environment's max_episode_steps())
+  PlanOptions plan;          ///< options of every planning call
+  /// mpc: when a plan finds no latent path, replan with the straight line
+  /// instead of giving up.
+  bool straight_fallback = true;
+};
+
+/// Outcome of one episode.
+struct RunResult {
+  bool success = false;
+  int steps = 0;         ///< environment steps taken
+  int plans = 0;         ///< planning calls made
+  int failed_plans = 0;  ///< calls that did not return kOk
+  int ompl_plans = 0;    ///< plans whose path was an OMPL detour
+  double plan_ms = 0;    ///< total planning time
+  std::string message;   ///< why the episode ended if not by success
+  /// Distance over the goal indices at the end.
+  double final_distance = 0;
+};
+
+/// Renders `env` as if in `state` (restoring the current state afterwards):
+/// the goal image of an episode.
+cv::Mat render_state(sim::Environment& env, const Eigen::VectorXd& state,
+                     const sim::RenderOptions& render = {});
+
+/// Distance between the current state and `goal_state` over goal_indices().
+double goal_distance(const sim::Environment& env, const Eigen::VectorXd& goal_state);
+
+/// Executes plans from `planner` in `env` (already reset, with its goal set
+/// to the episode's goal state) towards `goal_image` until env.success(), the
+/// step budget, or (open loop) the end of the plan. Images are rendered with
+/// `render` (the planner's input size). Throws std::invalid_argument on bad
+/// options.
+RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::Mat& goal_image,
+                      const RunOptions& options, const sim::RenderOptions& render = {});
+
+/// How `stamo eval` picks the goal of an episode.
+struct GoalOptions {
+  std::string kind = "dset";  ///< "dset" (end of an expert segment from the start) or "random"
+  int segment_steps = 0;      ///< dset: expert steps from the start (0: max_episode_steps / 2)
+  double expert_noise = 0.0;  ///< dset: action noise of the expert
+};
+
+/// Resets `env` with `seed` and sets its goal as `goals` says: "dset" rolls
+/// the expert policy from the start for segment_steps and takes the state it
+/// ends in (DINO-WM's dset goals), then puts the env back at the start;
+/// "random" draws the environment's own sampler. Returns the goal state.
+Eigen::VectorXd make_episode_goal(sim::Environment& env, uint64_t seed, const GoalOptions& goals);
+
+}  // namespace stamo

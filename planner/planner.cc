@@ -1,0 +1,370 @@
+#include "stamo/planner/planner.h"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "stamo/latent/bundle.h"
+#include "stamo/planner/action_head.h"
+#include "stamo/planner/forward_model.h"
+#include "stamo/planner/manifold.h"
+#include "stamo/planner/tuples.h"
+
+namespace stamo {
+namespace fs = std::filesystem;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+std::string shape(int t, int d) { return std::to_string(t) + "x" + std::to_string(d); }
+
+}  // namespace
+
+struct Planner::Impl {
+  PlannerParts p;
+  std::unique_ptr<LatentPathPlanner> path;
+  std::unique_ptr<Manifest> manifest;
+  fs::path dir;
+  int tokens = 0, dim = 0, action_dim = 0;
+};
+
+Planner::Planner(PlannerParts parts) : impl_(std::make_unique<Impl>()) {
+  auto& p = impl_->p;
+  p = std::move(parts);
+  const std::string who = p.name.empty() ? std::string("Planner") : "Planner(" + p.name + ")";
+  const ActionHead* any = p.linear_head ? p.linear_head.get() : p.mlp_head.get();
+  if (!any) throw std::invalid_argument(who + ": no action head");
+  const HeadSpec& hs = any->spec();
+  impl_->tokens = hs.tokens;
+  impl_->dim = hs.dim;
+  impl_->action_dim = hs.action_dim;
+  if (p.chunk == 0) p.chunk = hs.chunk;
+  for (const ActionHead* h : {p.linear_head.get(), p.mlp_head.get()}) {
+    if (!h) continue;
+    const HeadSpec& s = h->spec();
+    if (s.chunk != p.chunk || s.action_dim != hs.action_dim || s.tokens != hs.tokens || s.dim != hs.dim)
+      throw std::invalid_argument(who + ": " + h->kind() + " head is for latents " +
+                                  shape(s.tokens, s.dim) + ", chunk " + std::to_string(s.chunk) +
+                                  ", action dim " + std::to_string(s.action_dim) + "; planner has " +
+                                  shape(hs.tokens, hs.dim) + ", chunk " + std::to_string(p.chunk) +
+                                  ", action dim " + std::to_string(hs.action_dim));
+  }
+  if (p.encoder) {
+    const EncoderInfo info = p.encoder->info();
+    if (info.tokens != impl_->tokens || info.dim != impl_->dim)
+      throw std::invalid_argument(who + ": encoder produces " + shape(info.tokens, info.dim) +
+                                  " latents, the head expects " + shape(impl_->tokens, impl_->dim));
+    for (const ActionHead* h : {p.linear_head.get(), p.mlp_head.get()})
+      if (h && !h->spec().encoder_hash.empty() && !info.hash.empty() && h->spec().encoder_hash != info.hash)
+        throw std::invalid_argument(who + ": " + h->kind() + " head was trained for encoder " +
+                                    h->spec().encoder_hash + ", the encoder is " + info.hash);
+  }
+  if (p.action_low.size() == 0) {
+    p.action_low = Eigen::VectorXd::Constant(impl_->action_dim, -std::numeric_limits<double>::infinity());
+    p.action_high = Eigen::VectorXd::Constant(impl_->action_dim, std::numeric_limits<double>::infinity());
+  }
+  if (p.action_low.size() != impl_->action_dim || p.action_high.size() != impl_->action_dim)
+    throw std::invalid_argument(who + ": action bounds have " + std::to_string(p.action_low.size()) +
+                                " / " + std::to_string(p.action_high.size()) +
+                                " entries, the head's action dim is " + std::to_string(impl_->action_dim));
+  if (p.manifold && (p.manifold->tokens() != impl_->tokens || p.manifold->dim() != impl_->dim))
+    throw std::invalid_argument(who + ": manifold latents are " +
+                                shape(p.manifold->tokens(), p.manifold->dim()) + ", the head expects " +
+                                shape(impl_->tokens, impl_->dim));
+  if (p.forward) {
+    const auto& f = p.forward->spec();
+    if (f.tokens != impl_->tokens || f.dim != impl_->dim || f.chunk != p.chunk ||
+        f.action_dim != impl_->action_dim)
+      throw std::invalid_argument(who + ": forward model is for " + shape(f.tokens, f.dim) + ", chunk " +
+                                  std::to_string(f.chunk) + ", action dim " +
+                                  std::to_string(f.action_dim) + "; the heads for " +
+                                  shape(impl_->tokens, impl_->dim) + ", chunk " +
+                                  std::to_string(p.chunk) + ", action dim " +
+                                  std::to_string(impl_->action_dim));
+  }
+  if (p.default_head.empty()) {
+    if (p.linear_head && p.mlp_head) {
+      const double l = p.linear_head->spec().test_mse, m = p.mlp_head->spec().test_mse;
+      p.default_head = (std::isfinite(m) && (!std::isfinite(l) || m < l)) ? "mlp" : "linear";
+    } else {
+      p.default_head = p.linear_head ? "linear" : "mlp";
+    }
+  }
+  if (p.default_head != "linear" && p.default_head != "mlp")
+    throw std::invalid_argument(who + ": unknown default head '" + p.default_head + "'");
+  if (p.motion_length <= 0 && p.manifold) p.motion_length = p.manifold->motion_length();
+  impl_->path = std::make_unique<LatentPathPlanner>(p.manifold, p.motion_length);
+}
+
+Planner::~Planner() = default;
+
+std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
+  Manifest m = read_manifest(dir);
+  verify(dir, m);
+  PlannerParts p;
+  p.name = dir.filename().empty() ? dir.parent_path().filename().string() : dir.filename().string();
+  p.encoder = std::shared_ptr<const Encoder>(load_encoder(dir, m));
+  p.chunk = m.chunk;
+  p.action_low = Eigen::Map<const Eigen::VectorXd>(m.action.low.data(), static_cast<long>(m.action.low.size()));
+  p.action_high =
+      Eigen::Map<const Eigen::VectorXd>(m.action.high.data(), static_cast<long>(m.action.high.size()));
+  const std::string src = (dir / kManifestFileName).string();
+  for (const auto& [name, part] : m.parts) {
+    if (name.rfind("head", 0) != 0 || part.file.empty()) continue;
+    check_part(m, name);
+    std::shared_ptr<const ActionHead> h(load_action_head(dir / part.file));
+    const HeadSpec& s = h->spec();
+    if (s.tokens != m.encoder.tokens || s.dim != m.encoder.dim || s.chunk != m.chunk ||
+        s.action_dim != m.action.dim)
+      throw std::runtime_error(src + ": part '" + name + "' (" + part.file + ") is for latents " +
+                               shape(s.tokens, s.dim) + ", chunk " + std::to_string(s.chunk) +
+                               ", action dim " + std::to_string(s.action_dim) + "; the bundle has " +
+                               shape(m.encoder.tokens, m.encoder.dim) + ", chunk " +
+                               std::to_string(m.chunk) + ", action dim " + std::to_string(m.action.dim));
+    if (!s.encoder_hash.empty() && s.encoder_hash != m.encoder.hash)
+      throw std::runtime_error(src + ": part '" + name + "' was trained for encoder " + s.encoder_hash +
+                               ", the bundle's encoder is " + m.encoder.hash);
+    (h->kind() == "mlp" ? p.mlp_head : p.linear_head) = h;
+    const auto extra = nlohmann::json::parse(part.extra, nullptr, false);
+    if (extra.is_object() && extra.value("default", false)) p.default_head = h->kind();
+  }
+  const auto top = nlohmann::json::parse(m.extra, nullptr, false);
+  if (p.default_head.empty() && top.is_object() && top.contains("default_head") &&
+      top["default_head"].is_string())
+    p.default_head = top["default_head"].get<std::string>();
+  if (!p.linear_head && !p.mlp_head)
+    throw std::runtime_error(src + ": the bundle has no action head (parts 'head_linear' / 'head_mlp'; "
+                             "run `stamo train-head --model " + dir.string() + "`)");
+  if ((p.default_head == "mlp" && !p.mlp_head) || (p.default_head == "linear" && !p.linear_head))
+    p.default_head.clear();
+  if (m.has_part(kForwardPart) && !m.part(kForwardPart).file.empty()) {
+    check_part(m, kForwardPart);
+    p.forward = std::shared_ptr<const ForwardModel>(ForwardModel::load(dir / m.part(kForwardPart).file));
+  }
+  if (m.has_part(kLatentsPart) && !m.part(kLatentsPart).file.empty()) {
+    check_part(m, kLatentsPart);
+    p.manifold = std::make_shared<const LatentManifold>(LatentManifold::load(dir / m.part(kLatentsPart).file));
+    p.motion_length = p.manifold->motion_length();
+  }
+  const auto planner_cfg = top.is_object() && top.contains("planner") ? top["planner"] : nlohmann::json();
+  if (planner_cfg.is_object()) {
+    if (planner_cfg.contains("refiner")) from_json(planner_cfg["refiner"], p.refiner);
+    p.path.time_limit_s = planner_cfg.value("path_time_limit_s", p.path.time_limit_s);
+    p.path.resolution = planner_cfg.value("path_resolution", p.path.resolution);
+    p.path.range = planner_cfg.value("path_range", p.path.range);
+    p.motion_length = planner_cfg.value("motion_length", p.motion_length);
+  }
+  std::unique_ptr<Planner> out;
+  try {
+    out = std::make_unique<Planner>(std::move(p));
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(src + ": " + e.what());
+  }
+  out->impl_->manifest = std::make_unique<Manifest>(std::move(m));
+  out->impl_->dir = dir;
+  return out;
+}
+
+PlanResult Planner::plan(const cv::Mat& start, const cv::Mat& goal, const PlanOptions& options) const {
+  const auto t0 = Clock::now();
+  PlanResult r;
+  r.chunk = impl_->p.chunk;
+  r.status = PlanStatus::kInvalidInput;
+  const Encoder* enc = impl_->p.encoder.get();
+  if (!enc) {
+    r.message = "this planner has no encoder: plan from latents";
+    return r;
+  }
+  const EncoderInfo info = enc->info();
+  for (const auto& [img, what] : {std::pair<const cv::Mat*, const char*>{&start, "start"},
+                                  std::pair<const cv::Mat*, const char*>{&goal, "goal"}}) {
+    if (img->empty()) {
+      r.message = std::string(what) + " image is empty";
+      return r;
+    }
+    if (img->type() != CV_8UC3) {
+      r.message = std::string(what) + " image is not 8-bit 3-channel RGB (type " +
+                  std::to_string(img->type()) + ")";
+      return r;
+    }
+    if (img->cols != info.width || img->rows != info.height) {
+      r.message = std::string(what) + " image is " + std::to_string(img->cols) + "x" +
+                  std::to_string(img->rows) + ", the model expects " + std::to_string(info.width) +
+                  "x" + std::to_string(info.height);
+      return r;
+    }
+  }
+  LatentState z0, zg;
+  try {
+    z0 = enc->encode(start);
+    zg = enc->encode(goal);
+  } catch (const std::invalid_argument& e) {
+    r.message = std::string("encoding failed: ") + e.what();
+    return r;
+  }
+  const double encode_ms = ms_since(t0);
+  PlanOptions o = options;
+  if (o.deadline_ms > 0) {
+    if (encode_ms > o.deadline_ms) {
+      r.status = PlanStatus::kDeadlineExceeded;
+      r.message = "deadline of " + std::to_string(o.deadline_ms) + " ms exceeded while encoding";
+      r.timings.encode_ms = r.timings.total_ms = encode_ms;
+      return r;
+    }
+    o.deadline_ms -= encode_ms;
+  }
+  r = plan_latent(z0, zg, o);
+  r.timings.encode_ms = encode_ms;
+  r.timings.total_ms = ms_since(t0);
+  return r;
+}
+
+PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, const PlanOptions& o) const {
+  const auto t0 = Clock::now();
+  const auto& p = impl_->p;
+  PlanResult r;
+  r.chunk = p.chunk;
+  r.status = PlanStatus::kInvalidInput;
+  auto done = [&](PlanStatus s, std::string msg) {
+    r.status = s;
+    if (!msg.empty()) r.message = std::move(msg);
+    r.timings.total_ms = ms_since(t0);
+    return r;
+  };
+  auto over_deadline = [&] { return o.deadline_ms > 0 && ms_since(t0) > o.deadline_ms; };
+  auto deadline_msg = [&](const char* stage) {
+    return "deadline of " + std::to_string(o.deadline_ms) + " ms exceeded after " + stage;
+  };
+  for (const auto& [z, what] : {std::pair<const LatentState*, const char*>{&z0, "start"},
+                                std::pair<const LatentState*, const char*>{&zg, "goal"}}) {
+    if (z->tokens() != impl_->tokens || z->dim() != impl_->dim)
+      return done(PlanStatus::kInvalidInput, std::string(what) + " latent is " +
+                                                 shape(z->tokens(), z->dim()) + ", the model's is " +
+                                                 shape(impl_->tokens, impl_->dim));
+    if (!z->all_finite())
+      return done(PlanStatus::kInvalidInput, std::string(what) + " latent has a NaN or infinite value");
+  }
+  const std::string head_name = o.head.empty() ? p.default_head : o.head;
+  const ActionHead* head = this->head(head_name);
+  if (!head)
+    return done(PlanStatus::kInvalidInput, "head '" + head_name + "' is not in this model (have: " +
+                                               (p.linear_head ? std::string("linear ") : "") +
+                                               (p.mlp_head ? "mlp" : "") + ")");
+  if (o.min_waypoints < 1 || o.max_waypoints < o.min_waypoints)
+    return done(PlanStatus::kInvalidInput, "bad waypoint bounds min " + std::to_string(o.min_waypoints) +
+                                               " max " + std::to_string(o.max_waypoints));
+  const auto names = path_planner_names();
+  if (std::find(names.begin(), names.end(), o.path_planner) == names.end())
+    return done(PlanStatus::kInvalidInput,
+                "unknown path planner '" + o.path_planner + "' (rrtconnect, prm, bitstar, none)");
+
+  // Latent path.
+  PathOptions po = p.path;
+  po.planner = o.path_planner;
+  po.min_segments = o.min_waypoints;
+  po.max_segments = o.max_waypoints;
+  po.seed = o.seed;
+  if (o.deadline_ms > 0) po.time_limit_s = std::min(po.time_limit_s, std::max(1e-3, o.deadline_ms / 1e3));
+  const auto tp = Clock::now();
+  LatentPathResult path;
+  try {
+    path = impl_->path->plan(z0, zg, po);
+  } catch (const std::invalid_argument& e) {
+    return done(PlanStatus::kInvalidInput, e.what());
+  }
+  r.timings.path_ms = ms_since(tp);
+  r.mode = path.mode;
+  r.confidence = path.confidence;
+  r.message = path.message;
+  if (!path.found) {
+    if (over_deadline()) return done(PlanStatus::kDeadlineExceeded, deadline_msg("the latent path"));
+    return done(PlanStatus::kNoPath, path.message);
+  }
+  r.waypoints = std::move(path.waypoints);
+  if (over_deadline()) return done(PlanStatus::kDeadlineExceeded, deadline_msg("the latent path"));
+
+  // Head: one chunk per segment, in one batch.
+  const auto th = Clock::now();
+  const int K = static_cast<int>(r.waypoints.size()) - 1;
+  const int k = p.chunk, a = impl_->action_dim;
+  const HeadSpec& hs = head->spec();
+  Eigen::MatrixXd inputs(K, hs.input_dim);
+  for (int i = 0; i < K; ++i) {
+    const LatentState dz = r.waypoints[static_cast<size_t>(i)].motion_to(r.waypoints[static_cast<size_t>(i) + 1]);
+    inputs.row(i) = head_input(r.waypoints[static_cast<size_t>(i)], dz, hs.with_state).transpose();
+  }
+  const Eigen::MatrixXd flat = head->predict_rows(inputs);  // K x (k*a), step after step
+  Eigen::MatrixXd actions(K * k, a);
+  for (int i = 0; i < K; ++i)
+    for (int s = 0; s < k; ++s)
+      for (int j = 0; j < a; ++j) {
+        const double v = flat(i, s * a + j);
+        actions(i * k + s, j) = std::clamp(v, p.action_low[j], p.action_high[j]);
+      }
+  r.timings.head_ms = ms_since(th);
+  if (!actions.allFinite()) return done(PlanStatus::kInvalidInput, "the head produced a non-finite action");
+  r.actions = actions;
+  if (over_deadline()) return done(PlanStatus::kDeadlineExceeded, deadline_msg("the head"));
+
+  // Refinement (bounds, smoothness, latent-goal consistency).
+  if (o.refine && p.action_low.allFinite() && p.action_high.allFinite()) {
+    const auto tr = Clock::now();
+    RefinerOptions ro = p.refiner;
+    if (o.deadline_ms > 0) {
+      const double left = o.deadline_ms - ms_since(t0);
+      ro.max_time_ms = ro.max_time_ms > 0 ? std::min(ro.max_time_ms, std::max(0.1, left)) : std::max(0.1, left);
+    }
+    try {
+      const Refiner refiner(p.forward, ro);
+      RefineProblem prob;
+      prob.head_actions = actions;
+      prob.chunk = k;
+      prob.waypoints = r.waypoints;
+      prob.action_low = p.action_low;
+      prob.action_high = p.action_high;
+      const RefineResult rr = refiner.refine(prob);
+      if (rr.actions.allFinite()) r.actions = rr.actions;
+    } catch (const std::exception& e) {
+      r.message += std::string(r.message.empty() ? "" : "; ") + "refinement skipped: " + e.what();
+    }
+    r.timings.refine_ms = ms_since(tr);
+    if (over_deadline()) return done(PlanStatus::kDeadlineExceeded, deadline_msg("refinement"));
+  }
+  return done(PlanStatus::kOk, "");
+}
+
+const Encoder* Planner::encoder() const { return impl_->p.encoder.get(); }
+const LatentManifold* Planner::manifold() const { return impl_->p.manifold.get(); }
+const ForwardModel* Planner::forward() const { return impl_->p.forward.get(); }
+const ActionHead* Planner::head(const std::string& name) const {
+  const std::string n = name.empty() ? impl_->p.default_head : name;
+  if (n == "linear") return impl_->p.linear_head.get();
+  if (n == "mlp") return impl_->p.mlp_head.get();
+  return nullptr;
+}
+std::vector<std::string> Planner::heads() const {
+  std::vector<std::string> out;
+  if (impl_->p.linear_head) out.push_back("linear");
+  if (impl_->p.mlp_head) out.push_back("mlp");
+  return out;
+}
+const std::string& Planner::default_head() const { return impl_->p.default_head; }
+int Planner::chunk() const { return impl_->p.chunk; }
+int Planner::action_dim() const { return impl_->action_dim; }
+const Eigen::VectorXd& Planner::action_low() const { return impl_->p.action_low; }
+const Eigen::VectorXd& Planner::action_high() const { return impl_->p.action_high; }
+double Planner::motion_length() const { return impl_->p.motion_length; }
+int Planner::tokens() const { return impl_->tokens; }
+int Planner::dim() const { return impl_->dim; }
+const Manifest* Planner::manifest() const { return impl_->manifest.get(); }
+const fs::path& Planner::bundle_dir() const { return impl_->dir; }
+
+}  // namespace stamo

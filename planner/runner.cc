@@ -1,0 +1,97 @@
+#include "stamo/planner/runner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <stdexcept>
+
+#include "stamo/planner/planner.h"
+
+namespace stamo {
+
+cv::Mat render_state(sim::Environment& env, const Eigen::VectorXd& state, const sim::RenderOptions& render) {
+  const Eigen::VectorXd now = env.state();
+  env.set_state(state);
+  cv::Mat img = env.render(render).clone();
+  env.set_state(now);
+  return img;
+}
+
+double goal_distance(const sim::Environment& env, const Eigen::VectorXd& goal_state) {
+  const Eigen::VectorXd s = env.state();
+  double d2 = 0;
+  for (int i : env.goal_indices()) d2 += (s[i] - goal_state[i]) * (s[i] - goal_state[i]);
+  return std::sqrt(d2);
+}
+
+RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::Mat& goal_image,
+                      const RunOptions& o, const sim::RenderOptions& render) {
+  if (o.mode != "open" && o.mode != "mpc")
+    throw std::invalid_argument("run_episode: mode must be 'open' or 'mpc', got '" + o.mode + "'");
+  if (o.replan_every < 1)
+    throw std::invalid_argument("run_episode: replan_every must be >= 1, got " +
+                                std::to_string(o.replan_every));
+  RunResult r;
+  const int budget = o.max_steps > 0 ? o.max_steps : env.max_episode_steps();
+  const Eigen::VectorXd goal = env.goal();
+  auto finish = [&](std::string msg) {
+    r.success = env.success();
+    if (!r.success) r.message = std::move(msg);
+    r.final_distance = goal_distance(env, goal);
+    return r;
+  };
+  if (env.success()) return finish("");
+  while (r.steps < budget) {
+    const cv::Mat now = env.render(render).clone();
+    PlanOptions po = o.plan;
+    const auto t0 = std::chrono::steady_clock::now();
+    PlanResult plan = planner.plan(now, goal_image, po);
+    ++r.plans;
+    if (!plan && plan.status == PlanStatus::kNoPath && o.straight_fallback && o.mode == "mpc") {
+      po.path_planner = "none";
+      plan = planner.plan(now, goal_image, po);
+    }
+    r.plan_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (!plan) {
+      ++r.failed_plans;
+      return finish(std::string("plan failed: ") + to_string(plan.status) + ": " + plan.message);
+    }
+    if (plan.mode == PathMode::kOmpl) ++r.ompl_plans;
+    const int rows = static_cast<int>(plan.actions.rows());
+    const int execute = o.mode == "open" ? rows : std::min(rows, o.replan_every * std::max(1, plan.chunk));
+    if (execute == 0) return finish("plan has no actions");
+    for (int t = 0; t < execute && r.steps < budget; ++t) {
+      const sim::StepResult s = env.step(plan.actions.row(t).transpose());
+      ++r.steps;
+      if (s.success || env.success()) return finish("");
+    }
+    if (o.mode == "open") return finish("open-loop plan executed without reaching the goal");
+  }
+  return finish("step budget of " + std::to_string(budget) + " used up");
+}
+
+Eigen::VectorXd make_episode_goal(sim::Environment& env, uint64_t seed, const GoalOptions& g) {
+  env.reset(seed);
+  if (g.kind == "random") {
+    std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 17);
+    const Eigen::VectorXd goal = env.sample_goal(rng);
+    env.set_goal(goal);
+    return goal;
+  }
+  if (g.kind != "dset")
+    throw std::invalid_argument("make_episode_goal: goals must be 'dset' or 'random', got '" + g.kind + "'");
+  const Eigen::VectorXd start = env.state();
+  const int steps = g.segment_steps > 0 ? g.segment_steps : std::max(1, env.max_episode_steps() / 2);
+  auto expert = sim::make_policy(env, "expert", g.expert_noise, seed + 1000003ull);
+  expert->reset();
+  for (int t = 0; t < steps; ++t) {
+    const sim::StepResult s = env.step(expert->act(env));
+    if (s.success) break;  // the expert reached its own goal: the segment ends here
+  }
+  const Eigen::VectorXd goal = env.state();
+  env.reset(seed);  // the same start (and step counter at 0)
+  env.set_state(start);
+  env.set_goal(goal);
+  return goal;
+}
+
+}  // namespace stamo
