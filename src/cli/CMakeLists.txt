@@ -12,6 +12,9 @@ set(STAMO_CLI_SOURCES
   cmd_encoder_report.cc
   cmd_train_predictor.cc
   cmd_compare.cc
+  cmd_serve.cc
+  cmd_request.cc
+  cmd_status.cc
 )
 add_executable(stamo ${STAMO_CLI_SOURCES})
 target_include_directories(stamo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -20,4 +23,5 @@ target_link_libraries(stamo PRIVATE
   CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)
 target_link_libraries(stamo PRIVATE stamo_sim stamo_data Threads::Threads)  # collect, dataset
 target_link_libraries(stamo PRIVATE stamo_latent)  # encode, bundle
+target_link_libraries(stamo PRIVATE stamo_service stamo_service_bundles)  # serve, request, status
 stamo_warnings(stamo)

@@ -34,6 +34,9 @@ void add_interpolate_command(CLI::App& app, GlobalOptions& g);
 void add_encoder_report_command(CLI::App& app, GlobalOptions& g);
 void add_train_predictor_command(CLI::App& app, GlobalOptions& g);
 void add_compare_command(CLI::App& app, GlobalOptions& g);
+void add_serve_command(CLI::App& app, GlobalOptions& g);
+void add_request_command(CLI::App& app, GlobalOptions& g);
+void add_status_command(CLI::App& app, GlobalOptions& g);
 // STAMO_CLI_COMMANDS
 
 }  // namespace stamo::cli

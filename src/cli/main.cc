@@ -29,6 +29,9 @@ int main(int argc, char** argv) {
   add_encoder_report_command(app, g);
   add_train_predictor_command(app, g);
   add_compare_command(app, g);
+  add_serve_command(app, g);
+  add_request_command(app, g);
+  add_status_command(app, g);
   // STAMO_CLI_REGISTER
 
   app.parse_complete_callback([&] {
