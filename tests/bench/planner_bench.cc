@@ -1,0 +1,197 @@
+// Per-stage latency of the goal-image planner (encode x2, latent path, head,
+// refine) at 64x64. With a shipped bundle (STAMO_BENCH_MODEL, default
+// models/reach and models/wall) it times the real pipeline; the synthetic
+// cases time the stages on a 2 x 32 latent with an untrained StamoEncoder of
+// the default architecture, a ridge head and a manifold with a wall, so the
+// numbers exist before any bundle is trained.
+//
+// Run (one core): taskset -c 0 build-path/tests/bench/planner_bench
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <Eigen/Dense>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+#include "stamo/latent/stamo_encoder.h"
+#include "stamo/planner/action_head.h"
+#include "stamo/planner/forward_model.h"
+#include "stamo/planner/latent_path.h"
+#include "stamo/planner/manifold.h"
+#include "stamo/planner/planner.h"
+#include "stamo/planner/refiner.h"
+
+namespace stamo {
+namespace {
+
+constexpr int kT = 2, kD = 32, kChunk = 4, kA = 2;
+
+/// Latents of a 2-D world with a wall (x in [0.4, 0.6] blocked below y = 0.8),
+/// embedded isometrically in 2 x 32.
+struct Synthetic {
+  Eigen::MatrixXf q;
+  Synthetic() {
+    std::mt19937 rng(5);
+    std::normal_distribution<float> n;
+    Eigen::MatrixXf a(kT * kD, kT * kD);
+    for (int i = 0; i < a.size(); ++i) a(i) = n(rng);
+    Eigen::HouseholderQR<Eigen::MatrixXf> qr(a);
+    q = qr.householderQ() * Eigen::MatrixXf::Identity(kT * kD, 2);
+  }
+  LatentState z(double x, double y) const {
+    return LatentState::from_flat(q * Eigen::Vector2f(static_cast<float>(x), static_cast<float>(y)), kT, kD);
+  }
+  std::shared_ptr<const LatentManifold> manifold() const {
+    std::vector<LatentState> pts;
+    for (int i = 0; i <= 60; ++i)
+      for (int j = 0; j <= 60; ++j) {
+        const double x = i / 60.0, y = j / 60.0;
+        if (!(x > 0.4 && x < 0.6 && y < 0.8)) pts.push_back(z(x, y));
+      }
+    std::mt19937_64 rng(1);
+    ManifoldOptions o;
+    o.max_points = 4000;
+    return std::make_shared<LatentManifold>(LatentManifold::build(pts, o, rng, kChunk, 0.05));
+  }
+};
+
+std::shared_ptr<const StamoEncoder> untrained_encoder() {
+  static auto enc = std::make_shared<const StamoEncoder>(StamoEncoderOptions{}, 1);
+  return enc;
+}
+
+std::shared_ptr<const ActionHead> ridge_head(const std::string& encoder_hash) {
+  std::mt19937 rng(2);
+  std::normal_distribution<double> n;
+  Eigen::MatrixXd x(400, kT * kD), y(400, kChunk * kA);
+  for (int i = 0; i < x.size(); ++i) x(i) = n(rng);
+  for (int i = 0; i < y.size(); ++i) y(i) = 0.01 * n(rng);
+  RidgeRegression r;
+  r.fit_fixed(x, y, 1e-2);
+  HeadSpec s;
+  s.tokens = kT;
+  s.dim = kD;
+  s.input_dim = kT * kD;
+  s.chunk = kChunk;
+  s.action_dim = kA;
+  s.encoder_hash = encoder_hash;
+  return std::make_shared<LinearHead>(s, r);
+}
+
+std::unique_ptr<Planner> synthetic_planner(bool with_manifold) {
+  static Synthetic syn;
+  PlannerParts p;
+  p.encoder = untrained_encoder();
+  p.linear_head = ridge_head(p.encoder->info().hash);
+  if (with_manifold) p.manifold = syn.manifold();
+  p.action_low = Eigen::Vector2d::Constant(-0.05);
+  p.action_high = Eigen::Vector2d::Constant(0.05);
+  p.chunk = kChunk;
+  p.motion_length = 0.05;
+  return std::make_unique<Planner>(p);
+}
+
+cv::Mat image(int seed) {
+  cv::Mat m(64, 64, CV_8UC3);
+  cv::randu(m, cv::Scalar::all(0), cv::Scalar::all(255));
+  cv::circle(m, cv::Point(10 + seed * 7 % 40, 30), 5, cv::Scalar(0, 0, 255), cv::FILLED);
+  return m;
+}
+
+void report(benchmark::State& st, const PlanTimings& t, int n) {
+  st.counters["encode_ms"] = t.encode_ms / n;
+  st.counters["path_ms"] = t.path_ms / n;
+  st.counters["head_ms"] = t.head_ms / n;
+  st.counters["refine_ms"] = t.refine_ms / n;
+  st.counters["total_ms"] = t.total_ms / n;
+}
+
+void accumulate(PlanTimings& a, const PlanTimings& t) {
+  a.encode_ms += t.encode_ms, a.path_ms += t.path_ms, a.head_ms += t.head_ms;
+  a.refine_ms += t.refine_ms, a.total_ms += t.total_ms;
+}
+
+void BM_EncodeOne(benchmark::State& st) {
+  const auto enc = untrained_encoder();
+  const cv::Mat img = image(1);
+  for (auto _ : st) benchmark::DoNotOptimize(enc->encode(img));
+}
+BENCHMARK(BM_EncodeOne)->Unit(benchmark::kMillisecond);
+
+void BM_SyntheticPlanStraight(benchmark::State& st) {
+  const auto planner = synthetic_planner(true);
+  // Start and goal both off the synthetic manifold would trigger OMPL: plan latents instead of
+  // random images for the path, and time the two encodes on images separately in BM_EncodeOne.
+  static Synthetic syn;
+  PlanOptions o;
+  o.refine = st.range(0) != 0;
+  PlanTimings sum;
+  int n = 0;
+  for (auto _ : st) {
+    const PlanResult r = planner->plan_latent(syn.z(0.1, 0.1), syn.z(0.3, 0.5), o);
+    if (!r) st.SkipWithError(r.message.c_str());
+    accumulate(sum, r.timings);
+    ++n;
+  }
+  report(st, sum, n);
+}
+BENCHMARK(BM_SyntheticPlanStraight)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_SyntheticPlanWallDetour(benchmark::State& st) {
+  const auto planner = synthetic_planner(true);
+  static Synthetic syn;
+  PlanOptions o;
+  o.refine = true;
+  o.max_waypoints = 64;
+  PlanTimings sum;
+  int n = 0;
+  for (auto _ : st) {
+    const PlanResult r = planner->plan_latent(syn.z(0.2, 0.3), syn.z(0.8, 0.3), o);
+    if (!r || r.mode != PathMode::kOmpl) st.SkipWithError("no OMPL detour");
+    accumulate(sum, r.timings);
+    ++n;
+  }
+  report(st, sum, n);
+}
+BENCHMARK(BM_SyntheticPlanWallDetour)->Unit(benchmark::kMillisecond);
+
+/// The real pipeline on a shipped bundle, start/goal from examples/data.
+void BM_BundlePlan(benchmark::State& st, const std::string& env) {
+  const std::filesystem::path dir = std::filesystem::path(STAMO_SOURCE_DIR) / "models" / env;
+  const std::filesystem::path ex = std::filesystem::path(STAMO_SOURCE_DIR) / "examples" / "data";
+  if (!std::filesystem::exists(dir / "manifest.json") || !std::filesystem::exists(ex / (env + "_start.png"))) {
+    st.SkipWithError(("no bundle at " + dir.string()).c_str());
+    for (auto _ : st) {
+    }
+    return;
+  }
+  const auto planner = Planner::load(dir);
+  auto read = [](const std::filesystem::path& p) {
+    cv::Mat bgr = cv::imread(p.string(), cv::IMREAD_COLOR), rgb;
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    return rgb;
+  };
+  const cv::Mat a = read(ex / (env + "_start.png")), b = read(ex / (env + "_goal.png"));
+  PlanOptions o;
+  o.refine = st.range(0) != 0;
+  PlanTimings sum;
+  int n = 0, ompl = 0;
+  for (auto _ : st) {
+    const PlanResult r = planner->plan(a, b, o);
+    if (!r) st.SkipWithError(r.message.c_str());
+    ompl += r.mode == PathMode::kOmpl;
+    accumulate(sum, r.timings);
+    ++n;
+  }
+  report(st, sum, n);
+  st.counters["ompl"] = n ? static_cast<double>(ompl) / n : 0;
+}
+BENCHMARK_CAPTURE(BM_BundlePlan, reach, std::string("reach"))->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundlePlan, wall, std::string("wall"))->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace stamo
+
+BENCHMARK_MAIN();
