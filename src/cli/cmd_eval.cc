@@ -1,0 +1,167 @@
+// `stamo eval`: goal-reaching success rate of the planner in a built-in environment.
+//
+// Episode i resets the environment with seed s_i = seed * 1000003 + i. Goals as in
+// DINO-WM: "dset" = the state the expert policy reaches from the start after
+// --segment-steps steps, "random" = the environment's own goal sampler. The goal image
+// is rendered from the goal state; success is the environment's own test.
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "cli_util.h"
+#include "commands.h"
+#include "stamo/latent/bundle.h"
+#include "stamo/planner/latent_path.h"
+#include "stamo/planner/planner.h"
+#include "stamo/planner/runner.h"
+#include "stamo/sim/environment.h"
+
+namespace stamo::cli {
+
+namespace {
+
+struct EvalArgs {
+  std::string env, model, mode = "mpc", goals = "dset", path = "rrtconnect", head, out;
+  int episodes = 100;
+  uint64_t seed = 1;
+  bool no_refine = false;
+  int replan_every = 1;
+  int max_steps = 0;
+  int segment_steps = 0;
+  int max_waypoints = 32;
+};
+
+}  // namespace
+
+void add_eval_command(CLI::App& app, GlobalOptions& g) {
+  auto a = std::make_shared<EvalArgs>();
+  CLI::App* c = app.add_subcommand("eval", "Success rate of the planner in a built-in environment");
+  c->add_option("--env", a->env, "Environment (reach, push_cube, wall, point_maze)")->required();
+  c->add_option("--model", a->model, "Model bundle directory")->required();
+  c->add_option("--episodes", a->episodes, "Episodes")->check(CLI::PositiveNumber);
+  c->add_option("--seed", a->seed, "Seed of the episode seeds");
+  c->add_option("--mode", a->mode, "open (plan once) or mpc (replan every --replan-every chunks)")
+      ->check(CLI::IsMember({"open", "mpc"}));
+  c->add_option("--goals", a->goals, "dset (end of an expert segment) or random (env sampler)")
+      ->check(CLI::IsMember({"dset", "random"}));
+  c->add_option("--path", a->path, "Latent path planner: rrtconnect, prm, bitstar or none")
+      ->check(CLI::IsMember(path_planner_names()));
+  c->add_option("--head", a->head, "Action head: linear or mlp (default: the bundle's)")
+      ->check(CLI::IsMember({"linear", "mlp"}));
+  c->add_flag("--no-refine", a->no_refine, "Skip the NLopt refinement");
+  c->add_option("--replan-every", a->replan_every, "mpc: chunks executed between plans")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--max-steps", a->max_steps, "Step budget per episode (0: the environment's)");
+  c->add_option("--segment-steps", a->segment_steps, "dset goals: expert steps (0: max steps / 2)");
+  c->add_option("--max-waypoints", a->max_waypoints, "Upper bound on segments per plan")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--out", a->out, "Also write the JSON report to this file");
+  c->add_flag("--json", g.json, "Print the report as JSON");
+  c->callback([a, &g] {
+    configure_ompl(a->seed, g.verbosity > 0);
+    std::unique_ptr<sim::Environment> env;
+    try {
+      env = sim::make_environment(a->env);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(e.what());
+    }
+    std::unique_ptr<Planner> planner;
+    try {
+      planner = Planner::load(a->model);
+    } catch (const std::exception& e) {
+      throw UsageError(std::string("cannot load model: ") + e.what());
+    }
+    const Manifest* m = planner->manifest();
+    if (m && !m->env.empty() && m->env != a->env)
+      throw UsageError("model " + a->model + " was trained on '" + m->env + "', not '" + a->env + "'");
+    sim::RenderOptions render;
+    const EncoderInfo info = planner->encoder()->info();
+    render.width = info.width;
+    render.height = info.height;
+    if (m && !m->image.camera.empty()) render.camera = m->image.camera;
+
+    RunOptions ro;
+    ro.mode = a->mode;
+    ro.replan_every = a->replan_every;
+    ro.max_steps = a->max_steps;
+    ro.plan.refine = !a->no_refine;
+    ro.plan.head = a->head;
+    ro.plan.path_planner = a->path;
+    ro.plan.max_waypoints = a->max_waypoints;
+    ro.plan.seed = a->seed;
+    GoalOptions go;
+    go.kind = a->goals;
+    go.segment_steps = a->segment_steps;
+
+    int successes = 0, steps = 0, plans = 0, failed = 0, ompl = 0;
+    double plan_ms = 0, dist = 0;
+    nlohmann::json episodes = nlohmann::json::array();
+    ProgressBar bar("eval " + a->env, a->episodes);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < a->episodes; ++i) {
+      const uint64_t s = a->seed * 1000003ull + static_cast<uint64_t>(i);
+      const Eigen::VectorXd goal = make_episode_goal(*env, s, go);
+      const cv::Mat goal_img = render_state(*env, goal, render);
+      const RunResult r = run_episode(*planner, *env, goal_img, ro, render);
+      successes += r.success;
+      steps += r.steps;
+      plans += r.plans;
+      failed += r.failed_plans;
+      ompl += r.ompl_plans;
+      plan_ms += r.plan_ms;
+      dist += r.final_distance;
+      episodes.push_back({{"seed", s},
+                          {"success", r.success},
+                          {"steps", r.steps},
+                          {"plans", r.plans},
+                          {"ompl_plans", r.ompl_plans},
+                          {"final_distance", r.final_distance},
+                          {"message", r.message}});
+      if (!r.success) spdlog::debug("episode {} (seed {}): {}", i, s, r.message);
+      char suffix[64];
+      std::snprintf(suffix, sizeof(suffix), "success %d/%d", successes, i + 1);
+      bar.update(i + 1, suffix);
+    }
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    bar.finish();
+    const double rate = static_cast<double>(successes) / a->episodes;
+    nlohmann::json j = {{"env", a->env},
+                        {"model", a->model},
+                        {"episodes", a->episodes},
+                        {"seed", a->seed},
+                        {"mode", a->mode},
+                        {"goals", a->goals},
+                        {"path_planner", a->path},
+                        {"head", a->head.empty() ? planner->default_head() : a->head},
+                        {"refine", !a->no_refine},
+                        {"replan_every", a->replan_every},
+                        {"successes", successes},
+                        {"success_rate", rate},
+                        {"mean_steps", static_cast<double>(steps) / a->episodes},
+                        {"plans", plans},
+                        {"failed_plans", failed},
+                        {"ompl_plans", ompl},
+                        {"mean_plan_ms", plans ? plan_ms / plans : 0.0},
+                        {"mean_final_distance", dist / a->episodes},
+                        {"success_threshold", env->success_threshold()},
+                        {"seconds", seconds},
+                        {"per_episode", episodes}};
+    if (!a->out.empty()) write_text_atomic(a->out, j.dump(2) + "\n");
+    if (g.json) {
+      std::printf("%s\n", j.dump(2).c_str());
+    } else {
+      std::printf("| env | mode | goals | path | head | refine | episodes | success | mean steps | OMPL plans | mean plan ms |\n");
+      std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+      std::printf("| %s | %s | %s | %s | %s | %s | %d | %.1f%% (%d/%d) | %.1f | %d/%d | %.2f |\n",
+                  a->env.c_str(), a->mode.c_str(), a->goals.c_str(), a->path.c_str(),
+                  j["head"].get<std::string>().c_str(), a->no_refine ? "no" : "yes", a->episodes,
+                  100.0 * rate, successes, a->episodes, static_cast<double>(steps) / a->episodes, ompl,
+                  plans, plans ? plan_ms / plans : 0.0);
+    }
+  });
+}
+
+}  // namespace stamo::cli

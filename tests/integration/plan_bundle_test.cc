@@ -1,0 +1,109 @@
+// The planner on the shipped bundles (models/<env>/): the wall detour and the
+// closed loop on reach (issue 4, section 9). Each test is skipped, saying so,
+// while its bundle does not exist yet.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "stamo/planner/latent_path.h"
+#include "stamo/planner/manifold.h"
+#include "stamo/planner/planner.h"
+#include "stamo/planner/runner.h"
+#include "stamo/sim/environment.h"
+
+namespace stamo {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path bundle(const std::string& env) { return fs::path(STAMO_SOURCE_DIR) / "models" / env; }
+
+bool has_bundle(const std::string& env) { return fs::exists(bundle(env) / "manifest.json"); }
+
+sim::RenderOptions render_for(const Planner& p) {
+  sim::RenderOptions r;
+  r.width = p.encoder()->info().width;
+  r.height = p.encoder()->info().height;
+  return r;
+}
+
+TEST(PlanWall, OppositeSidesStraightLineInvalidOmplPathValidAndExecutionSucceeds) {
+  if (!has_bundle("wall")) GTEST_SKIP() << "no bundle at " << bundle("wall");
+  configure_ompl(1, false);
+  const auto planner = Planner::load(bundle("wall"));
+  ASSERT_NE(planner->manifold(), nullptr) << "the wall bundle has no 'latents' part (stamo build-manifold)";
+  auto env = sim::make_environment("wall");
+  const auto render = render_for(*planner);
+  env->reset(1);
+  Eigen::VectorXd start = env->state(), goal = env->state();
+  start.setZero();
+  goal.setZero();
+  start.head<2>() << -0.3, -0.3;  // below the door (y in [0.12, 0.38]), left of the divider
+  goal.head<2>() << 0.3, -0.3;    // the same height on the right
+  env->set_state(start);
+  env->set_goal(goal);
+  const cv::Mat goal_img = render_state(*env, goal, render);
+  const cv::Mat start_img = env->render(render).clone();
+
+  const LatentState z0 = planner->encoder()->encode(start_img), zg = planner->encoder()->encode(goal_img);
+  EXPECT_FALSE(planner->manifold()->segment_valid(z0.flat(), zg.flat()))
+      << "the straight latent line through the wall stays on the data manifold";
+  const PlanResult r = planner->plan(start_img, goal_img, PlanOptions{});
+  ASSERT_TRUE(r) << to_string(r.status) << ": " << r.message;
+  EXPECT_EQ(r.mode, PathMode::kOmpl);
+  for (size_t i = 1; i + 1 < r.waypoints.size(); ++i)
+    EXPECT_TRUE(planner->manifold()->valid(r.waypoints[i].flat())) << "waypoint " << i;
+
+  RunOptions o;
+  o.mode = "mpc";
+  const RunResult run = run_episode(*planner, *env, goal_img, o, render);
+  EXPECT_TRUE(run.success) << run.message << ", final distance " << run.final_distance;
+  EXPECT_GT(run.ompl_plans, 0);
+}
+
+TEST(PlanReach, ClosedLoopSucceedsInAtLeast90PercentOf50SeededEpisodes) {
+  if (!has_bundle("reach")) GTEST_SKIP() << "no bundle at " << bundle("reach");
+  configure_ompl(1, false);
+  const auto planner = Planner::load(bundle("reach"));
+  auto env = sim::make_environment("reach");
+  const auto render = render_for(*planner);
+  RunOptions o;
+  o.mode = "mpc";
+  GoalOptions g;
+  g.kind = "dset";
+  int ok = 0;
+  for (int i = 0; i < 50; ++i) {
+    const uint64_t seed = 7 * 1000003ull + static_cast<uint64_t>(i);
+    const Eigen::VectorXd goal = make_episode_goal(*env, seed, g);
+    const RunResult r = run_episode(*planner, *env, render_state(*env, goal, render), o, render);
+    ok += r.success;
+  }
+  EXPECT_GE(ok, 45) << ok << "/50 episodes reached the goal";
+}
+
+TEST(PlanBundle, HeadForAnotherEncoderIsRefusedNamingBothHashes) {
+  if (!has_bundle("reach")) GTEST_SKIP() << "no bundle at " << bundle("reach");
+  // Copy the bundle and change the encoder hash a head part was trained for.
+  const fs::path dir = fs::temp_directory_path() / "stamo_plan_bundle_test";
+  fs::remove_all(dir);
+  fs::copy(bundle("reach"), dir, fs::copy_options::recursive);
+  std::ifstream in(dir / "manifest.json");
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  in.close();
+  const std::string key = "\"encoder_hash\": \"";
+  const auto pos = text.find(key);
+  ASSERT_NE(pos, std::string::npos) << "no part with an encoder_hash in " << dir / "manifest.json";
+  text.replace(pos + key.size(), 16, "ffffffffffffffff");
+  std::ofstream(dir / "manifest.json") << text;
+  try {
+    Planner::load(dir);
+    ADD_FAILURE() << "a part for another encoder was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("ffffffffffffffff"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace stamo
