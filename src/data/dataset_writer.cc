@@ -100,7 +100,7 @@ DatasetWriter::DatasetWriter(const fs::path& path, const DatasetMeta& meta)
   try {
     d.file = H5::H5File(d.partial.string(), H5F_ACC_TRUNC);
     d.open = true;
-    d.data = d.file.createGroup("data");
+    d.data = h5::create_group(d.file, "data");
     h5::write_string_attr(d.data, "env", meta.env);
     h5::write_string_attr(d.data, "env_args", env_args);
     h5::write_string_list_attr(d.data, "action_meaning", meta.action_meaning);
@@ -166,27 +166,29 @@ void DatasetWriter::append(const Episode& ep) {
   }
   try {
     const std::string name = "demo_" + std::to_string(d.count);
-    H5::Group demo = d.data.createGroup(name);
+    H5::Group demo = h5::create_group(d.data, name);
     h5::write_int_attr(demo, "num_samples", T);
     h5::write_int_attr(demo, "success", ep.success ? 1 : 0);
     h5::write_uint_attr(demo, "seed", ep.seed);
     if (ep.goal.size() > 0) h5::write_float_array_attr(demo, "goal", to_vector(ep.goal));
     {
       const hsize_t dims[2] = {static_cast<hsize_t>(T), static_cast<hsize_t>(ep.actions.cols())};
-      H5::DataSet ds = demo.createDataSet("actions", H5::PredType::IEEE_F32LE, H5::DataSpace(2, dims));
+      H5::DataSet ds = demo.createDataSet("actions", H5::PredType::IEEE_F32LE, H5::DataSpace(2, dims),
+                                         h5::untimed_dataset_props());
       if (ep.actions.size() > 0) ds.write(ep.actions.data(), H5::PredType::NATIVE_FLOAT);
     }
     {
       const hsize_t dims[2] = {static_cast<hsize_t>(T), static_cast<hsize_t>(S)};
-      H5::DataSet ds = demo.createDataSet("states", H5::PredType::IEEE_F32LE, H5::DataSpace(2, dims));
+      H5::DataSet ds = demo.createDataSet("states", H5::PredType::IEEE_F32LE, H5::DataSpace(2, dims),
+                                         h5::untimed_dataset_props());
       if (ep.states.size() > 0) ds.write(ep.states.data(), H5::PredType::NATIVE_FLOAT);
     }
     {
-      H5::Group obs = demo.createGroup("obs");
+      H5::Group obs = h5::create_group(demo, "obs");
       const hsize_t dims[4] = {static_cast<hsize_t>(T), static_cast<hsize_t>(H),
                                static_cast<hsize_t>(W), 3};
       const hsize_t chunk[4] = {1, static_cast<hsize_t>(H), static_cast<hsize_t>(W), 3};
-      H5::DSetCreatPropList plist;
+      H5::DSetCreatPropList plist = h5::untimed_dataset_props();
       plist.setChunk(4, chunk);
       plist.setDeflate(4);
       H5::DataSet ds = obs.createDataSet(d.meta.camera + "_image", H5::PredType::STD_U8LE,
@@ -213,7 +215,7 @@ void DatasetWriter::finish(int valid_every) {
     (is_valid_index(i, d.count, valid_every) ? valid : train).push_back("demo_" + std::to_string(i));
   try {
     h5::write_int_attr(d.data, "total", d.total);
-    H5::Group mask = d.file.createGroup("mask");
+    H5::Group mask = h5::create_group(d.file, "mask");
     h5::write_string_dataset(mask, "train", train);
     h5::write_string_dataset(mask, "valid", valid);
     mask.close();

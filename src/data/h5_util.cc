@@ -24,6 +24,21 @@ bool has_attr(const H5::H5Object& obj, const std::string& name) {
 
 }  // namespace
 
+H5::Group create_group(const H5::H5Location& parent, const std::string& name) {
+  const hid_t gcpl = H5Pcreate(H5P_GROUP_CREATE);
+  H5Pset_obj_track_times(gcpl, 0);
+  const hid_t id = H5Gcreate2(parent.getId(), name.c_str(), H5P_DEFAULT, gcpl, H5P_DEFAULT);
+  H5Pclose(gcpl);
+  if (id < 0) throw H5::GroupIException("create_group", "cannot create group '" + name + "'");
+  return H5::Group(id);
+}
+
+H5::DSetCreatPropList untimed_dataset_props() {
+  H5::DSetCreatPropList plist;
+  H5Pset_obj_track_times(plist.getId(), 0);
+  return plist;
+}
+
 void write_string_attr(H5::H5Object& obj, const std::string& name, const std::string& value) {
   const H5::StrType t = vlen_string_type();
   H5::Attribute a = obj.createAttribute(name, t, H5::DataSpace(H5S_SCALAR));
@@ -79,7 +94,7 @@ void write_string_dataset(H5::Group& group, const std::string& name,
   H5::StrType t(H5::PredType::C_S1, width);
   t.setStrpad(H5T_STR_NULLPAD);
   const hsize_t n = values.size();
-  H5::DataSet ds = group.createDataSet(name, t, H5::DataSpace(1, &n));
+  H5::DataSet ds = group.createDataSet(name, t, H5::DataSpace(1, &n), untimed_dataset_props());
   if (values.empty()) return;
   std::vector<char> buf(values.size() * width, '\0');
   for (size_t i = 0; i < values.size(); ++i)

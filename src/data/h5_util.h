@@ -13,6 +13,11 @@ namespace stamo::data::h5 {
 /// Turns off HDF5's automatic printing of its error stack (once per process).
 void silence_errors();
 
+/// Creates a group that records no modification times (so equal content gives equal bytes).
+H5::Group create_group(const H5::H5Location& parent, const std::string& name);
+/// Dataset creation properties without time tracking (add chunking/filters to it).
+H5::DSetCreatPropList untimed_dataset_props();
+
 /// Writes a scalar variable-length UTF-8 string attribute.
 void write_string_attr(H5::H5Object& obj, const std::string& name, const std::string& value);
 /// Writes a 1-D variable-length string array attribute (H5S_NULL when empty).

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <thread>
 
 #include "stamo/data/contact_sheet.h"
 
@@ -54,7 +55,8 @@ Episode random_episode(std::mt19937_64& rng, int T, int w = 16, int h = 12) {
   for (Eigen::Index i = 0; i < ep.states.size(); ++i) ep.states.data()[i] = u(rng);
   for (int t = 0; t < T; ++t) {
     cv::Mat im(h, w, CV_8UC3);
-    cv::randu(im, 0, 256);
+    for (int r = 0; r < h; ++r)
+      for (int c = 0; c < w * 3; ++c) im.ptr(r)[c] = static_cast<uint8_t>(rng() & 0xFF);
     ep.images.push_back(im);
   }
   ep.goal = Eigen::VectorXf::Constant(3, u(rng));
@@ -236,6 +238,21 @@ TEST(DatasetRoundTrip, ImagesAreStoredChunkedPerFrameWithGzip) {
   EXPECT_TRUE(f.nameExists("mask/train"));
   EXPECT_TRUE(f.nameExists("mask/valid"));
   EXPECT_TRUE(f.openGroup("data").attrExists("env_args"));
+}
+
+TEST(DatasetRoundTrip, SameEpisodesGiveByteIdenticalFiles) {
+  const fs::path dir = temp_dir();
+  for (const char* name : {"a.hdf5", "b.hdf5"}) {
+    std::mt19937_64 rng(8);
+    DatasetWriter w(dir / name, test_meta());
+    for (int i = 0; i < 3; ++i) w.append(random_episode(rng, 4));
+    w.finish();
+    std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // a stored time would differ
+  }
+  std::ifstream a(dir / "a.hdf5", std::ios::binary), b(dir / "b.hdf5", std::ios::binary);
+  const std::string ba{std::istreambuf_iterator<char>(a), {}}, bb{std::istreambuf_iterator<char>(b), {}};
+  EXPECT_FALSE(ba.empty());
+  EXPECT_TRUE(ba == bb) << "files differ";
 }
 
 TEST(DatasetLibero, FileWithLiberoKeyNamesIsRead) {
