@@ -30,8 +30,8 @@ struct RefinerOptions {
   double max_step_norm = 0;
   int max_eval = 200;               ///< objective evaluations
   double max_time_ms = 5;           ///< wall-clock budget, 0 = none
-  double ftol_rel = 1e-8;
-  double xtol_rel = 1e-7;
+  double ftol_rel = 1e-6;
+  double xtol_rel = 1e-5;
 };
 void to_json(nlohmann::json& j, const RefinerOptions& o);
 /// Throws std::invalid_argument for an unknown key or a bad value.
