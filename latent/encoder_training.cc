@@ -38,7 +38,8 @@ void set_backbone_frozen(StamoNet& net, bool frozen) {
 
 TrainingResult train_stamo_encoder(const std::vector<cv::Mat>& frames, const EncoderTrainingOptions& o,
                                    const std::filesystem::path& checkpoint, bool resume,
-                                   const std::function<void(const TrainingProgress&)>& progress) {
+                                   const std::function<void(const TrainingProgress&)>& progress,
+                                   const std::vector<int>& groups) {
   if (frames.empty()) throw std::invalid_argument("train_stamo_encoder: no frames");
   if (o.steps < 1) throw std::invalid_argument("train_stamo_encoder: steps " + std::to_string(o.steps));
   if (o.batch < 1) throw std::invalid_argument("train_stamo_encoder: batch " + std::to_string(o.batch));
@@ -47,7 +48,7 @@ TrainingResult train_stamo_encoder(const std::vector<cv::Mat>& frames, const Enc
   at::set_num_threads(std::max(1, o.threads));
   const int s = o.model.image_size;
 
-  TrainingResult res{StamoEncoder(o.model, o.seed), {}, 0, 0, 0, 0, 0};
+  TrainingResult res{StamoEncoder(o.model, o.seed), {}, {}, 0, 0, 0, 0, 0};
   StamoNet& net = res.encoder.impl().net;
 
   // Frames as one uint8 tensor [N,S,S,3] (validates and resizes).
@@ -59,21 +60,29 @@ TrainingResult train_stamo_encoder(const std::vector<cv::Mat>& frames, const Enc
     auto x = images_to_tensor(part, s).mul(255.0f).round().to(torch::kUInt8).permute({0, 2, 3, 1});
     data.narrow(0, lo, hi - lo).copy_(x);
   }
-  {
-    std::vector<cv::Mat> resized;
-    if (frames.front().cols == s && frames.front().rows == s) {
-      res.background = estimate_background(frames, o.background_frames, o.seed);
-    } else {
-      auto sub = data.narrow(0, 0, std::min<int64_t>(n, o.background_frames)).contiguous();
-      for (int64_t i = 0; i < sub.size(0); ++i) {
-        cv::Mat m(s, s, CV_8UC3);
-        std::memcpy(m.data, sub[i].data_ptr<uint8_t>(), size_t(s) * s * 3);
-        resized.push_back(m);
-      }
-      res.background = estimate_background(resized, o.background_frames, o.seed);
-    }
+  if (!groups.empty() && groups.size() != frames.size())
+    throw std::invalid_argument("train_stamo_encoder: " + std::to_string(groups.size()) + " group ids for " +
+                                std::to_string(frames.size()) + " frames");
+  const int ngroups = groups.empty() ? 1 : *std::max_element(groups.begin(), groups.end()) + 1;
+  auto group_of = torch::zeros({n}, torch::kInt64);
+  for (int64_t i = 0; i < n && !groups.empty(); ++i) {
+    if (groups[size_t(i)] < 0) throw std::invalid_argument("train_stamo_encoder: negative group id");
+    group_of[i] = groups[size_t(i)];
   }
-  auto bg = images_to_tensor({res.background}, s);  // [1,3,S,S]
+  for (int gi = 0; gi < ngroups; ++gi) {
+    // resized frames of this group (from the packed tensor), a spread sample for the median
+    std::vector<cv::Mat> members;
+    for (int64_t i = 0; i < n; ++i) {
+      if (!groups.empty() && groups[size_t(i)] != gi) continue;
+      cv::Mat m(s, s, CV_8UC3);
+      std::memcpy(m.data, data[i].data_ptr<uint8_t>(), size_t(s) * s * 3);
+      members.push_back(m);
+    }
+    if (members.empty()) throw std::invalid_argument("train_stamo_encoder: frame group " + std::to_string(gi) + " is empty");
+    res.backgrounds.push_back(estimate_background(members, o.background_frames, o.seed + uint64_t(gi)));
+  }
+  res.background = res.backgrounds.front();
+  auto bg = images_to_tensor(res.backgrounds, s);  // [G,3,S,S]
 
   torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(o.lr));
   int start = 0;
@@ -139,7 +148,7 @@ TrainingResult train_stamo_encoder(const std::vector<cv::Mat>& frames, const Enc
     auto ix = torch::empty({o.batch}, torch::kInt64);
     for (int b = 0; b < o.batch; ++b) ix[b] = pick(rng);
     auto x = data.index_select(0, ix).permute({0, 3, 1, 2}).to(torch::kFloat32).div_(255.0f);
-    auto w = 1.0f + (o.fg_weight - 1.0f) * (x - bg).abs().amax(1, true).gt(o.fg_threshold).to(torch::kFloat32);
+    auto w = 1.0f + (o.fg_weight - 1.0f) * (x - bg.index_select(0, group_of.index_select(0, ix))).abs().amax(1, true).gt(o.fg_threshold).to(torch::kFloat32);
 
     torch::Tensor feats;
     if (frozen) {

@@ -84,11 +84,13 @@ CompressorImpl::CompressorImpl(const StamoEncoderOptions& o) : opt(o) {
     throw std::invalid_argument("stamo encoder: unknown compressor '" + o.compressor +
                                 "' (known: attention, linear)");
   }
+  latent_norm = register_module(
+      "latent_norm", torch::nn::BatchNorm1d(torch::nn::BatchNorm1dOptions(o.tokens * o.dim).affine(false)));
 }
 
 torch::Tensor CompressorImpl::forward(torch::Tensor feats) {
   const int64_t b = feats.size(0);
-  if (!attention) return lin(feats.flatten(1)).view({b, opt.tokens, opt.dim});
+  if (!attention) return latent_norm(lin(feats.flatten(1))).view({b, opt.tokens, opt.dim});
   const int64_t f = opt.feature_dim, h = opt.heads, dh = f / h, t = opt.tokens;
   auto tok = feats.flatten(2).transpose(1, 2);  // [B,N,F]
   const int64_t n = tok.size(1);
@@ -99,7 +101,7 @@ torch::Tensor CompressorImpl::forward(torch::Tensor feats) {
   auto att = torch::softmax(torch::matmul(q, k.transpose(2, 3)) / std::sqrt(double(dh)), -1);
   auto o = torch::matmul(att, v).permute({0, 2, 1, 3}).reshape({b, t, f});
   o = wo(o) + queries.unsqueeze(0);
-  return m2(F::gelu(m1(o)));  // [B,T,D]
+  return latent_norm(m2(F::gelu(m1(o))).reshape({b, t * opt.dim})).view({b, t, opt.dim});  // [B,T,D]
 }
 
 DecoderImpl::DecoderImpl(const StamoEncoderOptions& o) : opt(o) {

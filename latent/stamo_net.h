@@ -32,6 +32,10 @@ struct CompressorImpl : torch::nn::Module {
   torch::nn::Linear m1{nullptr}, m2{nullptr};
   // linear
   torch::nn::Linear lin{nullptr};
+  /// Standardises every latent coordinate (batch statistics in training, running
+  /// statistics after): keeps the decoder from ignoring a latent whose image-
+  /// dependent part starts tiny (the reconstruction plateau). Per-coordinate affine.
+  torch::nn::BatchNorm1d latent_norm{nullptr};
 };
 TORCH_MODULE(Compressor);
 

@@ -17,7 +17,8 @@ namespace stamo::cli {
 namespace {
 
 struct TrainArgs {
-  std::string data, out, obs_key, compressor = "attention";
+  std::vector<std::string> data;
+  std::string out, obs_key, compressor = "attention";
   int tokens = 2, dim = 32, steps = 7000, batch = 32, threads = 2, checkpoint_every = 500;
   int max_episodes = 0, decoder_grid = 32;
   uint64_t seed = 0;
@@ -29,7 +30,9 @@ struct TrainArgs {
 /// The command that reproduces this run (every effective option spelled out).
 std::string command_line(const TrainArgs& a) {
   std::ostringstream s;
-  s << "stamo train-encoder --data " << a.data << " --tokens " << a.tokens << " --dim " << a.dim << " --steps "
+  s << "stamo train-encoder --data";
+  for (const auto& d : a.data) s << " " << d;
+  s << " --tokens " << a.tokens << " --dim " << a.dim << " --steps "
     << a.steps << " --seed " << a.seed << " --out " << a.out << " --batch " << a.batch << " --lr " << a.lr
     << " --threads " << a.threads << " --compressor " << a.compressor << " --fg-weight " << a.fg_weight
     << " --freeze-at " << a.freeze_at << " --checkpoint-every " << a.checkpoint_every << " --decoder-grid " << a.decoder_grid;
@@ -39,7 +42,7 @@ std::string command_line(const TrainArgs& a) {
 }
 
 void run(const TrainArgs& a, const GlobalOptions& g) {
-  require_file(a.data, "dataset");
+  for (const auto& d : a.data) require_file(d, "dataset");
   if (a.tokens < 1) throw UsageError("--tokens must be >= 1 (got " + std::to_string(a.tokens) + ")");
   if (a.dim < 1) throw UsageError("--dim must be >= 1 (got " + std::to_string(a.dim) + ")");
   if (a.steps < 1) throw UsageError("--steps must be >= 1 (got " + std::to_string(a.steps) + ")");
@@ -49,15 +52,15 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
     throw UsageError("--decoder-grid must be in [4, 128] (got " + std::to_string(a.decoder_grid) + ")");
   if (a.compressor != "attention" && a.compressor != "linear")
     throw UsageError("--compressor must be attention or linear (got '" + a.compressor + "')");
-  std::unique_ptr<data::Dataset> ds;
-  try {
-    ds = std::make_unique<data::Dataset>(a.data, a.obs_key);
-  } catch (const std::runtime_error& e) {
-    throw UsageError(e.what());
+  std::vector<std::unique_ptr<data::Dataset>> sets;
+  for (const auto& d : a.data) {
+    try {
+      sets.push_back(std::make_unique<data::Dataset>(d, a.obs_key));
+    } catch (const std::runtime_error& e) {
+      throw UsageError(e.what());
+    }
+    if (sets.back()->train_indices().empty()) throw UsageError("dataset '" + d + "' has no train episodes");
   }
-  std::vector<int> eps = ds->train_indices();
-  if (a.max_episodes > 0 && static_cast<int>(eps.size()) > a.max_episodes) eps.resize(size_t(a.max_episodes));
-  if (eps.empty()) throw UsageError("dataset '" + a.data + "' has no train episodes");
 
   EncoderTrainingOptions o;
   o.model.tokens = a.tokens;
@@ -75,14 +78,24 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
 
   // static frames only: every image of the train episodes (shuffled by the sampler)
   std::vector<cv::Mat> frames;
-  {
-    ProgressBar bar("loading", static_cast<long>(eps.size()));
+  std::vector<int> groups;  // one background per dataset
+  size_t train_episodes = 0;
+  std::string envs;
+  for (size_t k = 0; k < sets.size(); ++k) {
+    std::vector<int> eps = sets[k]->train_indices();
+    if (a.max_episodes > 0 && static_cast<int>(eps.size()) > a.max_episodes) eps.resize(size_t(a.max_episodes));
+    train_episodes += eps.size();
+    envs += (k ? "," : "") + sets[k]->meta().env;
+    ProgressBar bar("loading " + a.data[k], static_cast<long>(eps.size()));
     for (size_t i = 0; i < eps.size(); ++i) {
-      auto ep = ds->episode(eps[i]);
-      for (auto& im : ep.images) frames.push_back(std::move(im));
+      auto ep = sets[k]->episode(eps[i]);
+      for (auto& im : ep.images) {
+        frames.push_back(std::move(im));
+        groups.push_back(static_cast<int>(k));
+      }
       bar.update(static_cast<long>(i + 1));
     }
-    bar.finish(std::to_string(frames.size()) + " frames");
+    bar.finish(std::to_string(frames.size()) + " frames so far");
   }
   const std::filesystem::path out(a.out);
   std::filesystem::create_directories(out);
@@ -100,21 +113,23 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
       bar.update(p.step, buf);
     }
     if (p.step % 100 == 0 || p.step == p.steps) curve.emplace_back(p.step, p.loss_ema);
-  });
+  }, groups);
   char fin[64];
   std::snprintf(fin, sizeof fin, "loss ema %.5f", res.final_loss_ema);
   bar.finish(fin);
 
   res.encoder.save(out);
   write_rgb(out / "background.png", res.background);
+  for (size_t k = 1; k < res.backgrounds.size(); ++k)
+    write_rgb(out / ("background_" + std::to_string(k) + ".png"), res.backgrounds[k]);
   std::filesystem::remove(ckpt);
   const EncoderInfo info = res.encoder.info();
   nlohmann::json j = {
       {"command", cmd},
       {"dataset", a.data},
-      {"env", ds->meta().env},
+      {"env", envs},
       {"frames", frames.size()},
-      {"train_episodes", eps.size()},
+      {"train_episodes", train_episodes},
       {"encoder", {{"kind", info.kind}, {"tokens", info.tokens}, {"dim", info.dim}, {"hash", info.hash},
                    {"compressor", a.compressor}, {"file", kStamoEncoderFile}}},
       {"steps", a.steps},
@@ -142,7 +157,10 @@ void add_train_encoder_command(CLI::App& app, GlobalOptions& g) {
   auto a = std::make_shared<TrainArgs>();
   CLI::App* cmd = app.add_subcommand(
       "train-encoder", "Train the built-in StaMo encoder (unsupervised, static frames) into a bundle folder");
-  cmd->add_option("--data", a->data, "HDF5 dataset (its train episodes are used)")->required();
+  cmd->add_option("--data", a->data,
+                  "HDF5 dataset(s) (their train episodes are used; several: one encoder for all scenes)")
+      ->required()
+      ->expected(1, 16);
   cmd->add_option("--out", a->out, "Output bundle folder (gets encoder.pt)")->required();
   cmd->add_option("--tokens", a->tokens, "T: number of latent tokens")->capture_default_str();
   cmd->add_option("--dim", a->dim, "D: floats per token")->capture_default_str();

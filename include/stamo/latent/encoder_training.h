@@ -42,7 +42,8 @@ struct TrainingProgress {
 /// What train_stamo_encoder returns.
 struct TrainingResult {
   StamoEncoder encoder;
-  cv::Mat background;        ///< per-pixel median background (RGB CV_8UC3)
+  cv::Mat background;        ///< per-pixel median background (RGB CV_8UC3) of group 0
+  std::vector<cv::Mat> backgrounds;  ///< one per frame group
   float first_loss_ema = 0;  ///< loss EMA after the first 50 steps (or fewer)
   float final_loss_ema = 0;
   int steps_done = 0;
@@ -54,8 +55,11 @@ struct TrainingResult {
 /// With a non-empty `checkpoint`, writes it every checkpoint_every steps
 /// (atomically) and, when `resume` is set and the file exists, continues from
 /// it (options must match). `progress` (optional) is called after each step.
+/// `groups` (empty, or one id in [0, G) per frame) gives frames from different
+/// scenes (datasets) their own median background for the foreground weight.
 TrainingResult train_stamo_encoder(const std::vector<cv::Mat>& frames, const EncoderTrainingOptions& options,
                                    const std::filesystem::path& checkpoint = {}, bool resume = false,
-                                   const std::function<void(const TrainingProgress&)>& progress = {});
+                                   const std::function<void(const TrainingProgress&)>& progress = {},
+                                   const std::vector<int>& groups = {});
 
 }  // namespace stamo

@@ -21,3 +21,9 @@ stamo_test(bundle_test
   LIBS stamo_latent stamo_torch nlohmann_json::nlohmann_json
   LABELS unit latent
   TIMEOUT 300)
+
+stamo_test(shipped_encoder_test
+  SOURCES shipped_encoder_test.cc
+  LIBS stamo_latent stamo_data
+  LABELS unit latent
+  TIMEOUT 600)
