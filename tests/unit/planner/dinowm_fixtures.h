@@ -25,7 +25,7 @@ inline Eigen::Vector2d disc_step(const Eigen::Vector2d& p, const Eigen::Vector2d
 /// Renders the disc at position p (fractions of the image) as RGB CV_8UC3.
 inline cv::Mat disc_image(const Eigen::Vector2d& p) {
   cv::Mat img(64, 64, CV_8UC3, cv::Scalar(0, 0, 0));
-  cv::circle(img, cv::Point2f(p.x() * 64.f, p.y() * 64.f), 8, cv::Scalar(255, 255, 255), -1, cv::LINE_AA);
+  cv::circle(img, cv::Point2f(p.x() * 64.f, p.y() * 64.f), 12, cv::Scalar(255, 255, 255), -1, cv::LINE_AA);
   return img;
 }
 
