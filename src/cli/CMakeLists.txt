@@ -15,6 +15,8 @@ set(STAMO_CLI_SOURCES
   cmd_serve.cc
   cmd_request.cc
   cmd_status.cc
+  cmd_train_head.cc
+  cmd_probe.cc
 )
 add_executable(stamo ${STAMO_CLI_SOURCES})
 target_include_directories(stamo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -24,4 +26,5 @@ target_link_libraries(stamo PRIVATE
 target_link_libraries(stamo PRIVATE stamo_sim stamo_data Threads::Threads)  # collect, dataset
 target_link_libraries(stamo PRIVATE stamo_latent)  # encode, bundle
 target_link_libraries(stamo PRIVATE stamo_service stamo_service_bundles)  # serve, request, status
+target_link_libraries(stamo PRIVATE stamo_planner)  # train-head, probe
 stamo_warnings(stamo)

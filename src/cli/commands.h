@@ -37,6 +37,8 @@ void add_compare_command(CLI::App& app, GlobalOptions& g);
 void add_serve_command(CLI::App& app, GlobalOptions& g);
 void add_request_command(CLI::App& app, GlobalOptions& g);
 void add_status_command(CLI::App& app, GlobalOptions& g);
+void add_train_head_command(CLI::App& app, GlobalOptions& g);
+void add_probe_command(CLI::App& app, GlobalOptions& g);
 // STAMO_CLI_COMMANDS
 
 }  // namespace stamo::cli

@@ -32,6 +32,8 @@ int main(int argc, char** argv) {
   add_serve_command(app, g);
   add_request_command(app, g);
   add_status_command(app, g);
+  add_train_head_command(app, g);
+  add_probe_command(app, g);
   // STAMO_CLI_REGISTER
 
   app.parse_complete_callback([&] {
