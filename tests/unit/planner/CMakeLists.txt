@@ -1,0 +1,49 @@
+# RESTORED by the encoder engineer at 20:27 UTC: an accidental overwrite blanked this file
+# (sorry). Reconstructed from the test files present; please re-check.
+stamo_test(manifold_test
+  SOURCES manifold_test.cc
+  LIBS stamo_planner
+  LABELS unit planner)
+
+stamo_test(latent_path_test
+  SOURCES latent_path_test.cc
+  LIBS stamo_planner stamo_ompl
+  LABELS unit planner)
+
+stamo_test(dinowm_predictor_test
+  SOURCES dinowm_predictor_test.cc
+  LIBS stamo_planner
+  LABELS unit)
+
+stamo_test(dinowm_planner_test
+  SOURCES dinowm_planner_test.cc
+  LIBS stamo_planner
+  LABELS unit)
+
+# Heads, probing, forward model, refiner (issue 4 sections 1-3, 5).
+stamo_test(ridge_test
+  SOURCES ridge_test.cc
+  LIBS stamo_planner
+  LABELS unit planner)
+stamo_test(action_head_test
+  SOURCES action_head_test.cc
+  LIBS stamo_planner
+  LABELS unit planner)
+stamo_test(forward_model_test
+  SOURCES forward_model_test.cc
+  LIBS stamo_planner
+  LABELS unit planner)
+stamo_test(refiner_test
+  SOURCES refiner_test.cc
+  LIBS stamo_planner
+  LABELS unit planner)
+stamo_test(probe_test
+  SOURCES probe_test.cc
+  LIBS stamo_planner
+  LABELS unit planner)
+# On shipped bundles (skips when models/<env>/ has no head yet).
+stamo_test(bundle_probe_test
+  SOURCES bundle_probe_test.cc
+  LIBS stamo_planner
+  LABELS unit planner bundle
+  TIMEOUT 300)

@@ -1,0 +1,97 @@
+// On the shipped bundles (models/<env>/ with heads from `stamo train-head`)
+// and their datasets (data/<env>.hdf5): the head planning uses beats the
+// mean-action floor on held-out episodes, and the StaMo latent motion beats
+// the dense backbone feature difference under identical ridge heads.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "stamo/data/dataset.h"
+#include "stamo/latent/bundle.h"
+#include "stamo/planner/action_head.h"
+#include "stamo/planner/features.h"
+#include "stamo/planner/probe.h"
+
+namespace stamo {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Shipped {
+  std::string env;
+  fs::path bundle, data;
+};
+
+std::vector<Shipped> shipped() {
+  std::vector<Shipped> out;
+  const fs::path models = fs::path(STAMO_SOURCE_DIR) / "models";
+  if (!fs::exists(models)) return out;
+  for (const auto& d : fs::directory_iterator(models)) {
+    const fs::path data = fs::path(STAMO_SOURCE_DIR) / "data" / (d.path().filename().string() + ".hdf5");
+    if (!fs::exists(d.path() / kManifestFileName) || !fs::exists(data)) continue;
+    const Manifest m = read_manifest(d.path());
+    if (m.has_part("head_linear") || m.has_part("head_mlp"))
+      out.push_back({d.path().filename().string(), d.path(), data});
+  }
+  return out;
+}
+
+TEST(ShippedBundleProbeTest, DefaultHeadBeatsTheMeanActionFloorAndStamoBeatsDenseFeatures) {
+  const auto bundles = shipped();
+  if (bundles.empty()) GTEST_SKIP() << "no models/<env>/ bundle with a head and data/<env>.hdf5";
+  for (const Shipped& s : bundles) {
+    SCOPED_TRACE(s.env);
+    const Manifest m = read_manifest(s.bundle);
+    std::string part = m.has_part("head_mlp") ? "head_mlp" : "head_linear";
+    for (const auto& [name, p] : m.parts) {
+      const auto extra = nlohmann::json::parse(p.extra, nullptr, false);
+      if (name.rfind("head", 0) == 0 && extra.is_object() && extra.value("default", false)) part = name;
+    }
+    check_part(m, part);
+    const auto head = load_action_head(s.bundle / m.part(part).file);
+    const auto enc = load_encoder(s.bundle, m);
+    const data::Dataset ds(s.data);
+    const int k = head->spec().chunk;
+
+    std::vector<int> train = ds.train_indices(), test = ds.valid_indices();
+    train.resize(std::min<size_t>(train.size(), 90));
+    test.resize(std::min<size_t>(test.size(), 20));
+    std::vector<int> all = train;
+    all.insert(all.end(), test.begin(), test.end());
+    auto feats = extract_features(ds, all, enc.get(), {FeatureKind::kLatent, FeatureKind::kDense});
+    auto split = [&](FeatureKind kind) {
+      FeatureSet fs_;
+      fs_.name = to_string(kind);
+      auto& v = feats[kind];
+      fs_.train.assign(v.begin(), v.begin() + static_cast<long>(train.size()));
+      fs_.test.assign(v.begin() + static_cast<long>(train.size()), v.end());
+      return fs_;
+    };
+    const FeatureSet latent = split(FeatureKind::kLatent), dense = split(FeatureKind::kDense);
+
+    // 1. The planning head on held-out tuples vs the mean action of the training tuples.
+    TupleOptions to;
+    to.horizon = k;
+    to.with_state = head->spec().with_state;
+    const Tuples tr = make_tuples(latent.train, to), te = make_tuples(latent.test, to);
+    const Eigen::RowVectorXd mean = tr.targets.colwise().mean();
+    const double floor = (te.targets.rowwise() - mean).squaredNorm() / static_cast<double>(te.targets.size());
+    const double head_mse = mean_squared_error(head->predict_rows(te.inputs), te.targets);
+    std::printf("[%s] k=%d %s head held-out MSE %.4e, mean-action floor %.4e (ratio %.2f)\n", s.env.c_str(), k,
+                head->kind().c_str(), head_mse, floor, head_mse / floor);
+    EXPECT_LT(head_mse, 0.6 * floor);
+
+    // 2. Identical ridge heads at horizon 4: StaMo latent motion vs dense feature difference.
+    ProbeOptions po;
+    po.horizons = {4};
+    po.mlp = false;
+    const ProbeReport r = run_probe({latent, dense}, po);
+    std::printf("[%s] k=4 ridge: stamo %.4e, dense %.4e, floor %.4e\n", s.env.c_str(), r.mse("stamo", "linear", 4),
+                r.mse("dense", "linear", 4), r.mse("mean action", "-", 4));
+    EXPECT_LT(r.mse("stamo", "linear", 4), r.mse("dense", "linear", 4));
+  }
+}
+
+}  // namespace
+}  // namespace stamo
