@@ -1,0 +1,181 @@
+#include "stamo/planner/planner.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <thread>
+
+#include "planner_world.h"
+#include "stamo/planner/manifold.h"
+
+namespace stamo {
+namespace {
+
+using namespace stamo::testing;
+
+PlannerParts world_parts(bool with_manifold = true) {
+  const Embedding e;
+  PlannerParts p;
+  p.encoder = std::make_shared<DotEncoder>(e);
+  p.linear_head = std::make_shared<PlaneHead>(e, 2);
+  if (with_manifold) {
+    std::mt19937_64 rng(3);
+    p.manifold = std::make_shared<LatentManifold>(
+        LatentManifold::build(wall_latents(e), ManifoldOptions{}, rng, 2, 0.05));
+  }
+  p.action_low = Eigen::Vector2d::Constant(-0.03);
+  p.action_high = Eigen::Vector2d::Constant(0.03);
+  p.chunk = 2;
+  p.motion_length = 0.05;
+  p.path.time_limit_s = 5;
+  p.name = "test";
+  return p;
+}
+
+/// Integrates actions in the point world from `start`; false if a step hits a wall.
+bool execute(Eigen::Vector2d* s, const Eigen::MatrixXd& actions) {
+  for (long t = 0; t < actions.rows(); ++t) {
+    const Eigen::Vector2d n = *s + actions.row(t).transpose();
+    if (!physically_free(n.x(), n.y())) return false;
+    *s = n;
+  }
+  return true;
+}
+
+TEST(Planner, StraightPlanDecodesEachSegmentAndReachesTheGoal) {
+  const Embedding e;
+  const Planner planner(world_parts());
+  PlanOptions o;
+  o.refine = false;
+  const PlanResult r = planner.plan_latent(e(0.1, 0.1), e(0.1, 0.7), o);
+  ASSERT_TRUE(r) << r.message;
+  EXPECT_EQ(r.mode, PathMode::kStraight);
+  EXPECT_EQ(r.chunk, 2);
+  ASSERT_EQ(r.waypoints.size(), 13u);  // K = ceil(0.6 / 0.05)
+  EXPECT_EQ(r.actions.rows(), 12 * 2);
+  EXPECT_EQ(r.actions.cols(), 2);
+  Eigen::Vector2d s(0.1, 0.1);
+  ASSERT_TRUE(execute(&s, r.actions));
+  EXPECT_LT((s - Eigen::Vector2d(0.1, 0.7)).norm(), 1e-4);
+  EXPECT_DOUBLE_EQ(r.confidence, 1.0);
+  EXPECT_GE(r.timings.total_ms, r.timings.path_ms);
+}
+
+TEST(Planner, WallDetourIsCollisionFreeAndTheStraightPlanIsNot) {
+  const Embedding e;
+  const Planner planner(world_parts());
+  PlanOptions o;
+  o.max_waypoints = 64;
+  o.refine = false;  // without a forward model, refinement only smooths (it may round corners)
+  const PlanResult r = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
+  if (!r.message.empty()) ADD_FAILURE() << r.message;
+  ASSERT_TRUE(r) << r.message;
+  EXPECT_EQ(r.mode, PathMode::kOmpl);
+  Eigen::Vector2d s(0.2, 0.3);
+  EXPECT_TRUE(execute(&s, r.actions)) << "the detour's actions enter the wall";
+  EXPECT_LT((s - Eigen::Vector2d(0.8, 0.3)).norm(), 0.03);
+  for (long t = 0; t < r.actions.rows(); ++t)
+    EXPECT_LE(r.actions.row(t).cwiseAbs().maxCoeff(), 0.03 + 1e-12) << "step " << t;
+
+  o.path_planner = "none";
+  const PlanResult straight = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
+  ASSERT_TRUE(straight);
+  EXPECT_EQ(straight.mode, PathMode::kStraight);
+  EXPECT_LT(straight.confidence, r.confidence);
+  Eigen::Vector2d s2(0.2, 0.3);
+  EXPECT_FALSE(execute(&s2, straight.actions));
+}
+
+TEST(Planner, PlansFromImagesThroughTheEncoder) {
+  const Planner planner(world_parts());
+  const PlanResult r = planner.plan(draw_world(0.1, 0.1), draw_world(0.3, 0.5), PlanOptions{});
+  ASSERT_TRUE(r) << r.message;
+  EXPECT_GT(r.timings.encode_ms, 0);
+  Eigen::Vector2d s(0.1, 0.1);
+  ASSERT_TRUE(execute(&s, r.actions));
+  EXPECT_LT((s - Eigen::Vector2d(0.3, 0.5)).norm(), 0.02);
+}
+
+TEST(Planner, RefinedActionsStayWithinTheBounds) {
+  PlannerParts p = world_parts(false);
+  p.action_low = Eigen::Vector2d::Constant(-0.01);
+  p.action_high = Eigen::Vector2d::Constant(0.01);
+  const Planner planner(p);
+  const Embedding e;
+  const PlanResult r = planner.plan_latent(e(0.1, 0.1), e(0.9, 0.9), PlanOptions{});
+  ASSERT_TRUE(r) << r.message;
+  EXPECT_LE(r.actions.cwiseAbs().maxCoeff(), 0.01 + 1e-12);
+}
+
+TEST(Planner, BadInputIsAnInvalidInputStatusNotACrash) {
+  const Embedding e;
+  const Planner planner(world_parts());
+  LatentState nan = e(0.1, 0.1);
+  nan.matrix()(1, 2) = std::numeric_limits<float>::quiet_NaN();
+  PlanResult r = planner.plan_latent(nan, e(0.2, 0.2));
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("NaN"), std::string::npos) << r.message;
+  r = planner.plan_latent(e(0.1, 0.1), LatentState(2, 5));
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("2x5"), std::string::npos) << r.message;
+  r = planner.plan(cv::Mat(), draw_world(0.2, 0.2));
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("empty"), std::string::npos) << r.message;
+  r = planner.plan(cv::Mat(32, 48, CV_8UC3, cv::Scalar(0, 0, 0)), draw_world(0.2, 0.2));
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("48x32"), std::string::npos) << r.message;
+  r = planner.plan(cv::Mat(64, 64, CV_8UC1, cv::Scalar(0)), draw_world(0.2, 0.2));
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  PlanOptions o;
+  o.head = "mlp";  // not in this model
+  r = planner.plan_latent(e(0.1, 0.1), e(0.2, 0.2), o);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("mlp"), std::string::npos) << r.message;
+  o = PlanOptions{};
+  o.path_planner = "dijkstra";
+  EXPECT_EQ(planner.plan_latent(e(0.1, 0.1), e(0.2, 0.2), o).status, PlanStatus::kInvalidInput);
+}
+
+TEST(Planner, HeadTrainedForAnotherEncoderIsRefusedNamingBothHashes) {
+  PlannerParts p = world_parts(false);
+  p.linear_head = std::make_shared<PlaneHead>(Embedding(), 2, "1111111111111111");
+  try {
+    Planner planner(p);
+    FAIL() << "accepted a head for another encoder";
+  } catch (const std::invalid_argument& err) {
+    const std::string m = err.what();
+    EXPECT_NE(m.find("1111111111111111"), std::string::npos) << m;
+    EXPECT_NE(m.find("00000000000000d0"), std::string::npos) << m;
+  }
+}
+
+TEST(Planner, DeadlineExceededIsAStatus) {
+  const Embedding e;
+  const Planner planner(world_parts());
+  PlanOptions o;
+  o.deadline_ms = 1e-6;
+  const PlanResult r = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
+  EXPECT_EQ(r.status, PlanStatus::kDeadlineExceeded);
+}
+
+TEST(Planner, ConcurrentPlansEqualSequentialOnes) {
+  const Embedding e;
+  const Planner planner(world_parts());
+  PlanOptions o;
+  o.refine = false;
+  const PlanResult ref = planner.plan(draw_world(0.1, 0.2), draw_world(0.3, 0.9), o);
+  ASSERT_TRUE(ref);
+  std::vector<std::thread> threads;
+  std::vector<PlanResult> out(4);
+  for (int i = 0; i < 4; ++i)
+    threads.emplace_back([&, i] { out[i] = planner.plan(draw_world(0.1, 0.2), draw_world(0.3, 0.9), o); });
+  for (auto& t : threads) t.join();
+  for (const auto& r : out) {
+    ASSERT_TRUE(r) << r.message;
+    EXPECT_TRUE(r.actions.isApprox(ref.actions)) << "a concurrent plan differs";
+  }
+}
+
+}  // namespace
+}  // namespace stamo

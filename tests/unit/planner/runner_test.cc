@@ -1,0 +1,75 @@
+#include "stamo/planner/runner.h"
+
+#include <gtest/gtest.h>
+
+#include "planner_world.h"
+#include "stamo/planner/manifold.h"
+#include "stamo/planner/planner.h"
+
+namespace stamo {
+namespace {
+
+using namespace stamo::testing;
+
+std::unique_ptr<Planner> world_planner() {
+  const Embedding e;
+  PlannerParts p;
+  p.encoder = std::make_shared<DotEncoder>(e);
+  p.linear_head = std::make_shared<PlaneHead>(e, 2);
+  std::mt19937_64 rng(3);
+  p.manifold = std::make_shared<LatentManifold>(
+      LatentManifold::build(wall_latents(e), ManifoldOptions{}, rng, 2, 0.05));
+  p.action_low = Eigen::Vector2d::Constant(-0.03);
+  p.action_high = Eigen::Vector2d::Constant(0.03);
+  p.chunk = 2;
+  p.motion_length = 0.05;
+  p.path.time_limit_s = 5;
+  return std::make_unique<Planner>(p);
+}
+
+TEST(Runner, ClosedLoopWithOmplCrossesTheWallAndStraightLineDoesNot) {
+  const auto planner = world_planner();
+  PointWorld env;
+  env.reset(0);
+  env.set_goal(Eigen::Vector2d(0.8, 0.3));
+  const cv::Mat goal = draw_world(0.8, 0.3);
+  RunOptions o;
+  o.mode = "mpc";
+  o.replan_every = 2;
+  o.plan.max_waypoints = 64;
+  o.plan.refine = false;
+  const RunResult ok = run_episode(*planner, env, goal, o);
+  EXPECT_TRUE(ok.success) << ok.message << " final distance " << ok.final_distance;
+  EXPECT_GT(ok.plans, 1);
+  EXPECT_GT(ok.ompl_plans, 0);
+
+  env.reset(0);
+  o.plan.path_planner = "none";
+  const RunResult blocked = run_episode(*planner, env, goal, o);
+  EXPECT_FALSE(blocked.success);
+  EXPECT_EQ(blocked.steps, env.max_episode_steps());
+}
+
+TEST(Runner, OpenLoopPlansOnceAndExecutesThePlan) {
+  const auto planner = world_planner();
+  PointWorld env;
+  env.reset(0);
+  env.set_goal(Eigen::Vector2d(0.3, 0.7));
+  RunOptions o;
+  o.mode = "open";
+  const RunResult r = run_episode(*planner, env, draw_world(0.3, 0.7), o);
+  EXPECT_EQ(r.plans, 1);
+  EXPECT_TRUE(r.success) << r.message << " final distance " << r.final_distance;
+}
+
+TEST(Runner, BadModeThrows) {
+  const auto planner = world_planner();
+  PointWorld env;
+  env.reset(0);
+  RunOptions o;
+  o.mode = "closed";
+  EXPECT_THROW(run_episode(*planner, env, draw_world(0.3, 0.7), o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace stamo
