@@ -10,13 +10,18 @@ set(STAMO_CLI_SOURCES
   cmd_train_encoder.cc
   cmd_reconstruct.cc
   cmd_encoder_report.cc
-  cmd_train_predictor.cc
-  cmd_compare.cc
+  cmd_train_head.cc
+  cmd_probe.cc
   cmd_serve.cc
   cmd_request.cc
   cmd_status.cc
-  cmd_train_head.cc
-  cmd_probe.cc
+  cmd_train_predictor.cc
+  cmd_compare.cc
+  cmd_plan.cc
+  plan_viz.cc
+  cmd_eval.cc
+  cmd_build_manifold.cc
+  cmd_render.cc
 )
 add_executable(stamo ${STAMO_CLI_SOURCES})
 target_include_directories(stamo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -25,6 +30,6 @@ target_link_libraries(stamo PRIVATE
   CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)
 target_link_libraries(stamo PRIVATE stamo_sim stamo_data Threads::Threads)  # collect, dataset
 target_link_libraries(stamo PRIVATE stamo_latent)  # encode, bundle
-target_link_libraries(stamo PRIVATE stamo_service stamo_service_bundles)  # serve, request, status
 target_link_libraries(stamo PRIVATE stamo_planner)  # train-head, probe
+target_link_libraries(stamo PRIVATE stamo_service stamo_service_bundles)  # serve, request, status
 stamo_warnings(stamo)

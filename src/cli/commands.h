@@ -32,13 +32,17 @@ void add_train_encoder_command(CLI::App& app, GlobalOptions& g);
 void add_reconstruct_command(CLI::App& app, GlobalOptions& g);
 void add_interpolate_command(CLI::App& app, GlobalOptions& g);
 void add_encoder_report_command(CLI::App& app, GlobalOptions& g);
-void add_train_predictor_command(CLI::App& app, GlobalOptions& g);
-void add_compare_command(CLI::App& app, GlobalOptions& g);
+void add_train_head_command(CLI::App& app, GlobalOptions& g);
+void add_probe_command(CLI::App& app, GlobalOptions& g);
 void add_serve_command(CLI::App& app, GlobalOptions& g);
 void add_request_command(CLI::App& app, GlobalOptions& g);
 void add_status_command(CLI::App& app, GlobalOptions& g);
-void add_train_head_command(CLI::App& app, GlobalOptions& g);
-void add_probe_command(CLI::App& app, GlobalOptions& g);
+void add_train_predictor_command(CLI::App& app, GlobalOptions& g);
+void add_compare_command(CLI::App& app, GlobalOptions& g);
+void add_plan_command(CLI::App& app, GlobalOptions& g);
+void add_eval_command(CLI::App& app, GlobalOptions& g);
+void add_build_manifold_command(CLI::App& app, GlobalOptions& g);
+void add_render_command(CLI::App& app, GlobalOptions& g);
 // STAMO_CLI_COMMANDS
 
 }  // namespace stamo::cli

@@ -27,13 +27,17 @@ int main(int argc, char** argv) {
   add_reconstruct_command(app, g);
   add_interpolate_command(app, g);
   add_encoder_report_command(app, g);
-  add_train_predictor_command(app, g);
-  add_compare_command(app, g);
+  add_train_head_command(app, g);
+  add_probe_command(app, g);
   add_serve_command(app, g);
   add_request_command(app, g);
   add_status_command(app, g);
-  add_train_head_command(app, g);
-  add_probe_command(app, g);
+  add_train_predictor_command(app, g);
+  add_compare_command(app, g);
+  add_plan_command(app, g);
+  add_eval_command(app, g);
+  add_build_manifold_command(app, g);
+  add_render_command(app, g);
   // STAMO_CLI_REGISTER
 
   app.parse_complete_callback([&] {

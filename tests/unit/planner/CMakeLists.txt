@@ -20,6 +20,16 @@ stamo_test(dinowm_planner_test
   LIBS stamo_planner
   LABELS unit)
 
+stamo_test(planner_test
+  SOURCES planner_test.cc
+  LIBS stamo_planner
+  LABELS unit planner)
+
+stamo_test(runner_test
+  SOURCES runner_test.cc
+  LIBS stamo_planner
+  LABELS unit planner)
+
 # Heads, probing, forward model, refiner (issue 4 sections 1-3, 5).
 stamo_test(ridge_test
   SOURCES ridge_test.cc
