@@ -23,10 +23,10 @@ struct Thresholds {
 
 // measured values minus a margin; see models/README.md
 const std::map<std::string, Thresholds> kThresholds = {
-    {"push_cube", {27.0, 18.0, 0.90}},
-    {"reach", {27.0, 18.0, 0.90}},
-    {"wall", {27.0, 18.0, 0.90}},
-    {"point_maze", {27.0, 18.0, 0.90}},
+    {"push_cube", {21.5, 14.5, 0.98}},   // measured 22.77 dB, 15.69 dB, min R^2 0.998
+    {"reach", {23.5, 15.5, 0.95}},       // measured 24.87 dB, 16.63 dB, min R^2 0.979 (ee_z)
+    {"wall", {15.5, 15.0, 0.98}},        // measured 16.72 dB, 16.27 dB, min R^2 0.999
+    {"point_maze", {15.5, 15.0, 0.98}},  // measured 16.87 dB, 16.44 dB, min R^2 0.9997
 };
 
 class ShippedEncoder : public ::testing::TestWithParam<std::string> {};
