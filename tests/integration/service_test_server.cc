@@ -1,8 +1,9 @@
-// A small planning server with the deterministic test backend only, used by
-// the service integration tests (same PlanServer as `stamo serve`, without
-// linking every part). Usage:
+// A small planning server for the service integration tests: the same
+// PlanServer and bundle backend as `stamo serve`, without linking every part
+// of the `stamo` program (so the tests start fast). Usage:
 //   service_test_server --domain N [--workers W] [--queue Q] [--stats FILE]
-//                       --test-backend NAME[:DELAY_MS] ...
+//                       [--models DIR] [--test-backend NAME[:DELAY_MS]] ...
+// (--models only in service_bundle_server, built with STAMO_WITH_BUNDLES.)
 // SIGINT/SIGTERM: drain, write the stats file, exit 0.
 #include <pthread.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -14,6 +15,9 @@
 #include <fstream>
 #include <string>
 
+#ifdef STAMO_WITH_BUNDLES
+#include "stamo/service/bundle_backend.h"
+#endif
 #include "stamo/service/plan_server.h"
 
 int main(int argc, char** argv) {
@@ -41,6 +45,12 @@ int main(int argc, char** argv) {
       else if (a == "--stats") stats_file = next();
       else if (a == "--quiet") o.log_requests = false;
       else if (a == "--test-backend") reg.add(make_test_backend(parse_test_backend_spec(next())));
+#ifdef STAMO_WITH_BUNDLES
+      else if (a == "--models") {
+        const BackendRegistry bundles = load_bundle_backends(next());
+        for (const auto& name : bundles.names()) reg.add(bundles.find(name));
+      }
+#endif
       else throw std::invalid_argument("unknown argument " + a);
     }
     PlanServer server(std::move(reg), o);

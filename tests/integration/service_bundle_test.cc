@@ -1,0 +1,228 @@
+// Serving real model bundles (PlanServer + load_bundle_backends, the code of
+// `stamo serve --models DIR`): a plan over DDS equals the in-process Planner's
+// plan for the same PNGs, bit for bit, with and without an OMPL path query.
+//
+// Bundles: every models/<env>/ if all are complete (manifest and a head), else
+// a small bundle the test writes (untrained encoder, fitted ridge head).
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "stamo/latent/bundle.h"
+#include "stamo/latent/stamo_encoder.h"
+#include "stamo/planner/action_head.h"
+#include "stamo/planner/tuples.h"
+#include "stamo/planner/planner.h"
+#include "stamo/service/plan_client.h"
+#include "stamo/service/service_status.h"
+
+namespace stamo::service {
+namespace {
+
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+constexpr int kDomain = 78;
+const std::string kServer = STAMO_TEST_SERVER;  // PlanServer + bundle backends, as `stamo serve`
+
+std::string loopback_config() {
+  return "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface address=\"127.0.0.1\"/>"
+         "</Interfaces></General><Discovery><MaxAutoParticipantIndex>30</MaxAutoParticipantIndex>"
+         "<LeaseDuration>1s</LeaseDuration></Discovery><Internal><SPDPResponseMaxDelay>20ms</SPDPResponseMaxDelay>"
+         "</Internal></Domain></CycloneDDS>";
+}
+
+fs::path out_dir() {
+  fs::path d = fs::path(STAMO_BINARY_DIR) / "test-output" / "service";
+  fs::create_directories(d);
+  return d;
+}
+
+bool usable_bundle(const fs::path& d) {
+  if (!fs::exists(d / kManifestFileName)) return false;
+  try {
+    const Manifest m = read_manifest(d);
+    for (const auto& [name, part] : m.parts)
+      if (name.rfind("head", 0) == 0) return true;
+  } catch (const std::exception&) {
+  }
+  return false;
+}
+
+/// A small real bundle, written with the public APIs (no training run): an
+/// untrained built-in encoder (2 x 8) and a ridge head fitted on synthetic
+/// motions. Planning with it runs the real encoder, head, refiner and path code.
+void write_fixture_bundle(const fs::path& dir) {
+  fs::create_directories(dir);
+  StamoEncoderOptions eo;
+  eo.dim = 8;
+  const StamoEncoder enc(eo, 7);
+  enc.save(dir);
+  Manifest m;
+  m.env = "synthetic";
+  m.action.dim = 2;
+  m.action.low = {-0.05, -0.05};
+  m.action.high = {0.05, 0.05};
+  m.action.meaning = "test fixture";
+  m.chunk = 4;
+  m.extra = R"({"planner": {"motion_length": 0.02}})";
+  set_encoder(dir, m, enc.info(), "encoder.pt");
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const Eigen::MatrixXd w = Eigen::MatrixXd::NullaryExpr(16, 8, [&] { return 0.3 * n01(rng); });
+  auto tuples = [&](int rows) {
+    Tuples t;
+    t.inputs = Eigen::MatrixXd::NullaryExpr(rows, 16, [&] { return 0.05 * n01(rng); });
+    t.targets = t.inputs * w;
+    t.episode.assign(rows, 0);
+    t.start.resize(rows);
+    for (int i = 0; i < rows; ++i) t.start[i] = i;
+    return t;
+  };
+  HeadSpec spec;
+  spec.tokens = 2;
+  spec.dim = 8;
+  spec.input_dim = 16;
+  spec.chunk = 4;
+  spec.action_dim = 2;
+  spec.encoder_hash = m.encoder.hash;
+  auto head = LinearHead::fit(tuples(200), tuples(50), spec);
+  head->save(dir / "head_linear.json");
+  add_part(dir, m, "head_linear", "head_linear.json", R"({"kind": "linear", "default": true})");
+  write_manifest(dir, m);
+}
+
+/// The directory of bundles to serve: the shipped models/ if every bundle
+/// there is complete, else a fixture directory with one written bundle.
+fs::path bundles_dir() {
+  static fs::path dir = [] {
+    const fs::path shipped = fs::path(STAMO_SOURCE_DIR) / "models";
+    bool all = fs::is_directory(shipped), any = false;
+    if (all) {
+      for (const auto& e : fs::directory_iterator(shipped)) {
+        if (!e.is_directory()) continue;
+        any = true;
+        all = all && usable_bundle(e.path());
+      }
+    }
+    if (all && any) return shipped;
+    const fs::path fx = out_dir() / "fixture";
+    fs::remove_all(fx);
+    write_fixture_bundle(fx / "synthetic");
+    return fx;
+  }();
+  return dir;
+}
+
+cv::Mat picture(int w, int h, int shift) {
+  cv::Mat m(h, w, CV_8UC3, cv::Scalar(40, 40, 40));
+  cv::circle(m, cv::Point(w / 4 + shift, h / 2), std::max(2, w / 10), cv::Scalar(30, 60, 220), cv::FILLED);
+  cv::rectangle(m, cv::Point(w / 2, h / 4 + shift / 2), cv::Point(w / 2 + w / 8, h / 4 + shift / 2 + h / 8),
+                cv::Scalar(220, 60, 30), cv::FILLED);
+  return m;
+}
+
+class Server {
+ public:
+  explicit Server(const fs::path& models) {
+    pid_ = fork();
+    if (pid_ == 0) {
+      const std::string log = (out_dir() / "bundle_serve.log").string();
+      freopen(log.c_str(), "w", stderr);
+      execl(kServer.c_str(), kServer.c_str(), "--models", models.c_str(), "--domain",
+            std::to_string(kDomain).c_str(), "--workers", "2", static_cast<char*>(nullptr));
+      _exit(127);
+    }
+  }
+  int stop() {
+    ::kill(pid_, SIGTERM);
+    int st = 0;
+    waitpid(pid_, &st, 0);
+    pid_ = -1;
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  }
+  ~Server() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+class ServiceBundleTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { setenv("CYCLONEDDS_URI", loopback_config().c_str(), 1); }
+};
+
+TEST_F(ServiceBundleTest, PlanOverDdsEqualsTheInProcessPlannerBitForBit) {
+  const fs::path dir = bundles_dir();
+  std::vector<fs::path> bundles;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (usable_bundle(e.path())) bundles.push_back(e.path());
+  ASSERT_FALSE(bundles.empty()) << "no usable bundle in " << dir;
+
+  Server server(dir);
+  ClientOptions co;
+  co.domain = kDomain;
+  co.timeout = 60s;
+  PlanClient client(co);
+  ASSERT_TRUE(client.wait_for_service(60s)) << "stamo serve did not come up; see bundle_serve.log";
+
+  int ok_plans = 0;
+  for (const fs::path& b : bundles) {
+    const std::string name = b.filename().string();
+    auto planner = Planner::load(b);
+    const Manifest m = read_manifest(b);
+    const fs::path a_png = out_dir() / (name + "_start.png"), g_png = out_dir() / (name + "_goal.png");
+    const cv::Mat a_rgb = picture(m.image.width, m.image.height, 0), g_rgb = picture(m.image.width, m.image.height, 12);
+    cv::Mat bgr;
+    cv::cvtColor(a_rgb, bgr, cv::COLOR_RGB2BGR);
+    ASSERT_TRUE(cv::imwrite(a_png.string(), bgr));
+    cv::cvtColor(g_rgb, bgr, cv::COLOR_RGB2BGR);
+    ASSERT_TRUE(cv::imwrite(g_png.string(), bgr));
+
+    for (const std::string path_planner : {"none", "rrtconnect"}) {
+      PlanRequestData q;
+      q.model = name;
+      q.start = ImageData::from_file(a_png.string());
+      q.goal = ImageData::from_file(g_png.string());
+      q.options.path_planner = path_planner;
+      const PlanReplyData r = client.plan(q);
+      const PlanResult want = planner->plan(a_rgb, g_rgb, q.options);
+      ASSERT_EQ(static_cast<int>(r.result.status), static_cast<int>(want.status)) << name << ": " << r.message
+                                                                                  << " / " << want.message;
+      if (!want) continue;
+      ++ok_plans;
+      ASSERT_EQ(r.result.actions.rows(), want.actions.rows()) << name;
+      ASSERT_EQ(r.result.actions.cols(), want.actions.cols()) << name;
+      EXPECT_TRUE((r.result.actions.array() == want.actions.array()).all()) << name << " " << path_planner;
+      ASSERT_EQ(r.result.waypoints.size(), want.waypoints.size());
+      for (size_t i = 0; i < want.waypoints.size(); ++i) {
+        EXPECT_TRUE((r.result.waypoints[i].matrix().array() == want.waypoints[i].matrix().array()).all()) << i;
+      }
+      EXPECT_EQ(r.result.confidence, want.confidence);
+      EXPECT_EQ(r.result.chunk, want.chunk);
+      EXPECT_EQ(r.model_hash, file_hash(b / kManifestFileName));
+    }
+  }
+  EXPECT_GT(ok_plans, 0) << "no bundle produced an OK plan: nothing was compared";
+  EXPECT_EQ(server.stop(), 0);
+}
+
+}  // namespace
+}  // namespace stamo::service
