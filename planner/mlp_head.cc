@@ -135,7 +135,13 @@ std::unique_ptr<MlpHead> MlpHead::fit(const Tuples& fit, const Tuples& val, Head
     net->train();
     std::shuffle(order.begin(), order.end(), rng);
     const torch::Tensor perm = torch::from_blob(order.data(), {n}, torch::kInt64);
+    bool out_of_time = false;
     for (int64_t b = 0; b < n; b += o.batch) {
+      if (o.max_seconds > 0 && epoch > 0 &&
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > o.max_seconds) {
+        out_of_time = true;  // the budget is checked per batch; the first epoch always completes
+        break;
+      }
       const auto idx = perm.slice(0, b, std::min(n, b + o.batch));
       const auto pred = net->forward(xf.index_select(0, idx));
       const auto loss = torch::mse_loss(pred, yf.index_select(0, idx));
@@ -143,6 +149,7 @@ std::unique_ptr<MlpHead> MlpHead::fit(const Tuples& fit, const Tuples& val, Head
       loss.backward();
       opt.step();
     }
+    if (out_of_time) break;
     ++epochs;
     double mse;
     {
