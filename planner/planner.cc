@@ -129,9 +129,8 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
                                ", action dim " + std::to_string(s.action_dim) + "; the bundle has " +
                                shape(m.encoder.tokens, m.encoder.dim) + ", chunk " +
                                std::to_string(m.chunk) + ", action dim " + std::to_string(m.action.dim));
-    if (!s.encoder_hash.empty() && s.encoder_hash != m.encoder.hash)
-      throw std::runtime_error(src + ": part '" + name + "' was trained for encoder " + s.encoder_hash +
-                               ", the bundle's encoder is " + m.encoder.hash);
+    // The head file records the encoder's weight hash (EncoderInfo::hash), checked against the
+    // loaded encoder in Planner's constructor; check_part above ties the part to the encoder file.
     (h->kind() == "mlp" ? p.mlp_head : p.linear_head) = h;
     const auto extra = nlohmann::json::parse(part.extra, nullptr, false);
     if (extra.is_object() && extra.value("default", false)) p.default_head = h->kind();

@@ -116,7 +116,7 @@ void run(const TrainHeadArgs& a, const GlobalOptions& g) {
   spec.chunk = a.horizon;
   spec.action_dim = adim;
   spec.with_state = a.with_state;
-  spec.encoder_hash = m.encoder.hash;
+  spec.encoder_hash = info.hash;  // the head file is tied to the encoder weights (Planner checks EncoderInfo::hash)
 
   spdlog::info("train-head: {} fit / {} validation / {} held-out tuples, input {} -> {}x{}", fit.rows(),
                val.rows(), tst.rows(), spec.input_dim, spec.chunk, spec.action_dim);
@@ -144,7 +144,7 @@ void run(const TrainHeadArgs& a, const GlobalOptions& g) {
   fspec.dim = info.dim;
   fspec.chunk = a.horizon;
   fspec.action_dim = adim;
-  fspec.encoder_hash = m.encoder.hash;
+  fspec.encoder_hash = info.hash;
   auto fwd = ForwardModel::fit(fit_s, val_s, fspec);
   const Eigen::MatrixXd dz_true = tst_s.inputs.leftCols(info.tokens * info.dim);
   const double fwd_mse = mean_squared_error(fwd->predict_tuples(tst_s), dz_true);
