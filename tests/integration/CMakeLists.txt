@@ -11,7 +11,7 @@ stamo_warnings(service_test_server)
 add_executable(service_test_client service_test_client.cc)
 target_link_libraries(service_test_client PRIVATE stamo_service)
 stamo_warnings(service_test_client)
-stamo_test(service_process_test SOURCES service_process_test.cc
+stamo_test(service_process_test SOURCES service_process_test.cc SERIAL
   LIBS stamo_service LABELS integration TIMEOUT 120)
 target_compile_definitions(service_process_test PRIVATE
   STAMO_TEST_CLIENT="$<TARGET_FILE:service_test_client>"
