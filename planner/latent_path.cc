@@ -71,6 +71,46 @@ std::vector<LatentState> resample_by_arc_length(const std::vector<LatentState>& 
   return out;
 }
 
+std::vector<LatentState> subdivide_edges(const std::vector<LatentState>& path, int segments) {
+  if (path.empty()) throw std::invalid_argument("subdivide_edges: empty path");
+  const int edges = std::max<int>(1, static_cast<int>(path.size()) - 1);
+  if (segments < edges)
+    throw std::invalid_argument("subdivide_edges: " + std::to_string(segments) + " segments for a path of " +
+                                std::to_string(edges) + " edges");
+  if (path.size() == 1) return std::vector<LatentState>(static_cast<size_t>(segments) + 1, path.front());
+  std::vector<double> len(static_cast<size_t>(edges));
+  double total = 0;
+  for (int e = 0; e < edges; ++e) total += len[static_cast<size_t>(e)] = path[e].distance(path[e + 1]);
+  // One sub-segment per edge, the rest shared by length (largest remainder).
+  std::vector<int> n(static_cast<size_t>(edges), 1);
+  const int extra = segments - edges;
+  if (extra > 0) {
+    std::vector<std::pair<double, int>> rem;
+    int given = 0;
+    for (int e = 0; e < edges; ++e) {
+      const double share = total > 0 ? extra * len[static_cast<size_t>(e)] / total : double(extra) / edges;
+      const int whole = static_cast<int>(std::floor(share));
+      n[static_cast<size_t>(e)] += whole;
+      given += whole;
+      rem.emplace_back(share - whole, e);
+    }
+    std::stable_sort(rem.begin(), rem.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+    for (int i = 0; i < extra - given; ++i) ++n[static_cast<size_t>(rem[static_cast<size_t>(i) % rem.size()].second)];
+  }
+  std::vector<LatentState> out;
+  out.reserve(static_cast<size_t>(segments) + 1);
+  out.push_back(path.front());
+  for (int e = 0; e < edges; ++e) {
+    const int m = n[static_cast<size_t>(e)];
+    for (int i = 1; i < m; ++i) {
+      const float t = static_cast<float>(i) / static_cast<float>(m);
+      out.emplace_back(MatrixRowF(path[e].matrix() + t * (path[e + 1].matrix() - path[e].matrix())));
+    }
+    out.push_back(path[e + 1]);
+  }
+  return out;
+}
+
 std::vector<std::string> path_planner_names() { return {"rrtconnect", "prm", "bitstar", "none"}; }
 
 void configure_ompl(uint64_t seed, bool verbose) {
@@ -318,20 +358,25 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   og::PathSimplifier simplifier(si);
   simplifier.simplify(simplified, std::min(0.05, options.time_limit_s));
   std::vector<LatentState> poly = to_states(simplified);
-  if (!v.polyline(poly, res)) poly = unsimplified;  // simplification touched invalid space
+  // Checked 4x finer than `res`, so that the sub-chords of its edges (checked at other
+  // points `res` apart below) stay clear of the manifold's edge too.
+  if (!v.polyline(poly, 0.25 * res)) poly = unsimplified;  // simplification touched invalid space
 
+  // K from the path's length; every vertex kept (its chords lie on the valid
+  // polyline), unless the polyline has more edges than max_segments.
   const double len = path_length(poly);
-  int K = std::max(choose_segments(len, motion_length_, options.min_segments, options.max_segments),
-                   std::min(options.max_segments, static_cast<int>(poly.size()) - 1));
-  std::vector<LatentState> wp = resample_by_arc_length(poly, K);
-  // Resampled chords cut corners: refine K until they are valid too.
-  while (!v.polyline(wp, res) && K < options.max_segments) {
-    K = std::min(options.max_segments, 2 * K);
-    wp = resample_by_arc_length(poly, K);
-  }
-  if (!v.polyline(wp, res)) {
-    out.message = "resampled path cuts a corner of the manifold at max_segments " +
-                  std::to_string(options.max_segments);
+  const int edges = static_cast<int>(poly.size()) - 1;
+  std::vector<LatentState> wp;
+  if (edges <= options.max_segments) {
+    const int K = std::max(edges, choose_segments(len, motion_length_, options.min_segments, options.max_segments));
+    wp = subdivide_edges(poly, K);
+    if (!v.polyline(wp, res))
+      out.message = "the subdivided path grazes the edge of the manifold";
+  } else {
+    wp = resample_by_arc_length(poly, options.max_segments);
+    if (!v.polyline(wp, res))
+      out.message = "the path has " + std::to_string(edges) + " edges; resampled into max_segments " +
+                    std::to_string(options.max_segments) + " it cuts a corner of the manifold";
   }
   return finish(std::move(wp), PathMode::kOmpl);
 }

@@ -50,7 +50,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --help-all
+    std::fprintf(stderr, "stamo: error: %s (see --help)\n", e.what());
+    return 2;
   } catch (const UsageError& e) {
     std::fprintf(stderr, "stamo: error: %s\n", e.what());
     return 2;

@@ -17,6 +17,23 @@ target_compile_definitions(service_process_test PRIVATE
   STAMO_TEST_CLIENT="$<TARGET_FILE:service_test_client>"
   STAMO_TEST_SERVER="$<TARGET_FILE:service_test_server>")
 add_dependencies(service_process_test service_test_client service_test_server)
+
+# The same server with the bundle backends of `stamo serve --models DIR`.
+add_executable(service_bundle_server service_test_server.cc)
+target_compile_definitions(service_bundle_server PRIVATE STAMO_WITH_BUNDLES)
+target_link_libraries(service_bundle_server PRIVATE stamo_service stamo_service_bundles spdlog::spdlog)
+stamo_warnings(service_bundle_server)
+stamo_test(service_bundle_test SOURCES service_bundle_test.cc SERIAL
+  LIBS stamo_service stamo_service_bundles stamo_planner opencv_imgcodecs LABELS integration TIMEOUT 300)
+target_compile_definitions(service_bundle_test PRIVATE
+  STAMO_TEST_SERVER="$<TARGET_FILE:service_bundle_server>")
+add_dependencies(service_bundle_test service_bundle_server)
+
+# `stamo serve` / `stamo request` / `stamo status` as a user runs them.
+stamo_test(service_cli_test SOURCES service_cli_test.cc SERIAL
+  LIBS stamo_service nlohmann_json::nlohmann_json opencv_imgcodecs LABELS integration TIMEOUT 300)
+target_compile_definitions(service_cli_test PRIVATE STAMO_CLI="$<TARGET_FILE:stamo>")
+add_dependencies(service_cli_test stamo)
 endif()
 
 # Data part: `stamo collect` and `stamo dataset` end to end through the built binary.
@@ -29,3 +46,10 @@ add_dependencies(cli_data_test stamo)
 # Planner part: planning and closed loop on the shipped bundles (skipped until they exist).
 stamo_test(plan_bundle_test SOURCES plan_bundle_test.cc
   LIBS stamo_planner stamo_sim LABELS integration planner TIMEOUT 600)
+
+# Model part: `stamo encode/bundle info/plan/interpolate/eval` on the shipped models/reach bundle.
+stamo_test(cli_model_test SOURCES cli_model_test.cc
+  LIBS stamo_data nlohmann_json::nlohmann_json opencv_imgcodecs
+  LABELS integration TIMEOUT 600)
+target_compile_definitions(cli_model_test PRIVATE STAMO_BIN="$<TARGET_FILE:stamo>")
+add_dependencies(cli_model_test stamo)

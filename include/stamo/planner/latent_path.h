@@ -25,6 +25,13 @@ double path_length(const std::vector<LatentState>& path);
 /// path or segments < 1.
 std::vector<LatentState> resample_by_arc_length(const std::vector<LatentState>& path, int segments);
 
+/// Splits each edge of a polyline into equal sub-segments, `segments` in all
+/// (at least one per edge, more on longer edges, largest remainder first), so
+/// every vertex of `path` is kept and the waypoints lie on the polyline: a
+/// valid polyline stays valid. Needs segments >= number of edges (throws
+/// std::invalid_argument otherwise, or for an empty path).
+std::vector<LatentState> subdivide_edges(const std::vector<LatentState>& path, int segments);
+
 /// Options of one latent path query (plain struct).
 struct PathOptions {
   std::string planner = "rrtconnect";  ///< "rrtconnect", "prm", "bitstar", or "none" (straight only)

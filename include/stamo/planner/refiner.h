@@ -29,7 +29,10 @@ struct RefinerOptions {
   /// 0 = off. Not available with "lbfgs" (throws std::invalid_argument).
   double max_step_norm = 0;
   int max_eval = 200;               ///< objective evaluations
-  double max_time_ms = 5;           ///< wall-clock budget, 0 = none
+  /// Wall-clock budget, 0 = none (the default: an evaluation budget keeps plans
+  /// deterministic, so a plan served over DDS equals the in-process one). The
+  /// planner sets it from a request's deadline.
+  double max_time_ms = 0;
   double ftol_rel = 1e-6;
   double xtol_rel = 1e-5;
 };

@@ -141,3 +141,29 @@ TEST(LatentPathPlanner, BadInputThrowsInvalidArgument) {
 
 }  // namespace
 }  // namespace stamo
+
+namespace stamo {
+namespace {
+
+TEST(SubdivideEdges, KeepsEveryVertexAndSharesSegmentsByLength) {
+  auto at = [](float x, float y) { return LatentState::from_flat(Eigen::Vector2f(x, y), 1, 2); };
+  // An L-shaped polyline: edge lengths 3 and 1.
+  const std::vector<LatentState> path = {at(0, 0), at(3, 0), at(3, 1)};
+  const auto wp = subdivide_edges(path, 4);
+  ASSERT_EQ(wp.size(), 5u);
+  EXPECT_EQ(wp[0].flat(), path[0].flat());
+  EXPECT_EQ(wp[3].flat(), path[1].flat());  // the corner is a waypoint: 3 segments on the long edge
+  EXPECT_EQ(wp[4].flat(), path[2].flat());
+  EXPECT_NEAR(wp[1].flat()[0], 1.0f, 1e-6f);
+  EXPECT_NEAR(wp[2].flat()[0], 2.0f, 1e-6f);
+  // Every edge gets at least one segment, however short.
+  const auto two = subdivide_edges({at(0, 0), at(100, 0), at(100, 0.001f)}, 2);
+  ASSERT_EQ(two.size(), 3u);
+  EXPECT_EQ(two[1].flat(), (Eigen::Vector2f(100, 0)));
+  EXPECT_THROW(subdivide_edges(path, 1), std::invalid_argument);
+  EXPECT_THROW(subdivide_edges({}, 3), std::invalid_argument);
+  EXPECT_EQ(subdivide_edges({at(1, 1)}, 3).size(), 4u);
+}
+
+}  // namespace
+}  // namespace stamo

@@ -182,11 +182,11 @@ TEST(RefinerTest, OptionsRoundTripThroughJsonAndUnknownKeysAreRefused) {
   EXPECT_THROW(nlohmann::json({{"w_goal", "high"}}).get<RefinerOptions>(), std::invalid_argument);
 }
 
-TEST(RefinerTest, TypicalPlanRefinesWithinAFewMilliseconds) {
-  // 4 chunks x 4 steps x 2 dims, default options (SLSQP, 5 ms budget).
+TEST(RefinerTest, EveryAlgorithmLowersTheObjectiveOfATypicalPlan) {
+  // 4 chunks x 4 steps x 2 dims, default options (SLSQP, evaluation budget). Times are printed
+  // for information only: speed is measured by tests/bench/planner_bench, not asserted here.
   Fixture f;
   RefinerOptions o;
-  o.max_time_ms = 100;  // generous: the default 5 ms budget can be cut short on a loaded machine
   Refiner refiner(f.model, o);
   std::vector<double> ms;
   int evals = 0;
@@ -202,7 +202,6 @@ TEST(RefinerTest, TypicalPlanRefinesWithinAFewMilliseconds) {
   std::sort(ms.begin(), ms.end());
   std::printf("refine 16x2, slsqp: mean CPU time %.3f ms per refine\n", cpu_ms);
   std::printf("refine 16x2, slsqp: p50 %.3f ms, max %.3f ms, %d evaluations\n", ms[ms.size() / 2], ms.back(), evals);
-  EXPECT_LT(ms[ms.size() / 2], 10.0);
   for (const std::string algo : {"mma", "lbfgs"}) {
     RefinerOptions oa = o;
     oa.algorithm = algo;
@@ -213,6 +212,7 @@ TEST(RefinerTest, TypicalPlanRefinesWithinAFewMilliseconds) {
     std::printf("refine 16x2, %s: mean CPU time %.3f ms, %d evaluations, objective %.4f (slsqp-default run above)\n",
                 algo.c_str(), 1000.0 * static_cast<double>(std::clock() - c1) / CLOCKS_PER_SEC / 30,
                 r.evaluations, r.objective);
+    EXPECT_LT(r.objective, r.initial_objective) << algo << ": " << r.termination;
   }
 }
 
