@@ -1,7 +1,8 @@
 // The planner comparison on the shipped bundles (issue 6): on reach and wall,
 // StaMo's success is at least DINO-WM's on identical start/goal pairs, and a
 // StaMo planning call is faster than a DINO-WM CEM call (a ratio measured in
-// the same process; no absolute times). Runs `stamo compare --json`.
+// the same process; no absolute times). Runs `stamo compare --json` with a reduced
+// CEM budget (see compare()), so the check is cheap enough for the test suite.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -29,7 +30,10 @@ bool shipped(const std::string& env) {
 nlohmann::json compare(const std::string& env) {
   const fs::path out = fs::temp_directory_path() / ("compare_bundles_" + env + ".json");
   const std::string cmd = std::string(STAMO_BIN) + " compare --env " + env + " --model " + STAMO_SOURCE_DIR +
-                          "/models/" + env + " --episodes 4 --seed 11 --methods stamo-open,dinowm-open --json-out " +
+                          "/models/" + env + " --episodes 4 --seed 11 --methods stamo-open,dinowm-open"
+                          // A ninth of DINO-WM's default CEM budget (300 x 30): a default call takes about a
+                          // minute here; the full-budget comparison is `stamo compare` in the README.
+                          " --cem-samples 100 --cem-topk 10 --cem-iters 10 --json-out " +
                           out.string() + " > /dev/null";
   const int status = std::system(cmd.c_str());
   EXPECT_EQ(status, 0) << cmd;

@@ -62,9 +62,7 @@ TEST(PlanWall, OppositeSidesStraightLineInvalidOmplPathValidAndExecutionSucceeds
   EXPECT_GT(run.ompl_plans, 0);
 }
 
-// DISABLED: measured 44/50 (88%) with the shipped models/reach on this commit, below the 90% goal;
-// issue 4 stays open until the planner reaches it. Run with --gtest_also_run_disabled_tests.
-TEST(PlanReach, DISABLED_ClosedLoopSucceedsInAtLeast90PercentOf50SeededEpisodes) {
+TEST(PlanReach, ClosedLoopSucceedsInAtLeast90PercentOf50SeededEpisodes) {
   if (!has_bundle("reach")) GTEST_SKIP() << "no bundle at " << bundle("reach");
   configure_ompl(1, false);
   const auto planner = Planner::load(bundle("reach"));

@@ -210,7 +210,9 @@ TEST_F(ServiceBundleTest, PlanOverDdsEqualsTheInProcessPlannerBitForBit) {
       ++ok_plans;
       ASSERT_EQ(r.result.actions.rows(), want.actions.rows()) << name;
       ASSERT_EQ(r.result.actions.cols(), want.actions.cols()) << name;
-      EXPECT_TRUE((r.result.actions.array() == want.actions.array()).all()) << name << " " << path_planner;
+      EXPECT_TRUE((r.result.actions.array() == want.actions.array()).all())
+          << name << " " << path_planner << ": max difference "
+          << (r.result.actions - want.actions).cwiseAbs().maxCoeff();
       ASSERT_EQ(r.result.waypoints.size(), want.waypoints.size());
       for (size_t i = 0; i < want.waypoints.size(); ++i) {
         EXPECT_TRUE((r.result.waypoints[i].matrix().array() == want.waypoints[i].matrix().array()).all()) << i;

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Rebuild the planning parts of the shipped bundles from their encoders:
+#   manifest, data manifold, linear + MLP heads, forward model, planner settings,
+#   and the DINO-WM baseline's predictor.
+# Usage: scripts/build-bundles.sh [ENV ...]   (default: reach push_cube wall point_maze)
+# Needs build/src/cli/stamo and data/<env>.hdf5 (scripts/test.sh collects them).
+# Seeds are fixed; MLP and predictor training is multi-threaded, so weights are
+# reproducible up to float reduction order.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+B=build/src/cli/stamo
+[ -x "$B" ] || { echo "build-bundles: error: $B not built (run scripts/test.sh or ninja -C build stamo)" >&2; exit 2; }
+envs=("$@")
+[ ${#envs[@]} -gt 0 ] || envs=(reach push_cube wall point_maze)
+
+# Per-bundle planner settings, chosen on tuning episodes (`stamo eval --seed 1 --episodes 30 --mode mpc`,
+# README "Planner"); reported figures use other seeds.
+scale_of() { case "$1" in wall) echo 1.0 ;; *) echo 1.5 ;; esac; }   # manifold radius multiplier
+w_goal_of() { case "$1" in wall|point_maze) echo 0 ;; *) echo 1 ;; esac; }  # refiner latent-goal weight
+time_of() { case "$1" in wall) echo 5 ;; *) echo 1 ;; esac; }  # OMPL budget (s): sparse corners of wall need more
+
+for e in "${envs[@]}"; do
+  [ -f "data/$e.hdf5" ] || { echo "build-bundles: error: data/$e.hdf5 missing" >&2; exit 2; }
+  [ -f "models/$e/encoder.pt" ] || { echo "build-bundles: error: models/$e/encoder.pt missing" >&2; exit 2; }
+  echo "=== $e"
+  "$B" init-bundle --model "models/$e" --env "$e" --chunk 4 --force
+  "$B" build-manifold --model "models/$e" --data "data/$e.hdf5" --scale "$(scale_of "$e")"
+  "$B" train-head --model "models/$e" --data "data/$e.hdf5" --horizon 4 --seed 0 --max-seconds 30
+  python3 scripts/set-planner-config.py "models/$e" "{\"refiner\": {\"w_goal\": $(w_goal_of "$e")}, \"path_time_limit_s\": $(time_of "$e")}"
+  "$B" train-predictor --model "models/$e" --data "data/$e.hdf5" --steps 3000 --seed 0 --threads 1 \
+    --viz "models/$e/predictor_nn.png"
+done

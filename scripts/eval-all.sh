@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# The README's planner figures: `stamo eval`, closed loop (MPC), 100 episodes, dset goals, seed 100,
+# for every shipped bundle with and without OMPL detours and refinement. Reports go to out/eval/.
+# Usage: scripts/eval-all.sh [EPISODES] [SEED]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+B=build/src/cli/stamo
+N=${1:-100}; S=${2:-100}
+mkdir -p out/eval
+for e in reach wall point_maze push_cube; do
+  for v in default "--path none" "--no-refine"; do
+    tag="${e}_$(echo "$v" | tr -d ' -')"
+    args=(); [ "$v" = default ] || read -r -a args <<< "$v"
+    "$B" eval --env "$e" --model "models/$e" --episodes "$N" --seed "$S" --mode mpc "${args[@]}" \
+      --out "out/eval/$tag.json" > "out/eval/$tag.md" 2> "out/eval/$tag.log"
+    tail -1 "out/eval/$tag.md"
+  done
+done
