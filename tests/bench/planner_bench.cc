@@ -158,7 +158,7 @@ void BM_SyntheticPlanWallDetour(benchmark::State& st) {
 BENCHMARK(BM_SyntheticPlanWallDetour)->Unit(benchmark::kMillisecond);
 
 /// The real pipeline on a shipped bundle, start/goal from examples/data.
-void BM_BundlePlan(benchmark::State& st, const std::string& env) {
+void BM_BundlePlan(benchmark::State& st, const std::string& env, const std::string& path) {
   const std::filesystem::path dir = std::filesystem::path(STAMO_SOURCE_DIR) / "models" / env;
   const std::filesystem::path ex = std::filesystem::path(STAMO_SOURCE_DIR) / "examples" / "data";
   if (!std::filesystem::exists(dir / "manifest.json") || !std::filesystem::exists(ex / (env + "_start.png"))) {
@@ -176,6 +176,7 @@ void BM_BundlePlan(benchmark::State& st, const std::string& env) {
   const cv::Mat a = read(ex / (env + "_start.png")), b = read(ex / (env + "_goal.png"));
   PlanOptions o;
   o.refine = st.range(0) != 0;
+  o.path_planner = path;
   PlanTimings sum;
   int n = 0, ompl = 0;
   for (auto _ : st) {
@@ -188,10 +189,26 @@ void BM_BundlePlan(benchmark::State& st, const std::string& env) {
   report(st, sum, n);
   st.counters["ompl"] = n ? static_cast<double>(ompl) / n : 0;
 }
-BENCHMARK_CAPTURE(BM_BundlePlan, reach, std::string("reach"))->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_BundlePlan, wall, std::string("wall"))->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+// Arg: refine off (0) / on (1). "straight": the path planner off (a straight-line plan);
+// "rrtconnect": the default, which detours when the line leaves the data manifold.
+BENCHMARK_CAPTURE(BM_BundlePlan, reach_straight, std::string("reach"), std::string("none"))
+    ->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundlePlan, reach_rrtconnect, std::string("reach"), std::string("rrtconnect"))
+    ->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundlePlan, wall_rrtconnect, std::string("wall"), std::string("rrtconnect"))
+    ->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundlePlan, point_maze_rrtconnect, std::string("point_maze"), std::string("rrtconnect"))
+    ->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace stamo
 
-BENCHMARK_MAIN();
+// The goals are for one core: one torch thread (run under `taskset -c 0`).
+int main(int argc, char** argv) {
+  stamo::set_torch_threads(1);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
