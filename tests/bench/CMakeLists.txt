@@ -2,10 +2,14 @@
 
 # --- service: DDS round trip and throughput (needs tests/integration's service_test_server)
 add_executable(service_bench service_bench.cc)
-target_link_libraries(service_bench PRIVATE stamo_service benchmark::benchmark)
+# STAMO_BENCH_MODELS=DIR STAMO_BENCH_MODEL=NAME: `stamo serve --models DIR` (the
+# stamo binary is not a dependency: build it yourself) and, in process, the same
+# bundle backend (stamo_service_bundles) on examples/data/NAME_{start,goal}.png.
+target_link_libraries(service_bench PRIVATE stamo_service stamo_service_bundles benchmark::benchmark)
 target_compile_definitions(service_bench PRIVATE
   STAMO_TEST_SERVER="$<TARGET_FILE:service_test_server>"
-  STAMO_CLI="${PROJECT_BINARY_DIR}/src/cli/stamo")
+  STAMO_CLI="${PROJECT_BINARY_DIR}/src/cli/stamo"
+  STAMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(service_bench service_test_server)
 target_link_options(service_bench PRIVATE LINKER:--as-needed)
 stamo_warnings(service_bench)
