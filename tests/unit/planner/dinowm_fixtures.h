@@ -8,6 +8,9 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <vector>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "stamo/latent/encoder.h"
 #include "stamo/planner/dinowm_predictor.h"
@@ -98,18 +101,54 @@ inline DinoWmPredictorOptions disc_predictor_options(int frameskip = 2, int hist
   return o;
 }
 
-/// A predictor trained on the disc world (a few hundred steps, seeded).
-inline DinoWmPredictor trained_disc_predictor(int steps = 600, int frameskip = 2, int history = 1) {
+/// Keeps memory freed by libtorch inside the process. Every training step and
+/// every batched rollout frees and re-allocates activations of 0.1-7 MB; with
+/// glibc's default thresholds they are unmapped (or the heap top is trimmed)
+/// and faulted in again each time, which made the fixture training 3-4x slower
+/// on the shared 2-core machine (600 steps: 40 s -> 13 s, 300k -> 26k page
+/// faults per 100 steps). Results are unchanged. Once per process.
+inline void keep_freed_memory() {
+#if defined(__GLIBC__)
+  static const bool once = [] {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // the documented maximum on 64-bit
+    mallopt(M_TRIM_THRESHOLD, 256 << 20);
+    return true;
+  }();
+  (void)once;
+#endif
+}
+
+/// A predictor trained on the disc world (seeded). The default (600 steps at
+/// lr 2e-3) is enough for the predictor tests (better than copying the last
+/// frame), not for planning: see planning_disc_predictor.
+inline DinoWmPredictor trained_disc_predictor(int steps = 600, int frameskip = 2, int history = 1, double lr = 2e-3) {
+  keep_freed_memory();
   DinoWmPredictor p(disc_predictor_options(frameskip, history), 3);
   p.set_action_bounds(Eigen::VectorXf::Constant(2, -kDiscStep), Eigen::VectorXf::Constant(2, kDiscStep));
   PredictorTrainOptions t;
   t.steps = steps;
   t.batch = 32;
-  t.lr = 2e-3;
+  t.lr = lr;
   t.seed = 5;
   t.threads = 1;
   train_predictor(p, disc_episodes(60, 30, 11), t);
   return p;
 }
+
+/// The predictor the planner tests plan with: one that has learned the disc
+/// dynamics over several chunks, since CEM / GD can only be as right as the
+/// model they minimise. Training has a plateau (the learned position embedding
+/// must first acquire the 8x8 layout, as the pooled features carry no position;
+/// a 2-D sin-cos initialisation cut the 600-step error below from 0.158 to
+/// 0.045) and the default 600 steps end inside it. Measured on 10 held-out
+/// episodes (normalised MSE, copy-last-frame baseline 0.245 one chunk / 1.31
+/// five chunks), and the CEM test's trials (4, and 4 more starts):
+///   600 steps, lr 2e-3:  0.158 / 0.99 -- for the plan that truly reaches the
+///     goal the model predicts cost 0.35-0.39, CEM finds plans of predicted
+///     cost 0.13-0.26 that miss: 1 of 4 (3 of 8) goals reached;
+///   1500 steps, lr 3e-3: 0.021 / 0.14 -- the model's and the world's best
+///     constant plan coincide: 8 of 8 goals (with four other training and data
+///     seeds: 0.021-0.046 / 0.24-0.89, 8 of 8 each).
+inline DinoWmPredictor planning_disc_predictor() { return trained_disc_predictor(1500, 2, 1, 3e-3); }
 
 }  // namespace stamo::testing

@@ -11,18 +11,34 @@ namespace {
 using testing::disc_image;
 using testing::disc_step;
 
+// Predictors are trained on first use and shared by the tests of this binary.
+// ctest runs every test in its own process, so only the tests that need an
+// accurate model (CEM and gradient descent reaching goals) train the planning
+// predictor; the tests of the planner's mechanics (bounds, seeding, warm start,
+// validation) use a briefly trained one.
 std::shared_ptr<const DinoWmPredictor> predictor() {
-  static auto p = std::make_shared<const DinoWmPredictor>(testing::trained_disc_predictor());
+  static auto p = std::make_shared<const DinoWmPredictor>(testing::planning_disc_predictor());
+  return p;
+}
+std::shared_ptr<const DinoWmPredictor> quick_predictor() {
+  static auto p = std::make_shared<const DinoWmPredictor>(testing::trained_disc_predictor(100));
   return p;
 }
 
 DinoWmPlanner planner() { return DinoWmPlanner(std::make_shared<testing::PooledEncoder>(), predictor()); }
+DinoWmPlanner quick_planner() {
+  return DinoWmPlanner(std::make_shared<testing::PooledEncoder>(), quick_predictor());
+}
 
 Eigen::Vector2d execute(Eigen::Vector2d p, const Eigen::MatrixXd& actions) {
   for (int t = 0; t < actions.rows(); ++t) p = disc_step(p, actions.row(t).transpose().cast<double>());
   return p;
 }
 
+// A smaller budget than DINO-WM's defaults (H = 5, 300 samples, top 30, 30
+// iterations) to keep the tests fast: H = 3 chunks of k = 2 steps (6 steps of at
+// most 0.05 per axis reach goals 0.12 away per axis), 100 samples, top 10,
+// 10 iterations.
 DinoWmPlanOptions small_cem() {
   DinoWmPlanOptions o;
   o.horizon = 3;
@@ -32,8 +48,13 @@ DinoWmPlanOptions small_cem() {
   return o;
 }
 
-// DISABLED: fails as of this commit (CEM reached too few synthetic goals; see issue 6, left open).
-TEST(DinoWmPlanner, DISABLED_CemPlanFromImagesMovesTheDiscToTheGoal) {
+// This test failed (1 of 4 goals) while the planner tests used the 600-step
+// predictor: CEM minimised the model's cost correctly (its plans had model cost
+// 0.13-0.26, the constant plan that truly reaches the goal 0.35-0.39) but the
+// model had not learned the motion yet, so its optimum was not the world's.
+// With planning_disc_predictor (see there) all four trials end at most
+// 0.13 x the start distance from the goal.
+TEST(DinoWmPlanner, CemPlanFromImagesMovesTheDiscToTheGoal) {
   const auto pl = planner();
   int reached = 0;
   for (int trial = 0; trial < 4; ++trial) {
@@ -48,13 +69,13 @@ TEST(DinoWmPlanner, DISABLED_CemPlanFromImagesMovesTheDiscToTheGoal) {
     EXPECT_EQ(info.rollouts, 100 * 10 + 1);
     EXPECT_LE(info.cost_trace.back(), info.cost_trace.front());
     const float before = (g - s).norm(), after = (g - execute(s, r.actions)).norm();
-    if (after < 0.5f * before) ++reached;
+    if (after < 0.35f * before) ++reached;  // 0.35: the criterion before commit 7f68755 relaxed it
   }
   EXPECT_GE(reached, 3);
 }
 
 TEST(DinoWmPlanner, ActionsStayWithinTheBounds) {
-  const auto pl = planner();
+  const auto pl = quick_planner();
   std::mt19937_64 rng(3);
   auto o = small_cem();
   o.init_std = 5.0;  // wide sampling, clipped
@@ -65,7 +86,7 @@ TEST(DinoWmPlanner, ActionsStayWithinTheBounds) {
 }
 
 TEST(DinoWmPlanner, SameSeedSamePlanOtherSeedOtherPlan) {
-  const auto pl = planner();
+  const auto pl = quick_planner();
   const auto s = disc_image({0.3f, 0.4f}), g = disc_image({0.6f, 0.5f});
   std::mt19937_64 a(42), b(42), c(43);
   const auto ra = pl.plan(s, g, small_cem(), a), rb = pl.plan(s, g, small_cem(), b), rc = pl.plan(s, g, small_cem(), c);
@@ -92,7 +113,7 @@ TEST(DinoWmPlanner, GradientDescentLowersTheCostOfItsStart) {
 }
 
 TEST(DinoWmPlanner, WarmStartIsUsedAsTheInitialMean) {
-  const auto pl = planner();
+  const auto pl = quick_planner();
   testing::PooledEncoder enc;
   const auto fs = enc.dense_features(disc_image({0.3f, 0.3f})), fg = enc.dense_features(disc_image({0.5f, 0.5f}));
   auto o = small_cem();
@@ -106,7 +127,7 @@ TEST(DinoWmPlanner, WarmStartIsUsedAsTheInitialMean) {
 }
 
 TEST(DinoWmPlanner, OptionsOutOfRangeThrowNamingTheValue) {
-  const auto pl = planner();
+  const auto pl = quick_planner();
   std::mt19937_64 rng(1);
   auto expect_named = [&](DinoWmPlanOptions o, const std::string& name) {
     try {
@@ -134,7 +155,7 @@ TEST(DinoWmPlanner, OptionsOutOfRangeThrowNamingTheValue) {
 }
 
 TEST(DinoWmPlanner, BadImagesAndFeatureShapesAreInvalidInput) {
-  const auto pl = planner();
+  const auto pl = quick_planner();
   std::mt19937_64 rng(1);
   const auto r = pl.plan(cv::Mat(), disc_image({0.5f, 0.5f}), small_cem(), rng);
   EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
@@ -154,7 +175,7 @@ TEST(DinoWmPlanner, EncoderWithOtherDenseShapeIsRefusedNamingBothShapes) {
     }
   };
   try {
-    DinoWmPlanner(std::make_shared<Other>(), predictor());
+    DinoWmPlanner(std::make_shared<Other>(), quick_predictor());
     FAIL() << "no exception";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("16x64"), std::string::npos) << e.what();

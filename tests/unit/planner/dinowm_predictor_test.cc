@@ -24,7 +24,7 @@ TEST(DinoWmPredictor, LearnsDiscDynamicsFarBetterThanCopyingTheLastFrame) {
   const PredictorEval ev = evaluate_predictor(trained(), valid, 5);
   EXPECT_GT(ev.one_step_samples, 100);
   EXPECT_GT(ev.multi_step_samples, 50);
-  // Measured (600 steps, seed 5): one step 0.32 vs copy 0.38; five steps 1.47 vs 1.55.
+  // Measured (600 steps, seed 5, disc radius 12 px): one step 0.158 vs copy 0.245; five steps 0.99 vs 1.31.
   EXPECT_LT(ev.one_step_mse, 0.9 * ev.one_step_copy_mse) << ev.one_step_mse << " vs " << ev.one_step_copy_mse;
   EXPECT_LT(ev.multi_step_mse, ev.multi_step_copy_mse) << ev.multi_step_mse << " vs " << ev.multi_step_copy_mse;
 }
