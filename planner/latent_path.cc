@@ -356,11 +356,12 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   const std::vector<LatentState> unsimplified = to_states(*raw);
   og::PathGeometric simplified(*raw);
   og::PathSimplifier simplifier(si);
-  simplifier.simplify(simplified, std::min(0.05, options.time_limit_s));
+  // No time budget: a time-limited simplification gives a different path on a loaded machine,
+  // and a plan must not depend on the machine's load. Both steps are bounded by the vertex count.
+  simplifier.reduceVertices(simplified);
+  simplifier.shortcutPath(simplified);
   std::vector<LatentState> poly = to_states(simplified);
-  // Checked 4x finer than `res`, so that the sub-chords of its edges (checked at other
-  // points `res` apart below) stay clear of the manifold's edge too.
-  if (!v.polyline(poly, 0.25 * res)) poly = unsimplified;  // simplification touched invalid space
+  if (!v.polyline(poly, res)) poly = unsimplified;  // simplification touched invalid space
 
   // K from the path's length; every vertex kept (its chords lie on the valid
   // polyline), unless the polyline has more edges than max_segments.
@@ -368,8 +369,14 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   const int edges = static_cast<int>(poly.size()) - 1;
   std::vector<LatentState> wp;
   if (edges <= options.max_segments) {
-    const int K = std::max(edges, choose_segments(len, motion_length_, options.min_segments, options.max_segments));
+    int K = std::max(edges, choose_segments(len, motion_length_, options.min_segments, options.max_segments));
     wp = subdivide_edges(poly, K);
+    // Sub-chords are checked at other points than the edges were: where one grazes the
+    // manifold's edge, subdivide finer (bounded by max_segments).
+    while (!v.polyline(wp, res) && K < options.max_segments) {
+      K = std::min(options.max_segments, 2 * K);
+      wp = subdivide_edges(poly, K);
+    }
     if (!v.polyline(wp, res))
       out.message = "the subdivided path grazes the edge of the manifold";
   } else {

@@ -1,6 +1,7 @@
 // Bad input to the DINO-WM baseline: a bundle without a predictor, a predictor
 // for other features (encoder hash, feature shape), options out of range.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -124,7 +125,9 @@ TEST(DinoWmBadInput, CorruptPredictorFileNamesTheFile) {
 
 /// Runs the CLI; returns the exit code and fills `err` with stderr.
 int run_cli(const std::string& args, std::string* err) {
-  const fs::path errf = fs::temp_directory_path() / "dinowm_bad_input_stderr.txt";
+  // One file per process: ctest runs the tests of this binary in parallel processes.
+  const fs::path errf =
+      fs::temp_directory_path() / ("dinowm_bad_input_stderr_" + std::to_string(::getpid()) + ".txt");
   const std::string cmd = std::string(STAMO_BIN) + " " + args + " >/dev/null 2>" + errf.string();
   const int status = std::system(cmd.c_str());
   std::ifstream in(errf);
