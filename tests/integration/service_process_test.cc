@@ -249,12 +249,14 @@ TEST_F(ServiceProcessTest, ClientsRecoverAfterAServiceRestart) {
 
 TEST_F(ServiceProcessTest, SigtermDrainsInFlightRequestsRepliesAndExitsZero) {
   constexpr int kDomain = 76;
-  auto server = start_server(kDomain, {"--test-backend", "slow:400", "--workers", "2"}, "drain");
+  // 1.5 s plans and SIGTERM after 0.6 s: the requests are in flight when the signal comes, even on a
+  // loaded machine where delivery takes a few hundred ms (0.4 s / 0.15 s flaked at load 3 on 2 cores).
+  auto server = start_server(kDomain, {"--test-backend", "slow:1500", "--workers", "2"}, "drain");
   auto c = client(kDomain);
   ASSERT_TRUE(c->wait_for_service(10s));
   std::vector<std::future<PlanReplyData>> fs;
   for (int i = 0; i < 2; ++i) fs.push_back(std::async(std::launch::async, [&, i] { return c->plan(request(i, "slow")); }));
-  std::this_thread::sleep_for(150ms);
+  std::this_thread::sleep_for(600ms);
   server->signal(SIGTERM);
   for (auto& f : fs) EXPECT_EQ(f.get().status, ReplyStatus::kOk);
   EXPECT_EQ(server->wait(10s), 0) << server->log();
