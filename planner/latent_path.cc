@@ -373,12 +373,13 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
     wp = subdivide_edges(poly, K);
     // Sub-chords are checked at other points than the edges were: where one grazes the
     // manifold's edge, subdivide finer (bounded by max_segments).
-    while (!v.polyline(wp, res) && K < options.max_segments) {
+    bool valid = v.polyline(wp, res);
+    while (!valid && K < options.max_segments) {
       K = std::min(options.max_segments, 2 * K);
       wp = subdivide_edges(poly, K);
+      valid = v.polyline(wp, res);
     }
-    if (!v.polyline(wp, res))
-      out.message = "the subdivided path grazes the edge of the manifold";
+    if (!valid) out.message = "the subdivided path grazes the edge of the manifold";
   } else {
     wp = resample_by_arc_length(poly, options.max_segments);
     if (!v.polyline(wp, res))

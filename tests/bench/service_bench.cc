@@ -36,17 +36,14 @@
 #include "stamo/service/plan_client.h"
 #include "stamo/service/plan_server.h"
 
+#include "../unit/service/test_dds_env.h"
+
 namespace {
 using namespace stamo::service;
 using Clock = std::chrono::steady_clock;
 constexpr int kDomain = 90;
 
-std::string loopback_config() {
-  return "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface address=\"127.0.0.1\"/>"
-         "</Interfaces></General><Discovery><MaxAutoParticipantIndex>30</MaxAutoParticipantIndex>"
-         "<LeaseDuration>1s</LeaseDuration></Discovery><Internal><SPDPResponseMaxDelay>20ms</SPDPResponseMaxDelay>"
-         "</Internal></Domain></CycloneDDS>";
-}
+using stamo::service::testing::loopback_config;  // tests/unit/service/test_dds_env.h
 
 cv::Mat gradient(int shift) {
   cv::Mat m(64, 64, CV_8UC3);

@@ -29,6 +29,8 @@
 #include "stamo/service/plan_client.h"
 #include "stamo/service/service_status.h"
 
+#include "../unit/service/test_dds_env.h"
+
 namespace stamo::service {
 namespace {
 
@@ -37,12 +39,7 @@ namespace fs = std::filesystem;
 constexpr int kDomain = 78;
 const std::string kServer = STAMO_TEST_SERVER;  // PlanServer + bundle backends, as `stamo serve`
 
-std::string loopback_config() {
-  return "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface address=\"127.0.0.1\"/>"
-         "</Interfaces></General><Discovery><MaxAutoParticipantIndex>30</MaxAutoParticipantIndex>"
-         "<LeaseDuration>1s</LeaseDuration></Discovery><Internal><SPDPResponseMaxDelay>20ms</SPDPResponseMaxDelay>"
-         "</Internal></Domain></CycloneDDS>";
-}
+using stamo::service::testing::loopback_config;  // tests/unit/service/test_dds_env.h
 
 fs::path out_dir() {
   fs::path d = fs::path(STAMO_BINARY_DIR) / "test-output" / "service";

@@ -21,18 +21,15 @@
 #include "stamo/service/plan_client.h"
 #include "stamo/service/service_status.h"
 
+#include "../unit/service/test_dds_env.h"
+
 namespace stamo::service {
 namespace {
 
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 
-std::string loopback_config() {
-  return "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface address=\"127.0.0.1\"/>"
-         "</Interfaces></General><Discovery><MaxAutoParticipantIndex>30</MaxAutoParticipantIndex>"
-         "<LeaseDuration>1s</LeaseDuration></Discovery><Internal><SPDPResponseMaxDelay>20ms</SPDPResponseMaxDelay>"
-         "</Internal></Domain></CycloneDDS>";
-}
+using stamo::service::testing::loopback_config;  // tests/unit/service/test_dds_env.h
 
 fs::path out_dir() {
   fs::path d = fs::path(STAMO_BINARY_DIR) / "test-output" / "service";
