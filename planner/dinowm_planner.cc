@@ -84,10 +84,16 @@ PlanResult DinoWmPlanner::plan(const cv::Mat& start, const cv::Mat& goal, const 
 PlanResult DinoWmPlanner::plan_features(const std::vector<MatrixRowF>& history, const MatrixRowF& goal,
                                         const DinoWmPlanOptions& options, std::mt19937_64& rng,
                                         DinoWmPlanInfo* info, const Eigen::MatrixXd* warm_start) const {
+  return predictor_search(*predictor_, history, goal, options, rng, info, warm_start);
+}
+
+PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<MatrixRowF>& history,
+                            const MatrixRowF& goal, const DinoWmPlanOptions& options, std::mt19937_64& rng,
+                            DinoWmPlanInfo* info, const Eigen::MatrixXd* warm_start) {
   options.validate();
   const auto t0 = Clock::now();
   PlanResult r;
-  const auto& po = predictor_->options();
+  const auto& po = predictor.options();
   const int k = po.frameskip, a = po.action_dim, H = options.horizon, D = H * k * a;
   auto invalid = [&](const std::string& msg) {
     r.status = PlanStatus::kInvalidInput;
@@ -96,14 +102,14 @@ PlanResult DinoWmPlanner::plan_features(const std::vector<MatrixRowF>& history, 
   };
   if (history.empty()) return invalid("empty feature history");
   try {
-    for (const auto& h : history) predictor_->check_features(h, "start features");
-    predictor_->check_features(goal, "goal features");
+    for (const auto& h : history) predictor.check_features(h, "start features");
+    predictor.check_features(goal, "goal features");
   } catch (const std::invalid_argument& e) {
     return invalid(e.what());
   }
   if (!goal.allFinite() || !history.back().allFinite()) return invalid("non-finite features");
-  const Eigen::VectorXf& low = predictor_->action_low();
-  const Eigen::VectorXf& high = predictor_->action_high();
+  const Eigen::VectorXf& low = predictor.action_low();
+  const Eigen::VectorXf& high = predictor.action_high();
   // Normalised u in [-1, 1] <-> raw actions; element i of a plan is action dim i % a.
   Eigen::RowVectorXf lo(D), span(D);
   for (int i = 0; i < D; ++i) {
@@ -145,7 +151,7 @@ PlanResult DinoWmPlanner::plan_features(const std::vector<MatrixRowF>& history, 
           u(s, i) = std::clamp(v, -1.f, 1.f);
         }
       for (int s = 0; s < S; ++s) raw.row(s) = to_raw(u.row(s));
-      const Eigen::VectorXf cost = predictor_->rollout_cost(history, raw, H, goal);
+      const Eigen::VectorXf cost = predictor.rollout_cost(history, raw, H, goal);
       inf->rollouts += S;
       std::iota(order.begin(), order.end(), 0);
       std::partial_sort(order.begin(), order.begin() + K, order.end(),
@@ -165,7 +171,7 @@ PlanResult DinoWmPlanner::plan_features(const std::vector<MatrixRowF>& history, 
       inf->cost_trace.push_back(best_cost);
     }
     // DINO-WM returns the final mean; keep it unless an evaluated candidate was better.
-    const Eigen::VectorXf mc = predictor_->rollout_cost(history, to_raw(mu), H, goal);
+    const Eigen::VectorXf mc = predictor.rollout_cost(history, to_raw(mu), H, goal);
     inf->rollouts += 1;
     if (mc[0] <= best_cost) {
       best_cost = mc[0];
@@ -182,7 +188,7 @@ PlanResult DinoWmPlanner::plan_features(const std::vector<MatrixRowF>& history, 
       double rbest = 0;
       Eigen::RowVectorXf rbest_u = u;
       for (int st = 0; st < options.gd_steps; ++st) {
-        const double c = predictor_->rollout_cost_grad(history, to_raw(u), H, goal, &g);
+        const double c = predictor.rollout_cost_grad(history, to_raw(u), H, goal, &g);
         inf->rollouts += 1;
         if (st == 0 || c < rbest) {
           rbest = c;
@@ -196,7 +202,7 @@ PlanResult DinoWmPlanner::plan_features(const std::vector<MatrixRowF>& history, 
                 .max(-1.f)
                 .min(1.f);
       }
-      const double c = predictor_->rollout_cost(history, to_raw(u), H, goal)[0];
+      const double c = predictor.rollout_cost(history, to_raw(u), H, goal)[0];
       inf->rollouts += 1;
       if (c < rbest) {
         rbest = c;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <random>
 #include <stdexcept>
 
 #include "stamo/latent/bundle.h"
@@ -27,6 +28,17 @@ double ms_since(Clock::time_point t0) {
 std::string shape(int t, int d) { return std::to_string(t) + "x" + std::to_string(d); }
 
 }  // namespace
+
+DinoWmPlanOptions default_latent_search_options() {
+  DinoWmPlanOptions o;
+  o.method = "cem";
+  o.horizon = 5;
+  o.samples = 100;
+  o.topk = 10;
+  o.iterations = 8;
+  o.init_std = 0.5;
+  return o;
+}
 
 struct Planner::Impl {
   PlannerParts p;
@@ -89,6 +101,26 @@ Planner::Planner(PlannerParts parts) : impl_(std::make_unique<Impl>()) {
                                   shape(impl_->tokens, impl_->dim) + ", chunk " +
                                   std::to_string(p.chunk) + ", action dim " +
                                   std::to_string(impl_->action_dim));
+  }
+  if (p.latent_predictor) {
+    const auto& o = p.latent_predictor->options();
+    if (o.tokens != impl_->tokens || o.feature_dim != impl_->dim || o.frameskip != p.chunk ||
+        o.action_dim != impl_->action_dim)
+      throw std::invalid_argument(who + ": latent predictor is for " + shape(o.tokens, o.feature_dim) +
+                                  ", chunk " + std::to_string(o.frameskip) + ", action dim " +
+                                  std::to_string(o.action_dim) + "; the heads for " +
+                                  shape(impl_->tokens, impl_->dim) + ", chunk " +
+                                  std::to_string(p.chunk) + ", action dim " +
+                                  std::to_string(impl_->action_dim));
+  }
+  if (p.search != "none" && p.search != "cem")
+    throw std::invalid_argument(who + ": unknown search '" + p.search + "' (none, cem)");
+  if (p.search == "cem" && !p.latent_predictor)
+    throw std::invalid_argument(who + ": default search 'cem' needs a latent predictor");
+  try {
+    p.search_options.validate();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(who + ": search options: " + e.what());
   }
   if (p.default_head.empty()) {
     if (p.linear_head && p.mlp_head) {
@@ -153,6 +185,15 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
     p.manifold = std::make_shared<const LatentManifold>(LatentManifold::load(dir / m.part(kLatentsPart).file));
     p.motion_length = p.manifold->motion_length();
   }
+  if (m.has_part(kLatentPredictorPart) && !m.part(kLatentPredictorPart).file.empty()) {
+    check_part(m, kLatentPredictorPart);
+    const fs::path f = dir / m.part(kLatentPredictorPart).file;
+    auto lp = std::shared_ptr<const DinoWmPredictor>(DinoWmPredictor::load(f));
+    if (!lp->encoder_hash().empty() && lp->encoder_hash() != m.encoder.hash)
+      throw std::runtime_error(src + ": latent predictor " + f.string() + " was trained for encoder " +
+                               lp->encoder_hash() + " but the bundle's encoder is " + m.encoder.hash);
+    p.latent_predictor = std::move(lp);
+  }
   const auto planner_cfg = top.is_object() && top.contains("planner") ? top["planner"] : nlohmann::json();
   if (planner_cfg.is_object()) {
     if (planner_cfg.contains("refiner")) from_json(planner_cfg["refiner"], p.refiner);
@@ -160,6 +201,18 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
     p.path.resolution = planner_cfg.value("path_resolution", p.path.resolution);
     p.path.range = planner_cfg.value("path_range", p.path.range);
     p.motion_length = planner_cfg.value("motion_length", p.motion_length);
+    p.search = planner_cfg.value("search", p.search);
+    p.search_cap_to_path = planner_cfg.value("search_cap_to_path", p.search_cap_to_path);
+    if (planner_cfg.contains("search_options") && planner_cfg["search_options"].is_object()) {
+      const auto& so = planner_cfg["search_options"];
+      auto& d = p.search_options;
+      d.horizon = so.value("horizon", d.horizon);
+      d.samples = so.value("samples", d.samples);
+      d.topk = so.value("topk", d.topk);
+      d.iterations = so.value("iterations", d.iterations);
+      d.init_std = so.value("init_std", d.init_std);
+      d.min_std = so.value("min_std", d.min_std);
+    }
   }
   std::unique_ptr<Planner> out;
   try {
@@ -260,6 +313,13 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
   if (o.min_waypoints < 1 || o.max_waypoints < o.min_waypoints)
     return done(PlanStatus::kInvalidInput, "bad waypoint bounds min " + std::to_string(o.min_waypoints) +
                                                " max " + std::to_string(o.max_waypoints));
+  const std::string search = o.search.empty() ? p.search : o.search;
+  if (search != "none" && search != "cem")
+    return done(PlanStatus::kInvalidInput, "unknown search '" + search + "' (none, cem)");
+  if (search == "cem" && !p.latent_predictor)
+    return done(PlanStatus::kInvalidInput,
+                "search 'cem' needs learned latent dynamics: this model has no '" +
+                    std::string(kLatentPredictorPart) + "' part (run `stamo train-predictor --features latent`)");
   const auto names = path_planner_names();
   if (std::find(names.begin(), names.end(), o.path_planner) == names.end())
     return done(PlanStatus::kInvalidInput,
@@ -337,12 +397,48 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
     r.timings.refine_ms = ms_since(tr);
     if (over_deadline()) return done(PlanStatus::kDeadlineExceeded, deadline_msg("refinement"));
   }
+
+  // Search: CEM over the first H chunks through the learned latent dynamics, from the actions so
+  // far; the objective is the predicted latent's distance to the goal after H chunks (DINO-WM's
+  // "last" objective on the compact latent). H is the bundle's horizon, capped at the path's K
+  // segments unless search_cap_to_path is off (going around an object can take longer than the
+  // line suggests; measured on push_cube tuning episodes, the cap did better). The waypoints become the predicted latents after each searched chunk; chunks after H (if K > H)
+  // stay as the head decoded them, with their path waypoints.
+  if (search == "cem") {
+    const auto ts = Clock::now();
+    DinoWmPlanOptions so = p.search_options;
+    if (p.search_cap_to_path) so.horizon = std::clamp(K, 1, so.horizon);
+    const int H = so.horizon;
+    std::mt19937_64 rng(o.seed ^ 0x5EA2C4ull);
+    const PlanResult s =
+        predictor_search(*p.latent_predictor, {z0.matrix()}, zg.matrix(), so, rng, nullptr, &r.actions);
+    if (!s) return done(s.status, "search: " + s.message);
+    const int rows = std::max(H, K) * k;
+    Eigen::MatrixXd acts(rows, a);
+    acts.topRows(H * k) = s.actions;
+    if (K > H) acts.bottomRows((K - H) * k) = r.actions.bottomRows((K - H) * k);
+    std::vector<LatentState> wps{z0};
+    const Eigen::RowVectorXf flat_plan = [&] {
+      Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> f = s.actions.cast<float>();
+      return Eigen::RowVectorXf(Eigen::Map<const Eigen::RowVectorXf>(f.data(), f.size()));
+    }();
+    for (int h = 1; h <= H; ++h)
+      wps.emplace_back(p.latent_predictor->rollout({z0.matrix()}, flat_plan.head(h * k * a), h));
+    for (int i = H + 1; i <= K; ++i) wps.push_back(r.waypoints[static_cast<size_t>(i)]);
+    r.actions = std::move(acts);
+    r.waypoints = std::move(wps);
+    r.timings.search_ms = ms_since(ts);
+    if (over_deadline()) return done(PlanStatus::kDeadlineExceeded, deadline_msg("the search"));
+  }
   return done(PlanStatus::kOk, "");
 }
 
 const Encoder* Planner::encoder() const { return impl_->p.encoder.get(); }
 const LatentManifold* Planner::manifold() const { return impl_->p.manifold.get(); }
 const ForwardModel* Planner::forward() const { return impl_->p.forward.get(); }
+const DinoWmPredictor* Planner::latent_predictor() const { return impl_->p.latent_predictor.get(); }
+const std::string& Planner::default_search() const { return impl_->p.search; }
+const DinoWmPlanOptions& Planner::search_options() const { return impl_->p.search_options; }
 const ActionHead* Planner::head(const std::string& name) const {
   const std::string n = name.empty() ? impl_->p.default_head : name;
   if (n == "linear") return impl_->p.linear_head.get();

@@ -130,34 +130,54 @@ struct Problem {
   }
 };
 
+/// NLopt searches u = (x - mid) / half (each action scaled to [-1, 1] by its bounds) on
+/// the objective divided by the head term's curvature, so that the head term's Hessian is
+/// the identity: SLSQP's initial Hessian guess is then close and it converges in a few
+/// iterations instead of learning n curvatures one by one.
 struct Search {
   const Problem* p = nullptr;
+  Eigen::VectorXd mid, half;  // x = mid + half .* u
+  double f_scale = 1;         // objective multiplier in u space
   std::vector<double> best_x;
   double best_f = std::numeric_limits<double>::infinity();
   int evals = 0;
+  std::vector<double> x, gx;  // scratch
+
+  void to_x(const double* u) {
+    for (Eigen::Index i = 0; i < mid.size(); ++i) x[static_cast<size_t>(i)] = mid[i] + half[i] * u[i];
+  }
 };
 
-double objective_cb(unsigned n, const double* x, double* grad, void* data) {
+double objective_cb(unsigned n, const double* u, double* grad, void* data) {
   auto* s = static_cast<Search*>(data);
   ++s->evals;
-  const double f = s->p->eval(x, grad, nullptr);
-  if (std::isfinite(f) && f < s->best_f && s->p->feasible(x)) {
+  s->to_x(u);
+  const double f = s->p->eval(s->x.data(), grad ? s->gx.data() : nullptr, nullptr);
+  if (grad)
+    for (unsigned i = 0; i < n; ++i) grad[i] = s->gx[i] * s->half[i] * s->f_scale;
+  if (std::isfinite(f) && f < s->best_f && s->p->feasible(s->x.data())) {
     s->best_f = f;
-    s->best_x.assign(x, x + n);
+    s->best_x = s->x;
   }
-  return f;
+  return f * s->f_scale;
 }
 
-void norm_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
-  const auto* p = static_cast<const Problem*>(data);
+void norm_cb(unsigned m, double* result, unsigned n, const double* u, double* grad, void* data) {
+  auto* s = static_cast<Search*>(data);
+  const Problem* p = s->p;
+  s->to_x(u);
+  const double* x = s->x.data();
   const int a = p->adim;
   for (unsigned t = 0; t < m; ++t) {
-    double s = 0;
-    for (int j = 0; j < a; ++j) s += x[t * a + j] * x[t * a + j];
-    result[t] = s - p->max_norm2;
+    double q = 0;
+    for (int j = 0; j < a; ++j) q += x[t * a + j] * x[t * a + j];
+    result[t] = (q - p->max_norm2) / p->max_norm2;
     if (grad) {
       std::fill(grad + static_cast<size_t>(t) * n, grad + static_cast<size_t>(t + 1) * n, 0.0);
-      for (int j = 0; j < a; ++j) grad[static_cast<size_t>(t) * n + t * a + j] = 2 * x[t * a + j];
+      for (int j = 0; j < a; ++j) {
+        const int i = static_cast<int>(t) * a + j;
+        grad[static_cast<size_t>(t) * n + static_cast<size_t>(i)] = 2 * x[i] * s->half[i] / p->max_norm2;
+      }
     }
   }
 }
@@ -295,22 +315,30 @@ RefineResult Refiner::refine(const RefineProblem& problem) const {
     search.best_x = x0;
   }
 
-  std::vector<double> x = x0;
+  search.mid = 0.5 * (p.high + p.low);
+  search.half = (0.5 * (p.high - p.low)).cwiseMax(1e-12);
+  search.x.assign(static_cast<size_t>(n), 0.0);
+  search.gx.assign(static_cast<size_t>(n), 0.0);
+  // Head term: c_head * sum (x - h)^2 * inv_s2 = c_head * sum (u - u_h)^2 with inv_s2 = 1/half^2;
+  // dividing by 2 c_head makes its Hessian in u the identity.
+  search.f_scale = p.c_head > 0 ? 1.0 / (2 * p.c_head) : 1.0;
+  std::vector<double> u(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) u[i] = std::clamp((x0[i] - search.mid[i]) / search.half[i], -1.0, 1.0);
   try {
     nlopt::opt opt(algorithm_of(options_.algorithm), static_cast<unsigned>(n));
-    opt.set_lower_bounds(std::vector<double>(p.low.data(), p.low.data() + n));
-    opt.set_upper_bounds(std::vector<double>(p.high.data(), p.high.data() + n));
+    opt.set_lower_bounds(std::vector<double>(static_cast<size_t>(n), -1.0));
+    opt.set_upper_bounds(std::vector<double>(static_cast<size_t>(n), 1.0));
     opt.set_min_objective(objective_cb, &search);
     if (p.max_norm2 > 0) {
       const std::vector<double> tol(static_cast<size_t>(p.steps), 1e-10);
-      opt.add_inequality_mconstraint(norm_cb, const_cast<Problem*>(&p), tol);
+      opt.add_inequality_mconstraint(norm_cb, &search, tol);
     }
     opt.set_maxeval(options_.max_eval);
     if (options_.max_time_ms > 0) opt.set_maxtime(options_.max_time_ms / 1000.0);
     opt.set_ftol_rel(options_.ftol_rel);
     opt.set_xtol_rel(options_.xtol_rel);
     double f = 0;
-    const nlopt::result r = opt.optimize(x, f);
+    const nlopt::result r = opt.optimize(u, f);
     out.termination = result_name(r);
   } catch (const nlopt::roundoff_limited&) {
     out.termination = "roundoff_limited";
@@ -321,6 +349,8 @@ RefineResult Refiner::refine(const RefineProblem& problem) const {
   } catch (const std::exception& e) {
     out.termination = std::string("failure: ") + e.what();
   }
+  std::vector<double> x(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) x[i] = search.mid[i] + search.half[i] * u[i];
   // The last iterate, clamped, competes with the best feasible point seen.
   for (int i = 0; i < n; ++i) x[i] = std::clamp(x[i], p.low[i], p.high[i]);
   const double fx = p.eval(x.data(), nullptr, nullptr);

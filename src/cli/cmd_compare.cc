@@ -31,7 +31,7 @@ namespace stamo::cli {
 // Defined in cmd_train_predictor.cc.
 std::vector<FeatureEpisode> dinowm_feature_episodes(const Encoder& enc, const data::Dataset& ds,
                                                     const std::vector<int>& indices,
-                                                    std::vector<data::Episode>* keep);
+                                                    std::vector<data::Episode>* keep, bool latent);
 cv::Mat dinowm_nn_picture(const DinoWmPredictor& p, const std::vector<FeatureEpisode>& feats,
                           const std::vector<data::Episode>& eps, int rows, int multi, uint64_t seed,
                           double* nn_state_err, double* copy_state_err);
@@ -296,7 +296,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
     require_file(a.data, "dataset");
     data::Dataset ds(a.data);
     std::vector<data::Episode> eps;
-    auto valid = dinowm_feature_episodes(dwm->encoder(), ds, ds.valid_indices(), &eps);
+    auto valid = dinowm_feature_episodes(dwm->encoder(), ds, ds.valid_indices(), &eps, false);
     const PredictorEval ev = evaluate_predictor(dwm->predictor(), valid, 5);
     double nn = 0, cp = 0;
     const cv::Mat pic = dinowm_nn_picture(dwm->predictor(), valid, eps, 6, 5, a.seed, &nn, &cp);

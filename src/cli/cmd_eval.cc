@@ -23,7 +23,7 @@ namespace stamo::cli {
 namespace {
 
 struct EvalArgs {
-  std::string env, model, mode = "mpc", goals = "dset", path = "rrtconnect", head, out;
+  std::string env, model, mode = "mpc", goals = "dset", path = "rrtconnect", head, out, search;
   int episodes = 100;
   uint64_t seed = 1;
   bool no_refine = false;
@@ -51,6 +51,9 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--head", a->head, "Action head: linear or mlp (default: the bundle's)")
       ->check(CLI::IsMember({"linear", "mlp"}));
   c->add_flag("--no-refine", a->no_refine, "Skip the NLopt refinement");
+  c->add_option("--search", a->search,
+                "After the head: none, or cem through the bundle's latent dynamics (default: the bundle's)")
+      ->check(CLI::IsMember({"none", "cem"}));
   c->add_option("--replan-every", a->replan_every, "mpc: chunks executed between plans")
       ->check(CLI::PositiveNumber);
   c->add_option("--max-steps", a->max_steps, "Step budget per episode (0: the environment's)");
@@ -89,6 +92,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
     ro.plan.refine = !a->no_refine;
     ro.plan.head = a->head;
     ro.plan.path_planner = a->path;
+    ro.plan.search = a->search;
     ro.plan.max_waypoints = a->max_waypoints;
     ro.plan.seed = a->seed;
     GoalOptions go;
@@ -137,6 +141,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
                         {"path_planner", a->path},
                         {"head", a->head.empty() ? planner->default_head() : a->head},
                         {"refine", !a->no_refine},
+                        {"search", a->search.empty() ? planner->default_search() : a->search},
                         {"replan_every", a->replan_every},
                         {"successes", successes},
                         {"success_rate", rate},
@@ -153,11 +158,12 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
     if (g.json) {
       std::printf("%s\n", j.dump(2).c_str());
     } else {
-      std::printf("| env | mode | goals | path | head | refine | episodes | success | mean steps | OMPL plans | mean plan ms |\n");
-      std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
-      std::printf("| %s | %s | %s | %s | %s | %s | %d | %.1f%% (%d/%d) | %.1f | %d/%d | %.2f |\n",
+      std::printf("| env | mode | goals | path | head | refine | search | episodes | success | mean steps | OMPL plans | mean plan ms |\n");
+      std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+      std::printf("| %s | %s | %s | %s | %s | %s | %s | %d | %.1f%% (%d/%d) | %.1f | %d/%d | %.2f |\n",
                   a->env.c_str(), a->mode.c_str(), a->goals.c_str(), a->path.c_str(),
-                  j["head"].get<std::string>().c_str(), a->no_refine ? "no" : "yes", a->episodes,
+                  j["head"].get<std::string>().c_str(), a->no_refine ? "no" : "yes",
+                  j["search"].get<std::string>().c_str(), a->episodes,
                   100.0 * rate, successes, a->episodes, static_cast<double>(steps) / a->episodes, ompl,
                   plans, plans ? plan_ms / plans : 0.0);
     }

@@ -22,7 +22,7 @@ namespace stamo::cli {
 namespace {
 
 struct PlanArgs {
-  std::string model, start, goal, viz, head, path = "rrtconnect";
+  std::string model, start, goal, viz, head, path = "rrtconnect", search;
   bool no_refine = false;
   int max_waypoints = 32;
   double deadline_ms = 0;
@@ -57,6 +57,7 @@ nlohmann::json plan_json(const PlanResult& r, const Planner& planner) {
             {"path", r.timings.path_ms},
             {"head", r.timings.head_ms},
             {"refine", r.timings.refine_ms},
+            {"search", r.timings.search_ms},
             {"total", r.timings.total_ms}}}};
 }
 
@@ -66,9 +67,10 @@ void print_plan(const PlanResult& r) {
   std::printf("mode        %s\n", to_string(r.mode));
   std::printf("segments    %d x %d steps\n", static_cast<int>(r.waypoints.size()) - 1, r.chunk);
   std::printf("confidence  %.3f\n", r.confidence);
-  std::printf("timings     encode %.3f ms, path %.3f ms, head %.3f ms, refine %.3f ms, total %.3f ms\n",
+  std::printf("timings     encode %.3f ms, path %.3f ms, head %.3f ms, refine %.3f ms, search %.3f ms, "
+              "total %.3f ms\n",
               r.timings.encode_ms, r.timings.path_ms, r.timings.head_ms, r.timings.refine_ms,
-              r.timings.total_ms);
+              r.timings.search_ms, r.timings.total_ms);
   std::printf("\n| step | chunk |");
   for (long j = 0; j < r.actions.cols(); ++j) std::printf(" a%ld |", j);
   std::printf("\n|---|---|");
@@ -94,6 +96,9 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
       ->check(CLI::IsMember({"linear", "mlp"}));
   c->add_option("--path", a->path, "Latent path planner: rrtconnect, prm, bitstar or none")
       ->check(CLI::IsMember(path_planner_names()));
+  c->add_option("--search", a->search,
+                "After the head: none, or cem through the bundle's latent dynamics (default: the bundle's)")
+      ->check(CLI::IsMember({"none", "cem"}));
   c->add_option("--max-waypoints", a->max_waypoints, "Upper bound on the number of segments")
       ->check(CLI::PositiveNumber);
   c->add_option("--deadline-ms", a->deadline_ms, "Planning deadline in ms (0: none)");
@@ -124,6 +129,7 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
     o.refine = !a->no_refine;
     o.head = a->head;
     o.path_planner = a->path;
+    o.search = a->search;
     o.max_waypoints = a->max_waypoints;
     o.deadline_ms = a->deadline_ms;
     o.seed = a->seed;
@@ -134,6 +140,7 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
       j["head"] = a->head.empty() ? planner->default_head() : a->head;
       j["refine"] = o.refine;
       j["path_planner"] = o.path_planner;
+      j["search"] = o.search.empty() ? planner->default_search() : o.search;
       if (!a->viz.empty() && r) j["viz"] = a->viz;
       std::printf("%s\n", j.dump(2).c_str());
     } else {

@@ -1,5 +1,7 @@
 // `stamo train-predictor`: train the DINO-WM style dynamics predictor on a
-// bundle's dense encoder features and register it in the bundle manifest.
+// bundle's dense encoder features (the baseline's "predictor" part) or on its
+// compact latents (the planner's "latent_predictor" part, used by its "cem"
+// search) and register it in the bundle manifest.
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -20,16 +22,22 @@
 
 namespace stamo::cli {
 
-/// Dense features of a list of dataset episodes (shared with `stamo compare`).
+/// Dense features (or, with `latent`, the T x D latents) of a list of dataset
+/// episodes (shared with `stamo compare`).
 std::vector<FeatureEpisode> dinowm_feature_episodes(const Encoder& enc, const data::Dataset& ds,
                                                     const std::vector<int>& indices,
-                                                    std::vector<data::Episode>* keep = nullptr) {
+                                                    std::vector<data::Episode>* keep = nullptr,
+                                                    bool latent = false) {
   std::vector<FeatureEpisode> out;
   ProgressBar bar("features", static_cast<long>(indices.size()));
   for (size_t i = 0; i < indices.size(); ++i) {
     data::Episode ep = ds.episode(indices[i]);
     FeatureEpisode fe;
-    fe.features = enc.dense_features_batch(ep.images);
+    if (latent) {
+      for (const LatentState& z : enc.encode_batch(ep.images)) fe.features.push_back(z.matrix());
+    } else {
+      fe.features = enc.dense_features_batch(ep.images);
+    }
     fe.actions = ep.actions;
     out.push_back(std::move(fe));
     if (keep) keep->push_back(std::move(ep));
@@ -127,6 +135,7 @@ struct TrainPredictorArgs {
   int embed = 64;
   int layers = 3;
   int threads = 2;
+  std::string features = "dense";
   std::string viz;
 };
 
@@ -141,7 +150,8 @@ void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
   Manifest m = read_manifest(a.model);
   auto enc = load_encoder(a.model, m);
   const EncoderInfo info = enc->info();
-  if (info.dense_tokens <= 0 || info.dense_dim <= 0)
+  const bool latent = a.features == "latent";
+  if (!latent && (info.dense_tokens <= 0 || info.dense_dim <= 0))
     throw UsageError("the encoder of " + a.model + " has no dense features (dense_tokens " +
                      std::to_string(info.dense_tokens) + ")");
   data::Dataset ds(a.data);
@@ -153,8 +163,8 @@ void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
                      " but bundle " + a.model + " has " + std::to_string(m.action.dim));
 
   DinoWmPredictorOptions po;
-  po.tokens = info.dense_tokens;
-  po.feature_dim = info.dense_dim;
+  po.tokens = latent ? info.tokens : info.dense_tokens;
+  po.feature_dim = latent ? info.dim : info.dense_dim;
   po.action_dim = m.action.dim;
   po.frameskip = a.frameskip > 0 ? a.frameskip : m.chunk;
   po.history = a.history;
@@ -177,7 +187,7 @@ void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
   const auto t0 = std::chrono::steady_clock::now();
   double loss = 0;
   {
-    auto train = dinowm_feature_episodes(*enc, ds, ds.train_indices());
+    auto train = dinowm_feature_episodes(*enc, ds, ds.train_indices(), nullptr, latent);
     PredictorTrainOptions to;
     to.steps = a.steps;
     to.batch = a.batch;
@@ -196,13 +206,15 @@ void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
   }
   const double train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::vector<data::Episode> valid_eps;
-  auto valid = dinowm_feature_episodes(*enc, ds, ds.valid_indices(), &valid_eps);
+  auto valid = dinowm_feature_episodes(*enc, ds, ds.valid_indices(), &valid_eps, latent);
   const PredictorEval ev = evaluate_predictor(pred, valid, 5);
   double nn_err = 0, copy_err = 0;
   const cv::Mat pic = dinowm_nn_picture(pred, valid, valid_eps, 6, 5, a.seed + 1, &nn_err, &copy_err);
 
-  pred.save(fs::path(a.model) / kPredictorFile);
+  const char* file = latent ? kLatentPredictorFile : kPredictorFile;
+  pred.save(fs::path(a.model) / file);
   nlohmann::json extra = {{"kind", "dinowm-vit"},
+                          {"features", a.features},
                           {"tokens", po.tokens},
                           {"feature_dim", po.feature_dim},
                           {"frameskip", po.frameskip},
@@ -219,7 +231,7 @@ void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
                           {"valid_5_step_copy_mse", ev.multi_step_copy_mse},
                           {"valid_nn_state_error_5_step", nn_err},
                           {"valid_copy_state_error_5_step", copy_err}};
-  add_part(a.model, m, "predictor", kPredictorFile, extra.dump());
+  add_part(a.model, m, latent ? kLatentPredictorPart : "predictor", file, extra.dump());
   write_manifest(a.model, m);
   if (!a.viz.empty()) write_rgb(a.viz, pic);
 
@@ -227,7 +239,7 @@ void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
     std::cout << extra.dump(2) << "\n";
   } else {
     std::printf("predictor: %s (%d params, %.0f s training, 2 threads)\n",
-                (fs::path(a.model) / kPredictorFile).string().c_str(), pred.parameter_count(), train_s);
+                (fs::path(a.model) / file).string().c_str(), pred.parameter_count(), train_s);
     std::printf("| held-out error (normalised feature MSE) | predictor | copy last frame |\n|---|---|---|\n");
     std::printf("| 1 chunk (k=%d) | %.4f | %.4f |\n", po.frameskip, ev.one_step_mse, ev.one_step_copy_mse);
     std::printf("| 5 chunks, autoregressive | %.4f | %.4f |\n", ev.multi_step_mse, ev.multi_step_copy_mse);
@@ -242,7 +254,8 @@ void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
 void add_train_predictor_command(CLI::App& app, GlobalOptions& g) {
   auto a = std::make_shared<TrainPredictorArgs>();
   auto* c = app.add_subcommand("train-predictor",
-                               "Train the DINO-WM style dynamics predictor on a bundle's dense features");
+                               "Train the DINO-WM style dynamics predictor on a bundle's dense features "
+                               "(--features latent: on its compact latents, for the planner's --search cem)");
   c->add_option("--model", a->model, "Model bundle folder (manifest.json with an encoder)")->required();
   c->add_option("--data", a->data, "HDF5 dataset (train split used for training, held-out for the report)")
       ->required();
@@ -255,6 +268,10 @@ void add_train_predictor_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--embed", a->embed, "Transformer width");
   c->add_option("--layers", a->layers, "Transformer blocks");
   c->add_option("--threads", a->threads, "Torch threads");
+  c->add_option("--features", a->features,
+                "dense: the encoder's patch features (the DINO-WM baseline, predictor.pt); latent: the "
+                "T x D StaMo latent (the planner's cem search, latent_predictor.pt)")
+      ->check(CLI::IsMember({"dense", "latent"}));
   c->add_option("--viz", a->viz, "Write the nearest-neighbour picture (PNG) here");
   c->callback([a, &g] { run(*a, g); });
 }

@@ -74,6 +74,14 @@ class DinoWmPlanner {
   std::shared_ptr<const DinoWmPredictor> predictor_;
 };
 
+/// The DINO-WM search (CEM or gradient descent over H chunks, "last" objective) through any
+/// predictor, on whatever features it was trained on: the dense patch features for the baseline
+/// (DinoWmPlanner::plan_features calls this), or the compact StaMo latent (2 tokens x D) for the
+/// Planner's "cem" search. Arguments as DinoWmPlanner::plan_features.
+PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<MatrixRowF>& history,
+                            const MatrixRowF& goal, const DinoWmPlanOptions& options, std::mt19937_64& rng,
+                            DinoWmPlanInfo* info = nullptr, const Eigen::MatrixXd* warm_start = nullptr);
+
 /// Loads the DINO-WM parts of a bundle: the bundle's encoder and its
 /// "predictor" part (predictor.pt). Throws std::runtime_error naming what is
 /// missing (no predictor part / file) or mismatched (predictor trained for

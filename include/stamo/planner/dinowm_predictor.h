@@ -156,5 +156,9 @@ void set_predictor_threads(int threads);
 
 /// File name of the predictor inside a bundle folder ("predictor.pt").
 inline constexpr const char* kPredictorFile = "predictor.pt";
+/// File and bundle part of a predictor trained on the compact latent (T x D "features"),
+/// which the Planner's "cem" search uses.
+inline constexpr const char* kLatentPredictorFile = "latent_predictor.pt";
+inline constexpr const char* kLatentPredictorPart = "latent_predictor";
 
 }  // namespace stamo

@@ -28,6 +28,9 @@ struct PlanOptions {
   bool refine = true;           ///< run the NLopt refiner on the head's actions
   std::string head = "";        ///< "linear", "mlp", or "" for the bundle's default
   std::string path_planner = "rrtconnect";  ///< "rrtconnect", "prm", "bitstar", "none"
+  /// After the head (and refiner): "none", "cem" (search the first chunks through the bundle's
+  /// learned latent dynamics, warm-started from the head's actions), or "" for the bundle's default.
+  std::string search = "";
   int max_waypoints = 32;       ///< upper bound on K segments
   int min_waypoints = 1;
   double deadline_ms = 0;       ///< 0: none
@@ -36,7 +39,7 @@ struct PlanOptions {
 
 /// Wall-clock time of each stage of a planning call, in milliseconds.
 struct PlanTimings {
-  double encode_ms = 0, path_ms = 0, head_ms = 0, refine_ms = 0, total_ms = 0;
+  double encode_ms = 0, path_ms = 0, head_ms = 0, refine_ms = 0, search_ms = 0, total_ms = 0;
 };
 
 /// Result of a planning call (as MoveIt's MotionPlanResponse: a value with a status).

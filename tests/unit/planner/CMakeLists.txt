@@ -25,6 +25,11 @@ stamo_test(planner_test
   LIBS stamo_planner
   LABELS unit planner)
 
+stamo_test(planner_search_test
+  SOURCES planner_search_test.cc
+  LIBS stamo_planner
+  LABELS unit planner)
+
 stamo_test(runner_test
   SOURCES runner_test.cc
   LIBS stamo_planner
