@@ -34,6 +34,7 @@ RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::M
   const int budget = o.max_steps > 0 ? o.max_steps : env.max_episode_steps();
   const Eigen::VectorXd goal = env.goal();
   auto finish = [&](std::string msg) {
+    if (o.keep_frames) r.frames.push_back(env.render(render).clone());
     r.success = env.success();
     if (!r.success) r.message = std::move(msg);
     r.final_distance = goal_distance(env, goal);
@@ -42,6 +43,7 @@ RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::M
   if (env.success()) return finish("");
   while (r.steps < budget) {
     const cv::Mat now = env.render(render).clone();
+    if (o.keep_frames) r.frames.push_back(now);
     PlanOptions po = o.plan;
     const auto t0 = std::chrono::steady_clock::now();
     PlanResult plan = planner.plan(now, goal_image, po);

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Rebuild the planning parts of the shipped bundles from their encoders:
 #   manifest, data manifold, linear + MLP heads, forward model, planner settings,
-#   and the DINO-WM baseline's predictor.
+#   the DINO-WM baseline's predictor, and (push_cube) the latent dynamics of the planner's CEM search.
 # Usage: scripts/build-bundles.sh [ENV ...]   (default: reach push_cube wall point_maze)
 # Needs build/src/cli/stamo and data/<env>.hdf5 (scripts/test.sh collects them).
 # Seeds are fixed; MLP and predictor training is multi-threaded, so weights are
@@ -15,7 +15,7 @@ envs=("$@")
 
 # Per-bundle planner settings, chosen on tuning episodes (`stamo eval --seed 1 --episodes 30 --mode mpc`,
 # README "Planner"); reported figures use other seeds.
-scale_of() { case "$1" in wall) echo 1.0 ;; *) echo 1.5 ;; esac; }   # manifold radius multiplier
+scale_of() { case "$1" in wall) echo 1.0 ;; reach) echo 2.0 ;; *) echo 1.5 ;; esac; }   # manifold radius multiplier
 w_goal_of() { case "$1" in wall|point_maze) echo 0 ;; *) echo 1 ;; esac; }  # refiner latent-goal weight
 time_of() { case "$1" in wall) echo 5 ;; *) echo 1 ;; esac; }  # OMPL budget (s): sparse corners of wall need more
 
@@ -29,4 +29,12 @@ for e in "${envs[@]}"; do
   python3 scripts/set-planner-config.py "models/$e" "{\"refiner\": {\"w_goal\": $(w_goal_of "$e")}, \"path_time_limit_s\": $(time_of "$e")}"
   "$B" train-predictor --model "models/$e" --data "data/$e.hdf5" --steps 3000 --seed 0 --threads 1 \
     --viz "models/$e/predictor_nn.png"
+  if [ "$e" = push_cube ]; then
+    # Learned latent dynamics for the planner's CEM search (contact: the effector must go around the
+    # cube, which no latent interpolation says); settings chosen on tuning seed 1, 40 episodes (README).
+    "$B" train-predictor --model "models/$e" --data "data/$e.hdf5" --features latent --steps 10000 --seed 0 \
+      --threads 2 --viz "models/$e/latent_predictor_nn.png"
+    python3 scripts/set-planner-config.py "models/$e" \
+      '{"search": "cem", "search_options": {"horizon": 5, "samples": 200, "topk": 20, "iterations": 12, "init_std": 0.5}}'
+  fi
 done

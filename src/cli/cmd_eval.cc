@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdio>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "cli_util.h"
 #include "commands.h"
@@ -31,7 +32,44 @@ struct EvalArgs {
   int max_steps = 0;
   int segment_steps = 0;
   int max_waypoints = 32;
+  std::string viz;
+  int viz_episodes = 6;
 };
+
+/// One row per episode: what the planner saw at up to `cols` evenly spaced planning calls, the
+/// final frame and the goal image, with the outcome written above the row.
+cv::Mat episodes_picture(const std::vector<std::pair<RunResult, cv::Mat>>& rows, int cols = 8) {
+  const int cell = 64, pad = 4, label = 14;
+  const int width = pad + (cols + 2) * (cell + pad);
+  cv::Mat canvas(pad + static_cast<int>(rows.size()) * (label + cell + pad), width, CV_8UC3,
+                 cv::Scalar(255, 255, 255));
+  for (size_t r = 0; r < rows.size(); ++r) {
+    const auto& [res, goal] = rows[r];
+    const int y = pad + static_cast<int>(r) * (label + cell + pad);
+    char text[160];
+    std::snprintf(text, sizeof text, "episode %zu: %s, %d steps, final distance %.3f (frames: planning calls; last: goal)",
+                  r, res.success ? "success" : "failed", res.steps, res.final_distance);
+    cv::putText(canvas, text, cv::Point(pad, y + 10), cv::FONT_HERSHEY_PLAIN, 0.8,
+                res.success ? cv::Scalar(0, 120, 0) : cv::Scalar(180, 0, 0), 1, cv::LINE_AA);
+    std::vector<const cv::Mat*> pick;
+    const int n = static_cast<int>(res.frames.size());
+    if (n > 0) {
+      const int shown = std::min(n - 1, cols);  // frames before the final one
+      for (int i = 0; i < shown; ++i) pick.push_back(&res.frames[static_cast<size_t>(i * (n - 1) / std::max(1, shown))]);
+      pick.push_back(&res.frames.back());
+    }
+    pick.push_back(&goal);
+    for (size_t c = 0; c < pick.size(); ++c) {
+      const int x = pad + static_cast<int>(c == pick.size() - 1 ? cols + 1 : c) * (cell + pad);
+      cv::Mat dst = canvas(cv::Rect(x, y + label, cell, cell));
+      cv::resize(*pick[c], dst, cv::Size(cell, cell), 0, 0, cv::INTER_AREA);
+      // Grey frames; a red one around the goal image.
+      cv::rectangle(canvas, cv::Rect(x - 1, y + label - 1, cell + 2, cell + 2),
+                    c == pick.size() - 1 ? cv::Scalar(200, 0, 0) : cv::Scalar(160, 160, 160), 1);
+    }
+  }
+  return canvas;
+}
 
 }  // namespace
 
@@ -61,6 +99,8 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--max-waypoints", a->max_waypoints, "Upper bound on segments per plan")
       ->check(CLI::PositiveNumber);
   c->add_option("--out", a->out, "Also write the JSON report to this file");
+  c->add_option("--viz", a->viz, "Write a PNG of the first --viz-episodes episodes (frames at planning calls, goal)");
+  c->add_option("--viz-episodes", a->viz_episodes, "Episodes in the --viz picture")->check(CLI::PositiveNumber);
   c->add_flag("--json", g.json, "Print the report as JSON");
   c->callback([a, &g] {
     configure_ompl(a->seed, g.verbosity > 0);
@@ -104,11 +144,14 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
     nlohmann::json episodes = nlohmann::json::array();
     ProgressBar bar("eval " + a->env, a->episodes);
     const auto t0 = std::chrono::steady_clock::now();
+    std::vector<std::pair<RunResult, cv::Mat>> viz_rows;
     for (int i = 0; i < a->episodes; ++i) {
       const uint64_t s = a->seed * 1000003ull + static_cast<uint64_t>(i);
       const Eigen::VectorXd goal = make_episode_goal(*env, s, go);
       const cv::Mat goal_img = render_state(*env, goal, render);
-      const RunResult r = run_episode(*planner, *env, goal_img, ro, render);
+      RunOptions eo = ro;
+      eo.keep_frames = !a->viz.empty() && i < a->viz_episodes;
+      RunResult r = run_episode(*planner, *env, goal_img, eo, render);
       successes += r.success;
       steps += r.steps;
       plans += r.plans;
@@ -124,6 +167,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
                           {"final_distance", r.final_distance},
                           {"message", r.message}});
       if (!r.success) spdlog::debug("episode {} (seed {}): {}", i, s, r.message);
+      if (eo.keep_frames) viz_rows.emplace_back(std::move(r), goal_img);
       char suffix[64];
       std::snprintf(suffix, sizeof(suffix), "success %d/%d", successes, i + 1);
       bar.update(i + 1, suffix);
@@ -155,6 +199,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
                         {"seconds", seconds},
                         {"per_episode", episodes}};
     if (!a->out.empty()) write_text_atomic(a->out, j.dump(2) + "\n");
+    if (!a->viz.empty()) write_rgb(a->viz, episodes_picture(viz_rows));
     if (g.json) {
       std::printf("%s\n", j.dump(2).c_str());
     } else {

@@ -105,12 +105,13 @@ void report(benchmark::State& st, const PlanTimings& t, int n) {
   st.counters["path_ms"] = t.path_ms / n;
   st.counters["head_ms"] = t.head_ms / n;
   st.counters["refine_ms"] = t.refine_ms / n;
+  st.counters["search_ms"] = t.search_ms / n;
   st.counters["total_ms"] = t.total_ms / n;
 }
 
 void accumulate(PlanTimings& a, const PlanTimings& t) {
   a.encode_ms += t.encode_ms, a.path_ms += t.path_ms, a.head_ms += t.head_ms;
-  a.refine_ms += t.refine_ms, a.total_ms += t.total_ms;
+  a.refine_ms += t.refine_ms, a.search_ms += t.search_ms, a.total_ms += t.total_ms;
 }
 
 void BM_EncodeOne(benchmark::State& st) {
@@ -199,6 +200,9 @@ BENCHMARK_CAPTURE(BM_BundlePlan, wall_rrtconnect, std::string("wall"), std::stri
     ->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_BundlePlan, point_maze_rrtconnect, std::string("point_maze"), std::string("rrtconnect"))
     ->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+// push_cube's bundle default adds the CEM search through its learned latent dynamics.
+BENCHMARK_CAPTURE(BM_BundlePlan, push_cube_cem, std::string("push_cube"), std::string("rrtconnect"))
+    ->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace stamo

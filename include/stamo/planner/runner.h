@@ -23,6 +23,8 @@ struct RunOptions {
   /// mpc: when a plan finds no latent path, replan with the straight line
   /// instead of giving up.
   bool straight_fallback = true;
+  /// Keep the image observed at every planning call, and the last one, in RunResult::frames.
+  bool keep_frames = false;
 };
 
 /// Outcome of one episode.
@@ -36,6 +38,8 @@ struct RunResult {
   std::string message;   ///< why the episode ended if not by success
   /// Distance over the goal indices at the end.
   double final_distance = 0;
+  /// With RunOptions::keep_frames: the image at each planning call, then the final image.
+  std::vector<cv::Mat> frames;
 };
 
 /// Renders `env` as if in `state` (restoring the current state afterwards):
