@@ -46,6 +46,9 @@ struct Planner::Impl {
   std::unique_ptr<Manifest> manifest;
   fs::path dir;
   int tokens = 0, dim = 0, action_dim = 0;
+  /// The encoder's info, read once: the built-in encoder's info() hashes every weight (~1 ms),
+  /// too slow for each plan; a planner's encoder does not change.
+  EncoderInfo encoder_info;
 };
 
 Planner::Planner(PlannerParts parts) : impl_(std::make_unique<Impl>()) {
@@ -70,7 +73,8 @@ Planner::Planner(PlannerParts parts) : impl_(std::make_unique<Impl>()) {
                                   ", action dim " + std::to_string(hs.action_dim));
   }
   if (p.encoder) {
-    const EncoderInfo info = p.encoder->info();
+    impl_->encoder_info = p.encoder->info();
+    const EncoderInfo& info = impl_->encoder_info;
     if (info.tokens != impl_->tokens || info.dim != impl_->dim)
       throw std::invalid_argument(who + ": encoder produces " + shape(info.tokens, info.dim) +
                                   " latents, the head expects " + shape(impl_->tokens, impl_->dim));
@@ -235,7 +239,7 @@ PlanResult Planner::plan(const cv::Mat& start, const cv::Mat& goal, const PlanOp
     r.message = "this planner has no encoder: plan from latents";
     return r;
   }
-  const EncoderInfo info = enc->info();
+  const EncoderInfo& info = impl_->encoder_info;
   for (const auto& [img, what] : {std::pair<const cv::Mat*, const char*>{&start, "start"},
                                   std::pair<const cv::Mat*, const char*>{&goal, "goal"}}) {
     if (img->empty()) {
@@ -256,6 +260,8 @@ PlanResult Planner::plan(const cv::Mat& start, const cv::Mat& goal, const PlanOp
   }
   LatentState z0, zg;
   try {
+    // Two single encodes, not one batch of two: a batch agrees only up to float rounding, and
+    // plans (and the closed-loop figures) would then depend on how images were grouped.
     z0 = enc->encode(start);
     zg = enc->encode(goal);
   } catch (const std::invalid_argument& e) {
