@@ -119,6 +119,10 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
     const Manifest* m = planner->manifest();
     if (m && !m->env.empty() && m->env != a->env)
       throw UsageError("model " + a->model + " was trained on '" + m->env + "', not '" + a->env + "'");
+    if (a->search == "cem" && !planner->latent_predictor())
+      throw UsageError("--search cem needs learned latent dynamics, and model " + a->model +
+                       " has no latent_predictor part (run `stamo train-predictor --model " + a->model +
+                       " --data FILE --features latent`)");
     sim::RenderOptions render;
     const EncoderInfo info = planner->encoder()->info();
     render.width = info.width;

@@ -283,6 +283,29 @@ TEST_F(CliEval, MpcThreeEpisodesReportsSuccessRate) {
   EXPECT_EQ(parse_json(slurp(report)), j);
 }
 
+TEST_F(CliEval, VizDrawsOneRowPerEpisodeAndTheReportNamesTheSearch) {
+  const fs::path png = dir_ / "episodes.png";
+  const CmdResult r = stamo("eval --env reach --model " + q(kModel) +
+                            " --episodes 3 --seed 2 --mode mpc --path none --json --viz " + q(png) +
+                            " --viz-episodes 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json j = parse_json(r.out);
+  EXPECT_EQ(j["search"], "none");  // reach's bundle default
+  const cv::Mat img = cv::imread(png.string());
+  ASSERT_FALSE(img.empty()) << "no picture at " << png;
+  // Two rows of 64-pixel frames (label 14 + frame 64 + pad 4 each, 4 on top); ten columns.
+  EXPECT_EQ(img.rows, 4 + 2 * (14 + 64 + 4));
+  EXPECT_EQ(img.cols, 4 + 10 * (64 + 4));
+  // The goal image (last column) is the rendered scene, not the white canvas.
+  const cv::Mat goal = img(cv::Rect(4 + 9 * 68, 4 + 14, 64, 64));
+  EXPECT_LT(cv::mean(goal)[0], 250.0);
+}
+
+TEST_F(CliModelBadInput, CemSearchWithoutLatentDynamicsExitsTwoNamingThePart) {
+  const CmdResult r = stamo("eval --env reach --model " + q(kModel) + " --episodes 1 --search cem");
+  expect_one_line_error(r, "latent_predictor", "eval --search cem on reach");
+}
+
 TEST_F(CliModelBadInput, MissingImageExitsTwoNamingTheFile) {
   const fs::path missing = dir_ / "missing.png";
   expect_one_line_error(

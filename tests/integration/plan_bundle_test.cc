@@ -82,6 +82,36 @@ TEST(PlanReach, ClosedLoopSucceedsInAtLeast90PercentOf50SeededEpisodes) {
   EXPECT_GE(ok, 45) << ok << "/50 episodes reached the goal";
 }
 
+// push_cube: the straight latent line moves effector and cube together and fails; the bundle's
+// default CEM search through its learned latent dynamics finds pushes. Measured on these 12
+// episodes (seed 7): CEM 3/12, straight line 0/12 (`stamo eval --env push_cube --seed 7
+// --episodes 12 [--search none]`); 100 episodes of seed 100 in the README: 30% vs 2%.
+TEST(PlanPushCube, CemSearchThroughLatentDynamicsBeatsTheStraightLineClosedLoop) {
+  if (!has_bundle("push_cube")) GTEST_SKIP() << "no bundle at " << bundle("push_cube");
+  configure_ompl(1, false);
+  const auto planner = Planner::load(bundle("push_cube"));
+  ASSERT_NE(planner->latent_predictor(), nullptr) << "the push_cube bundle has no latent_predictor part";
+  ASSERT_EQ(planner->default_search(), "cem");
+  auto env = sim::make_environment("push_cube");
+  const auto render = render_for(*planner);
+  GoalOptions g;
+  g.kind = "dset";
+  int ok_cem = 0, ok_none = 0;
+  for (const std::string search : {"cem", "none"}) {
+    RunOptions o;
+    o.mode = "mpc";
+    o.plan.search = search;
+    for (int i = 0; i < 12; ++i) {
+      const uint64_t seed = 7 * 1000003ull + static_cast<uint64_t>(i);
+      const Eigen::VectorXd goal = make_episode_goal(*env, seed, g);
+      const RunResult r = run_episode(*planner, *env, render_state(*env, goal, render), o, render);
+      (search == "cem" ? ok_cem : ok_none) += r.success;
+    }
+  }
+  EXPECT_GE(ok_cem, 2) << "cem " << ok_cem << "/12";
+  EXPECT_GT(ok_cem, ok_none) << "cem " << ok_cem << "/12, straight line " << ok_none << "/12";
+}
+
 TEST(PlanBundle, HeadForAnotherEncoderIsRefusedNamingBothHashes) {
   if (!has_bundle("reach")) GTEST_SKIP() << "no bundle at " << bundle("reach");
   // Copy the bundle and change the encoder hash a head part was trained for.
