@@ -233,8 +233,15 @@ cv::Mat plot_probe(const ProbeReport& report, const std::string& title, const st
   {
     const std::string yl = "held-out MSE per action element [" + scale_text(s) + units + "]";
     cv::Mat strip(30, ph, CV_8UC3, cv::Scalar(255, 255, 255));
-    cv::putText(strip, yl, {std::max(0, ph / 2 - static_cast<int>(yl.size()) * 4), 20}, font, 0.5, black, 1,
-                cv::LINE_AA);
+    // Centred from the measured text width (a per-character guess cut the end off).
+    double scale = 0.5;
+    int baseline = 0;
+    cv::Size ts = cv::getTextSize(yl, font, scale, 1, &baseline);
+    if (ts.width > ph - 4) {
+      scale *= static_cast<double>(ph - 4) / ts.width;
+      ts = cv::getTextSize(yl, font, scale, 1, &baseline);
+    }
+    cv::putText(strip, yl, {std::max(0, (ph - ts.width) / 2), 20}, font, scale, black, 1, cv::LINE_AA);
     cv::Mat rot;
     cv::rotate(strip, rot, cv::ROTATE_90_COUNTERCLOCKWISE);
     rot.copyTo(img(cv::Rect(5, top, 30, ph)));

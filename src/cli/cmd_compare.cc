@@ -356,10 +356,14 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   j["speed_ratio_open_p50"] = r_open;
   j["speed_ratio_mpc_p50"] = r_mpc;
   if (r_open > 0 || r_mpc > 0) {
-    char line[256];
-    std::snprintf(line, sizeof line,
-                  "\nDINO-WM plan call / StaMo plan call (p50, same process): open %.0fx, MPC %.0fx\n", r_open, r_mpc);
-    md << line;
+    auto fmt = [](double r) {
+      char b[32];
+      if (r > 0) std::snprintf(b, sizeof b, "%.0fx", r);
+      else std::snprintf(b, sizeof b, "n/a (not run)");
+      return std::string(b);
+    };
+    md << "\nDINO-WM plan call / StaMo plan call (p50, same process): open " << fmt(r_open) << ", MPC "
+       << fmt(r_mpc) << "\n";
   }
   if (!pred_json.empty() && pred_json.contains("valid_one_step_mse")) {
     char line[512];
