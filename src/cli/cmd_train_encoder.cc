@@ -18,7 +18,7 @@ namespace {
 
 struct TrainArgs {
   std::vector<std::string> data;
-  std::string out, obs_key, compressor = "attention";
+  std::string out, obs_key, compressor = "attention", background = "dataset";
   int tokens = 2, dim = 32, steps = 7000, batch = 32, threads = 2, checkpoint_every = 500;
   int max_episodes = 0, decoder_grid = 32;
   uint64_t seed = 0;
@@ -38,6 +38,7 @@ std::string command_line(const TrainArgs& a) {
     << " --freeze-at " << a.freeze_at << " --checkpoint-every " << a.checkpoint_every << " --decoder-grid " << a.decoder_grid;
   if (a.max_episodes > 0) s << " --max-episodes " << a.max_episodes;
   if (!a.obs_key.empty()) s << " --obs-key " << a.obs_key;
+  if (a.background != "dataset") s << " --background " << a.background;
   return s.str();
 }
 
@@ -78,7 +79,8 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
 
   // static frames only: every image of the train episodes (shuffled by the sampler)
   std::vector<cv::Mat> frames;
-  std::vector<int> groups;  // one background per dataset
+  std::vector<int> groups;  // one background per dataset (or per episode)
+  int group = 0;
   size_t train_episodes = 0;
   std::string envs;
   for (size_t k = 0; k < sets.size(); ++k) {
@@ -91,8 +93,9 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
       auto ep = sets[k]->episode(eps[i]);
       for (auto& im : ep.images) {
         frames.push_back(std::move(im));
-        groups.push_back(static_cast<int>(k));
+        groups.push_back(a.background == "episode" ? group : static_cast<int>(k));
       }
+      ++group;
       bar.update(static_cast<long>(i + 1));
     }
     bar.finish(std::to_string(frames.size()) + " frames so far");
@@ -120,8 +123,9 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
 
   res.encoder.save(out);
   write_rgb(out / "background.png", res.background);
-  for (size_t k = 1; k < res.backgrounds.size(); ++k)
-    write_rgb(out / ("background_" + std::to_string(k) + ".png"), res.backgrounds[k]);
+  if (a.background == "dataset")
+    for (size_t k = 1; k < res.backgrounds.size(); ++k)
+      write_rgb(out / ("background_" + std::to_string(k) + ".png"), res.backgrounds[k]);
   std::filesystem::remove(ckpt);
   const EncoderInfo info = res.encoder.info();
   nlohmann::json j = {
@@ -171,6 +175,12 @@ void add_train_encoder_command(CLI::App& app, GlobalOptions& g) {
   cmd->add_option("--threads", a->threads, "Torch threads")->capture_default_str();
   cmd->add_option("--compressor", a->compressor, "attention | linear")->capture_default_str();
   cmd->add_option("--fg-weight", a->fg_weight, "Loss weight of pixels that differ from the background")
+      ->capture_default_str();
+  cmd->add_option("--background", a->background,
+                  "Static background of the foreground weighting: the per-pixel median of each dataset's "
+                  "frames (dataset), or of each episode's (episode: for visual variation, where table colour, "
+                  "light and distractors change from episode to episode)")
+      ->check(CLI::IsMember({"dataset", "episode"}))
       ->capture_default_str();
   cmd->add_option("--freeze-at", a->freeze_at, "Freeze the backbone from this fraction of the steps on (1 = never)")
       ->capture_default_str();

@@ -102,6 +102,25 @@ TEST(CliCollect, CollectThenDatasetInfoJsonDescribesTheFile) {
   EXPECT_EQ(img.cols, 64 + 2 + 5 * (64 + 2));
 }
 
+TEST(CliTrainEncoder, PerEpisodeBackgroundOnAVariationDatasetTrainsAndIsRecorded) {
+  const fs::path dir = temp_dir();
+  const fs::path data = dir / "var.hdf5", model = dir / "enc";
+  ASSERT_EQ(run_stamo("collect --env push_cube --episodes 12 --seed 5 --variation --max-steps 8 --out '" +
+                      data.string() + "'").code, 0);
+  const CmdResult t = run_stamo("train-encoder --data '" + data.string() + "' --out '" + model.string() +
+                                "' --steps 12 --batch 4 --decoder-grid 8 --seed 0 --threads 1 --background episode");
+  ASSERT_EQ(t.code, 0) << t.err;
+  EXPECT_TRUE(fs::exists(model / "encoder.pt"));
+  EXPECT_TRUE(fs::exists(model / "background.png"));
+  EXPECT_FALSE(fs::exists(model / "background_1.png")) << "one picture per episode background was written";
+  EXPECT_NE(slurp(model / "train_encoder_command.txt").find("--background episode"), std::string::npos);
+  const CmdResult bad = run_stamo("train-encoder --data '" + data.string() + "' --out '" + (dir / "x").string() +
+                                  "' --background frame");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_EQ(count_lines(bad.err), 1) << bad.err;
+  EXPECT_NE(bad.err.find("--background"), std::string::npos) << bad.err;
+}
+
 TEST(CliCollect, OutputDoesNotDependOnTheNumberOfThreads) {
   const fs::path dir = temp_dir();
   const std::string common = "collect --env push_cube --episodes 5 --seed 11 --size 24 --max-steps 15 ";
