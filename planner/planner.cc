@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <random>
+#include <set>
 #include <stdexcept>
 
 #include "stamo/latent/bundle.h"
@@ -205,17 +206,29 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
     p.path.resolution = planner_cfg.value("path_resolution", p.path.resolution);
     p.path.range = planner_cfg.value("path_range", p.path.range);
     p.motion_length = planner_cfg.value("motion_length", p.motion_length);
+    if (planner_cfg.contains("search") && !planner_cfg["search"].is_string())
+      throw std::runtime_error(src + ": planner.search must be a string (none, cem)");
     p.search = planner_cfg.value("search", p.search);
     p.search_cap_to_path = planner_cfg.value("search_cap_to_path", p.search_cap_to_path);
-    if (planner_cfg.contains("search_options") && planner_cfg["search_options"].is_object()) {
+    if (planner_cfg.contains("search_options")) {
       const auto& so = planner_cfg["search_options"];
+      const std::set<std::string> keys = {"horizon", "samples", "topk", "iterations", "init_std", "min_std"};
+      if (!so.is_object()) throw std::runtime_error(src + ": planner.search_options is not an object");
+      for (const auto& [k, v] : so.items())
+        if (!keys.count(k))
+          throw std::runtime_error(src + ": planner.search_options: unknown key '" + k +
+                                   "' (horizon, samples, topk, iterations, init_std, min_std)");
       auto& d = p.search_options;
-      d.horizon = so.value("horizon", d.horizon);
-      d.samples = so.value("samples", d.samples);
-      d.topk = so.value("topk", d.topk);
-      d.iterations = so.value("iterations", d.iterations);
-      d.init_std = so.value("init_std", d.init_std);
-      d.min_std = so.value("min_std", d.min_std);
+      try {
+        d.horizon = so.value("horizon", d.horizon);
+        d.samples = so.value("samples", d.samples);
+        d.topk = so.value("topk", d.topk);
+        d.iterations = so.value("iterations", d.iterations);
+        d.init_std = so.value("init_std", d.init_std);
+        d.min_std = so.value("min_std", d.min_std);
+      } catch (const nlohmann::json::exception& e) {
+        throw std::runtime_error(src + ": planner.search_options: " + e.what());
+      }
     }
   }
   std::unique_ptr<Planner> out;

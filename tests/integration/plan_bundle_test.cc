@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "stamo/planner/latent_path.h"
 #include "stamo/planner/manifold.h"
@@ -132,6 +133,34 @@ TEST(PlanBundle, HeadForAnotherEncoderIsRefusedNamingBothHashes) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("ffffffffffffffff"), std::string::npos) << e.what();
   }
+  fs::remove_all(dir);
+}
+
+TEST(PlanBundle, BadSearchSettingsInTheManifestAreRefusedNamingThem) {
+  if (!has_bundle("push_cube")) GTEST_SKIP() << "no bundle at " << bundle("push_cube");
+  const fs::path dir = fs::temp_directory_path() / "stamo_plan_bundle_search_test";
+  auto load_with = [&](const nlohmann::json& planner_cfg) -> std::string {
+    fs::remove_all(dir);
+    fs::copy(bundle("push_cube"), dir, fs::copy_options::recursive);
+    nlohmann::json m = nlohmann::json::parse(std::ifstream(dir / "manifest.json"));
+    m["planner"] = planner_cfg;
+    std::ofstream(dir / "manifest.json") << m.dump(2);
+    try {
+      Planner::load(dir);
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  std::string e = load_with({{"search", "cem"}, {"search_options", {{"sample", 5}}}});
+  EXPECT_NE(e.find("unknown key 'sample'"), std::string::npos) << e;
+  e = load_with({{"search", "cem"}, {"search_options", {{"horizon", 0}}}});
+  EXPECT_NE(e.find("horizon"), std::string::npos) << e;
+  e = load_with({{"search", "cem"}, {"search_options", {{"samples", "many"}}}});
+  EXPECT_NE(e.find("search_options"), std::string::npos) << e;
+  e = load_with({{"search", "mppi"}});
+  EXPECT_NE(e.find("unknown search 'mppi'"), std::string::npos) << e;
+  EXPECT_EQ(load_with({{"search", "none"}}), "");  // a valid setting loads
   fs::remove_all(dir);
 }
 
