@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <numeric>
+#include <set>
 #include <stdexcept>
 #include <string>
 
@@ -38,6 +40,31 @@ void DinoWmPlanOptions::validate() const {
   need(gd_steps >= 1 && gd_steps <= 100000, "gd_steps must be in [1, 100000], got " + std::to_string(gd_steps));
   need(std::isfinite(gd_lr) && gd_lr > 0 && gd_lr <= 10, "gd_lr must be in (0, 10], got " + std::to_string(gd_lr));
   need(gd_restarts >= 1 && gd_restarts <= 1000, "gd_restarts must be in [1, 1000], got " + std::to_string(gd_restarts));
+}
+
+void from_json(const nlohmann::json& j, DinoWmPlanOptions& o) {
+  if (!j.is_object()) throw std::invalid_argument("DinoWmPlanOptions: expected a JSON object");
+  static const std::set<std::string> keys = {"method",   "horizon", "samples",  "topk",  "iterations",
+                                             "init_std", "min_std", "gd_steps", "gd_lr", "gd_restarts"};
+  for (const auto& [k, v] : j.items())
+    if (!keys.count(k))
+      throw std::invalid_argument("DinoWmPlanOptions: unknown key '" + k +
+                                  "' (method, horizon, samples, topk, iterations, init_std, min_std, gd_steps, "
+                                  "gd_lr, gd_restarts)");
+  try {
+    o.method = j.value("method", o.method);
+    o.horizon = j.value("horizon", o.horizon);
+    o.samples = j.value("samples", o.samples);
+    o.topk = j.value("topk", o.topk);
+    o.iterations = j.value("iterations", o.iterations);
+    o.init_std = j.value("init_std", o.init_std);
+    o.min_std = j.value("min_std", o.min_std);
+    o.gd_steps = j.value("gd_steps", o.gd_steps);
+    o.gd_lr = j.value("gd_lr", o.gd_lr);
+    o.gd_restarts = j.value("gd_restarts", o.gd_restarts);
+  } catch (const nlohmann::json::exception& e) {
+    throw std::invalid_argument(std::string("DinoWmPlanOptions: ") + e.what());
+  }
 }
 
 DinoWmPlanner::DinoWmPlanner(std::shared_ptr<const Encoder> encoder, std::shared_ptr<const DinoWmPredictor> predictor)

@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <random>
-#include <set>
 #include <stdexcept>
 
 #include "stamo/latent/bundle.h"
@@ -96,27 +95,21 @@ Planner::Planner(PlannerParts parts) : impl_(std::make_unique<Impl>()) {
     throw std::invalid_argument(who + ": manifold latents are " +
                                 shape(p.manifold->tokens(), p.manifold->dim()) + ", the head expects " +
                                 shape(impl_->tokens, impl_->dim));
+  // A model over (latent, chunk): the forward model and the latent dynamics must fit the heads.
+  auto check_fits = [&](const char* what, int tokens, int dim, int chunk, int action_dim) {
+    if (tokens != impl_->tokens || dim != impl_->dim || chunk != p.chunk || action_dim != impl_->action_dim)
+      throw std::invalid_argument(who + ": " + what + " is for " + shape(tokens, dim) + ", chunk " +
+                                  std::to_string(chunk) + ", action dim " + std::to_string(action_dim) +
+                                  "; the heads for " + shape(impl_->tokens, impl_->dim) + ", chunk " +
+                                  std::to_string(p.chunk) + ", action dim " + std::to_string(impl_->action_dim));
+  };
   if (p.forward) {
     const auto& f = p.forward->spec();
-    if (f.tokens != impl_->tokens || f.dim != impl_->dim || f.chunk != p.chunk ||
-        f.action_dim != impl_->action_dim)
-      throw std::invalid_argument(who + ": forward model is for " + shape(f.tokens, f.dim) + ", chunk " +
-                                  std::to_string(f.chunk) + ", action dim " +
-                                  std::to_string(f.action_dim) + "; the heads for " +
-                                  shape(impl_->tokens, impl_->dim) + ", chunk " +
-                                  std::to_string(p.chunk) + ", action dim " +
-                                  std::to_string(impl_->action_dim));
+    check_fits("forward model", f.tokens, f.dim, f.chunk, f.action_dim);
   }
   if (p.latent_predictor) {
     const auto& o = p.latent_predictor->options();
-    if (o.tokens != impl_->tokens || o.feature_dim != impl_->dim || o.frameskip != p.chunk ||
-        o.action_dim != impl_->action_dim)
-      throw std::invalid_argument(who + ": latent predictor is for " + shape(o.tokens, o.feature_dim) +
-                                  ", chunk " + std::to_string(o.frameskip) + ", action dim " +
-                                  std::to_string(o.action_dim) + "; the heads for " +
-                                  shape(impl_->tokens, impl_->dim) + ", chunk " +
-                                  std::to_string(p.chunk) + ", action dim " +
-                                  std::to_string(impl_->action_dim));
+    check_fits("latent predictor", o.tokens, o.feature_dim, o.frameskip, o.action_dim);
   }
   if (p.search != "none" && p.search != "cem")
     throw std::invalid_argument(who + ": unknown search '" + p.search + "' (none, cem)");
@@ -211,22 +204,9 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
     p.search = planner_cfg.value("search", p.search);
     p.search_cap_to_path = planner_cfg.value("search_cap_to_path", p.search_cap_to_path);
     if (planner_cfg.contains("search_options")) {
-      const auto& so = planner_cfg["search_options"];
-      const std::set<std::string> keys = {"horizon", "samples", "topk", "iterations", "init_std", "min_std"};
-      if (!so.is_object()) throw std::runtime_error(src + ": planner.search_options is not an object");
-      for (const auto& [k, v] : so.items())
-        if (!keys.count(k))
-          throw std::runtime_error(src + ": planner.search_options: unknown key '" + k +
-                                   "' (horizon, samples, topk, iterations, init_std, min_std)");
-      auto& d = p.search_options;
       try {
-        d.horizon = so.value("horizon", d.horizon);
-        d.samples = so.value("samples", d.samples);
-        d.topk = so.value("topk", d.topk);
-        d.iterations = so.value("iterations", d.iterations);
-        d.init_std = so.value("init_std", d.init_std);
-        d.min_std = so.value("min_std", d.min_std);
-      } catch (const nlohmann::json::exception& e) {
+        from_json(planner_cfg["search_options"], p.search_options);
+      } catch (const std::invalid_argument& e) {
         throw std::runtime_error(src + ": planner.search_options: " + e.what());
       }
     }
@@ -421,8 +401,9 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
   // far; the objective is the predicted latent's distance to the goal after H chunks (DINO-WM's
   // "last" objective on the compact latent). H is the bundle's horizon, capped at the path's K
   // segments unless search_cap_to_path is off (going around an object can take longer than the
-  // line suggests; measured on push_cube tuning episodes, the cap did better). The waypoints become the predicted latents after each searched chunk; chunks after H (if K > H)
-  // stay as the head decoded them, with their path waypoints.
+  // line suggests; measured on push_cube tuning episodes, the cap did better). The waypoints
+  // become the predicted latents after each searched chunk; chunks after H (if K > H) stay as
+  // the head decoded them, with their path waypoints.
   if (search == "cem") {
     const auto ts = Clock::now();
     DinoWmPlanOptions so = p.search_options;

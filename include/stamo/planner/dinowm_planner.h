@@ -3,6 +3,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <memory>
+#include <nlohmann/json_fwd.hpp>
 #include <opencv2/core.hpp>
 #include <random>
 #include <string>
@@ -29,6 +30,11 @@ struct DinoWmPlanOptions {
   /// Throws std::invalid_argument naming the first value out of range.
   void validate() const;
 };
+
+/// Reads the keys present in `j` (method, horizon, samples, topk, iterations, init_std, min_std,
+/// gd_steps, gd_lr, gd_restarts) into `o`, keeping the others. Throws std::invalid_argument on a
+/// non-object, an unknown key or a value of the wrong type (ranges: DinoWmPlanOptions::validate).
+void from_json(const nlohmann::json& j, DinoWmPlanOptions& o);
 
 /// Diagnostics of one DINO-WM planning call.
 struct DinoWmPlanInfo {
