@@ -3,6 +3,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -399,6 +401,14 @@ std::unique_ptr<Encoder> load_stamo_encoder(const std::filesystem::path& dir_or_
 }
 
 void set_torch_threads(int threads) { at::set_num_threads(std::max(1, threads)); }
+
+void configure_tensor_allocator() {
+#if defined(__GLIBC__)
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  mallopt(M_TOP_PAD, 64 << 20);
+#endif
+}
 
 void save_stamo_encoder(const StamoEncoder& encoder, const std::filesystem::path& dir_or_file) {
   encoder.save(dir_or_file);

@@ -7,9 +7,11 @@
 #include <iostream>
 
 #include "commands.h"
+#include "stamo/latent/stamo_encoder.h"
 
 int main(int argc, char** argv) {
   using namespace stamo::cli;
+  stamo::configure_tensor_allocator();  // before any tensor is allocated
   CLI::App app{"stamo: goal-conditioned planning over a compact latent state (StaMo)"};
   app.require_subcommand(1);
   app.set_help_all_flag("--help-all", "Help for every subcommand");

@@ -210,6 +210,7 @@ BENCHMARK_CAPTURE(BM_BundlePlan, push_cube_cem, std::string("push_cube"), std::s
 // The goals are for one core: one torch thread (run under `taskset -c 0`).
 int main(int argc, char** argv) {
   stamo::set_torch_threads(1);
+  stamo::configure_tensor_allocator();  // as the `stamo` program does
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

@@ -82,6 +82,15 @@ void save_stamo_encoder(const StamoEncoder& encoder, const std::filesystem::path
 /// 2 for training on this machine.
 void set_torch_threads(int threads);
 
+/// Keeps the large, short-lived tensors of batched inference in the heap
+/// instead of fresh mmap pages (glibc mallopt: mmap threshold 256 MB, no trim).
+/// With glibc's defaults every tensor above its dynamic mmap threshold is
+/// mapped and unmapped per op and each use page-faults it in: one batched
+/// DINO-WM predictor step (300 x 64 patches) took 432 ms on one core, 135 ms
+/// with this (tests/bench/dinowm_bench). Process-wide; freed memory stays
+/// with the process. Call once from main(); idempotent.
+void configure_tensor_allocator();
+
 /// File name of the built-in encoder inside a bundle folder ("encoder.pt").
 inline constexpr const char* kStamoEncoderFile = "encoder.pt";
 
