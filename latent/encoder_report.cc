@@ -149,7 +149,11 @@ EncoderReport encoder_report(const StamoEncoder& encoder, const data::Dataset& d
   auto say = [&](const std::string& s) {
     if (progress) progress(s);
   };
+  if (o.background != "dataset" && o.background != "episode")
+    throw std::invalid_argument("encoder-report: background must be 'dataset' or 'episode', got '" + o.background +
+                                "'");
   EncoderReport rep;
+  rep.background = o.background;
   rep.dataset = dataset.path().string();
   rep.env = dataset.meta().env;
   const EncoderInfo info = encoder.info();
@@ -242,9 +246,11 @@ EncoderReport encoder_report(const StamoEncoder& encoder, const data::Dataset& d
     for (int i = 0; i < d.latent.rows(); ++i)
       zs.push_back(LatentState::from_flat(d.latent.row(i).transpose().cast<float>(), info.tokens, info.dim));
     const auto rec = encoder.decode_batch(zs);
+    const cv::Mat ep_background =
+        o.background == "episode" ? estimate_background(imgs, 1000, o.seed + e) : background;
     for (size_t i = 0; i < imgs.size(); ++i) {
       whole += squared_error(imgs[i], rec[i]);
-      const cv::Mat m = foreground_mask(imgs[i], background, o.fg_threshold);
+      const cv::Mat m = foreground_mask(imgs[i], ep_background, o.fg_threshold);
       fg += squared_error(imgs[i], rec[i], m);
       fg_pixels += cv::countNonZero(m);
       all_pixels += m.total();

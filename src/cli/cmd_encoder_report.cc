@@ -15,7 +15,7 @@ namespace stamo::cli {
 namespace {
 
 struct ReportArgs {
-  std::string model, data, out, obs_key, states;
+  std::string model, data, out, obs_key, states, background = "dataset";
   int max_train = 200, max_valid = 40;
   uint64_t seed = 0;
 };
@@ -42,7 +42,7 @@ nlohmann::json report_json(const EncoderReport& r) {
           {"valid_episodes", r.valid_episodes},
           {"valid_frames", r.valid_frames},
           {"reconstruction", {{"psnr_db", r.psnr}, {"ssim", r.ssim}, {"fg_psnr_db", r.fg_psnr},
-                              {"fg_fraction", r.fg_fraction}}},
+                              {"fg_fraction", r.fg_fraction}, {"background", r.background}}},
           {"readouts", rd},
           {"seconds", r.seconds}};
 }
@@ -52,8 +52,8 @@ void print_report(const EncoderReport& r) {
               r.env.c_str());
   std::printf("held-out: %d episodes, %d frames; ridge fitted on %d train episodes\n", r.valid_episodes,
               r.valid_frames, r.train_episodes);
-  std::printf("reconstruction  PSNR %.2f dB   SSIM %.3f   foreground PSNR %.2f dB (%.1f%% of pixels)\n", r.psnr,
-              r.ssim, r.fg_psnr, 100 * r.fg_fraction);
+  std::printf("reconstruction  PSNR %.2f dB   SSIM %.3f   foreground PSNR %.2f dB (%.1f%% of pixels, %s background)\n",
+              r.psnr, r.ssim, r.fg_psnr, 100 * r.fg_fraction, r.background == "episode" ? "per-episode" : "dataset");
   std::vector<int> ks;
   if (!r.readouts.empty())
     for (const auto& [k, v] : r.readouts.front().motion) ks.push_back(k);
@@ -97,6 +97,7 @@ void run(const ReportArgs& a, const GlobalOptions& g) {
   o.max_train_episodes = a.max_train;
   o.max_valid_episodes = a.max_valid;
   o.seed = a.seed;
+  o.background = a.background;
   if (!a.states.empty()) {
     std::stringstream ss(a.states);
     std::string s;
@@ -126,6 +127,11 @@ void add_encoder_report_command(CLI::App& app, GlobalOptions& g) {
   cmd->add_option("--max-train", a->max_train, "Train episodes used for the ridge fits")->capture_default_str();
   cmd->add_option("--max-valid", a->max_valid, "Held-out episodes evaluated")->capture_default_str();
   cmd->add_option("--seed", a->seed, "Seed of the background sample and the lambda split")->capture_default_str();
+  cmd->add_option("--background", a->background,
+                  "Empty scene for the foreground PSNR: dataset (one median of train frames) or episode (each "
+                  "held-out episode's own median; use it with visual variation)")
+      ->check(CLI::IsMember({"dataset", "episode"}))
+      ->capture_default_str();
   cmd->add_option("--out", a->out, "Also write the JSON report to this file");
   cmd->add_option("--obs-key", a->obs_key, "Image key under obs/");
   cmd->callback([a, &g] { run(*a, g); });

@@ -18,6 +18,10 @@ struct EncoderReportOptions {
   std::vector<int> horizons{1, 4};///< k of the motion readouts z(t+k) - z(t)
   std::vector<std::string> state_names;  ///< coordinates to read out (empty: positions, see below)
   float fg_threshold = 0.1f;      ///< foreground: max channel |frame - background| above this
+  /// The empty scene the foreground is measured against: "dataset" (one median
+  /// of train frames) or "episode" (the median of each held-out episode's own
+  /// frames: under visual variation the table colour changes per episode).
+  std::string background = "dataset";
   uint64_t seed = 0;              ///< background sampling and the ridge lambda split
 };
 
@@ -46,6 +50,7 @@ struct EncoderReport {
   int valid_episodes = 0, valid_frames = 0, train_episodes = 0;
   double psnr = 0, ssim = 0, fg_psnr = 0;  ///< held-out reconstructions
   double fg_fraction = 0;                  ///< share of held-out pixels that are foreground
+  std::string background;                  ///< EncoderReportOptions::background used
   std::vector<FeatureReadouts> readouts;   ///< latent, dense, pooled_pixels
   double seconds = 0;
 };

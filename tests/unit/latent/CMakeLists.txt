@@ -27,3 +27,9 @@ stamo_test(shipped_encoder_test
   LIBS stamo_latent stamo_data
   LABELS unit latent
   TIMEOUT 600)
+
+stamo_test(encoder_report_test
+  SOURCES encoder_report_test.cc
+  LIBS stamo_latent stamo_data
+  LABELS unit latent
+  TIMEOUT 300)
