@@ -83,6 +83,10 @@ TrainingResult train_stamo_encoder(const std::vector<cv::Mat>& frames, const Enc
   }
   res.background = res.backgrounds.front();
   auto bg = images_to_tensor(res.backgrounds, s);  // [G,3,S,S]
+  if (o.model.decoder_canvas) {
+    torch::NoGradGuard ng;
+    net->decoder->canvas.copy_(bg.mean(0, true));  // start from the scene without its moving bodies
+  }
 
   torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(o.lr));
   int start = 0;
@@ -111,6 +115,7 @@ TrainingResult train_stamo_encoder(const std::vector<cv::Mat>& frames, const Enc
     adam.load(opt_ar);
     start = static_cast<int>(st.toInt());
     ema = static_cast<float>(em.toDouble());
+    res.first_loss_ema = ema;  // the loss where this run took over (the first run's is not stored)
     res.resumed_from = start;
   }
 

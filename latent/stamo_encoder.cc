@@ -129,6 +129,7 @@ DecoderImpl::DecoderImpl(const StamoEncoderOptions& o) : opt(o) {
   c2 = register_module("c2", torch::nn::Conv2d(torch::nn::Conv2dOptions(c, c, 3).padding(1)));
   c3 = register_module("c3", torch::nn::Conv2d(torch::nn::Conv2dOptions(c, c, 3).padding(1)));
   c4 = register_module("c4", torch::nn::Conv2d(torch::nn::Conv2dOptions(c, 3, 3).padding(1)));
+  if (o.decoder_canvas) canvas = register_parameter("canvas", torch::zeros({1, 3, o.image_size, o.image_size}));
 }
 
 torch::Tensor DecoderImpl::forward(torch::Tensor z) {
@@ -149,6 +150,7 @@ torch::Tensor DecoderImpl::forward(torch::Tensor z) {
                                   .size(std::vector<int64_t>{opt.image_size, opt.image_size})
                                   .mode(torch::kBilinear)
                                   .align_corners(false));
+  if (opt.decoder_canvas) out = out + canvas;
   return out;
 }
 
@@ -166,6 +168,7 @@ std::string options_to_json(const StamoEncoderOptions& o) {
                       {"grid", o.grid},             {"heads", o.heads},
                       {"compressor", o.compressor}, {"decoder_grid", o.decoder_grid},
                       {"decoder_channels", o.decoder_channels}};
+  if (o.decoder_canvas) j["decoder_canvas"] = true;  // absent = false: files from before the option read unchanged
   return j.dump();
 }
 
@@ -181,6 +184,7 @@ StamoEncoderOptions options_from_json(const std::string& text) {
   o.compressor = j.at("compressor");
   o.decoder_grid = j.at("decoder_grid");
   o.decoder_channels = j.at("decoder_channels");
+  o.decoder_canvas = j.value("decoder_canvas", false);
   return o;
 }
 

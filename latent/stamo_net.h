@@ -48,6 +48,7 @@ struct DecoderImpl : torch::nn::Module {
   torch::Tensor w1, b1;          // [C, TD+2, 3, 3], [C]
   torch::Tensor coords, valid;   // [1,2,G,G], [9,G,G] (buffers)
   torch::nn::Conv2d c2{nullptr}, c3{nullptr}, c4{nullptr};
+  torch::Tensor canvas;          // [1,3,S,S] when opt.decoder_canvas (registered last: old hashes keep)
 };
 TORCH_MODULE(Decoder);
 

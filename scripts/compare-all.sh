@@ -4,7 +4,7 @@
 # Usage: scripts/compare-all.sh [EPISODES] [SEED] [METHODS] [ENV ...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-B=build/src/cli/stamo
+B=${STAMO_BIN:-build/src/cli/stamo}   # STAMO_BIN: a copy, so a rebuild cannot relink under a run
 N=${1:-10}; S=${2:-1000}; M=${3:-stamo-open,stamo-mpc,dinowm-open}
 shift $(( $# < 3 ? $# : 3 ))
 envs=("$@"); [ ${#envs[@]} -gt 0 ] || envs=(reach wall point_maze push_cube)

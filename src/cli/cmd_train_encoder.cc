@@ -24,7 +24,7 @@ struct TrainArgs {
   uint64_t seed = 0;
   double lr = 1e-3, freeze_at = 0.6;
   float fg_weight = 10.f;
-  bool resume = false;
+  bool resume = false, decoder_canvas = false;
 };
 
 /// The command that reproduces this run (every effective option spelled out).
@@ -39,6 +39,7 @@ std::string command_line(const TrainArgs& a) {
   if (a.max_episodes > 0) s << " --max-episodes " << a.max_episodes;
   if (!a.obs_key.empty()) s << " --obs-key " << a.obs_key;
   if (a.background != "dataset") s << " --background " << a.background;
+  if (a.decoder_canvas) s << " --decoder-canvas";
   return s.str();
 }
 
@@ -68,6 +69,7 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
   o.model.dim = a.dim;
   o.model.compressor = a.compressor;
   o.model.decoder_grid = a.decoder_grid;
+  o.model.decoder_canvas = a.decoder_canvas;
   o.steps = a.steps;
   o.batch = a.batch;
   o.lr = a.lr;
@@ -188,6 +190,9 @@ void add_train_encoder_command(CLI::App& app, GlobalOptions& g) {
       ->capture_default_str();
   cmd->add_option("--decoder-grid", a->decoder_grid, "Side of the grid the latent is tiled over in the training decoder")
       ->capture_default_str();
+  cmd->add_flag("--decoder-canvas", a->decoder_canvas,
+                "The training decoder adds a learned full-resolution image (initialised to the median "
+                "background) to its grid output: static detail need not pass through the coarse grid");
   cmd->add_option("--max-episodes", a->max_episodes, "Use at most this many train episodes (0 = all)");
   cmd->add_option("--obs-key", a->obs_key, "Image key under obs/ (default: the dataset's camera)");
   cmd->add_flag("--resume", a->resume, "Continue from DIR/checkpoint.pt if it exists (same options)");

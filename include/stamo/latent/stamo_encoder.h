@@ -26,6 +26,10 @@ struct StamoEncoderOptions {
   std::string compressor = "attention";  ///< "attention" (queries + positional values) or "linear"
   int decoder_grid = 32;        ///< the latent is tiled over decoder_grid x decoder_grid
   int decoder_channels = 32;    ///< channels of the decoder's 3x3 convolutions
+  /// The decoder adds a learned full-resolution image (initialised to the
+  /// training frames' median background) to its upsampled grid output, so the
+  /// static scene (walls, table edges) need not pass through the coarse grid.
+  bool decoder_canvas = false;
 };
 
 /// The built-in encoder. Images of another size than image_size x image_size

@@ -202,6 +202,39 @@ TEST(EncoderTraining, AFewStepsOnMovingDiscsLowerTheLoss) {
   EXPECT_TRUE(res.encoder.encode(frames[0]).all_finite());
 }
 
+TEST(EncoderTraining, DecoderCanvasStartsAtTheBackgroundAndRoundTrips) {
+  const auto dir = temp_dir("stamo_canvas");
+  const auto frames = testing::disc_frames(64, 64, 13);
+  EncoderTrainingOptions o;
+  o.model.dim = 8;
+  o.model.decoder_grid = 8;
+  o.model.decoder_canvas = true;
+  o.steps = 1;
+  o.batch = 4;
+  o.lr = 1e-6;  // one tiny step: the canvas is still (almost) its initial value
+  o.seed = 5;
+  auto res = train_stamo_encoder(frames, o, {}, false);
+  // Untrained, the grid part of the decoder outputs small values: with the
+  // canvas the decoded frame is the table (the median background), without
+  // it a dark image far from the table.
+  auto plain = o;
+  plain.model.decoder_canvas = false;
+  auto res_plain = train_stamo_encoder(frames, plain, {}, false);
+  const cv::Mat table(64, 64, CV_8UC3, cv::Scalar(150, 150, 140));
+  const double with_canvas = cv::norm(res.encoder.decode(res.encoder.encode(frames[0])), table, cv::NORM_L1);
+  const double without = cv::norm(res_plain.encoder.decode(res_plain.encoder.encode(frames[0])), table, cv::NORM_L1);
+  EXPECT_LT(with_canvas, 0.5 * without) << "canvas decoder " << with_canvas << " vs plain " << without;
+  // save / load keeps the option, the weights and the hash
+  save_stamo_encoder(res.encoder, dir);
+  const auto loaded = StamoEncoder::load(dir);
+  EXPECT_TRUE(loaded->options().decoder_canvas);
+  EXPECT_EQ(loaded->info().hash, res.encoder.info().hash);
+  EXPECT_NE(loaded->info().hash, res_plain.encoder.info().hash);
+  EXPECT_EQ(cv::norm(loaded->decode(loaded->encode(frames[1])), res.encoder.decode(res.encoder.encode(frames[1])),
+                     cv::NORM_INF),
+            0.0);
+}
+
 TEST(EncoderTraining, ResumeFromACheckpointContinuesWhereItStopped) {
   const auto dir = temp_dir("stamo_resume");
   const auto frames = testing::disc_frames(64, 64, 12);
