@@ -19,6 +19,7 @@
 
 #include "cli_util.h"
 #include "commands.h"
+#include "predictor_data.h"
 #include "stamo/data/dataset.h"
 #include "stamo/latent/bundle.h"
 #include "stamo/planner/dinowm_planner.h"
@@ -28,13 +29,6 @@
 
 namespace stamo::cli {
 
-// Defined in cmd_train_predictor.cc.
-std::vector<FeatureEpisode> dinowm_feature_episodes(const Encoder& enc, const data::Dataset& ds,
-                                                    const std::vector<int>& indices,
-                                                    std::vector<data::Episode>* keep, bool latent);
-cv::Mat dinowm_nn_picture(const DinoWmPredictor& p, const std::vector<FeatureEpisode>& feats,
-                          const std::vector<data::Episode>& eps, int rows, int multi, uint64_t seed,
-                          double* nn_state_err, double* copy_state_err);
 
 namespace {
 

@@ -16,18 +16,16 @@
 
 #include "cli_util.h"
 #include "commands.h"
+#include "predictor_data.h"
 #include "stamo/data/dataset.h"
 #include "stamo/latent/bundle.h"
 #include "stamo/planner/dinowm_predictor.h"
 
 namespace stamo::cli {
 
-/// Dense features (or, with `latent`, the T x D latents) of a list of dataset
-/// episodes (shared with `stamo compare`).
 std::vector<FeatureEpisode> dinowm_feature_episodes(const Encoder& enc, const data::Dataset& ds,
                                                     const std::vector<int>& indices,
-                                                    std::vector<data::Episode>* keep = nullptr,
-                                                    bool latent = false) {
+                                                    std::vector<data::Episode>* keep, bool latent) {
   std::vector<FeatureEpisode> out;
   ProgressBar bar("features", static_cast<long>(indices.size()));
   for (size_t i = 0; i < indices.size(); ++i) {
@@ -47,12 +45,6 @@ std::vector<FeatureEpisode> dinowm_feature_episodes(const Encoder& enc, const da
   return out;
 }
 
-/// A picture that shows what the predictor learned: for `rows` held-out
-/// transitions, the current frame, the true frame one chunk (and `multi`
-/// chunks) later, and the held-out dataset frame whose dense features are
-/// nearest to the predicted features. Returns the picture (RGB) and fills
-/// `nn_state_err` / `copy_state_err` with the mean state distance of the
-/// nearest-neighbour frame vs the true frame (and of the current frame).
 cv::Mat dinowm_nn_picture(const DinoWmPredictor& p, const std::vector<FeatureEpisode>& feats,
                           const std::vector<data::Episode>& eps, int rows, int multi, uint64_t seed,
                           double* nn_state_err, double* copy_state_err) {
