@@ -6,10 +6,10 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <numeric>
-#include <set>
 #include <stdexcept>
 #include <string>
 
+#include "json_options.h"
 #include "stamo/latent/bundle.h"
 
 namespace stamo {
@@ -43,28 +43,21 @@ void DinoWmPlanOptions::validate() const {
 }
 
 void from_json(const nlohmann::json& j, DinoWmPlanOptions& o) {
-  if (!j.is_object()) throw std::invalid_argument("DinoWmPlanOptions: expected a JSON object");
-  static const std::set<std::string> keys = {"method",   "horizon", "samples",  "topk",  "iterations",
-                                             "init_std", "min_std", "gd_steps", "gd_lr", "gd_restarts"};
-  for (const auto& [k, v] : j.items())
-    if (!keys.count(k))
-      throw std::invalid_argument("DinoWmPlanOptions: unknown key '" + k +
-                                  "' (method, horizon, samples, topk, iterations, init_std, min_std, gd_steps, "
-                                  "gd_lr, gd_restarts)");
-  try {
-    o.method = j.value("method", o.method);
-    o.horizon = j.value("horizon", o.horizon);
-    o.samples = j.value("samples", o.samples);
-    o.topk = j.value("topk", o.topk);
-    o.iterations = j.value("iterations", o.iterations);
-    o.init_std = j.value("init_std", o.init_std);
-    o.min_std = j.value("min_std", o.min_std);
-    o.gd_steps = j.value("gd_steps", o.gd_steps);
-    o.gd_lr = j.value("gd_lr", o.gd_lr);
-    o.gd_restarts = j.value("gd_restarts", o.gd_restarts);
-  } catch (const nlohmann::json::exception& e) {
-    throw std::invalid_argument(std::string("DinoWmPlanOptions: ") + e.what());
-  }
+  read_json_options(j, "DinoWmPlanOptions",
+                    {"method", "horizon", "samples", "topk", "iterations", "init_std", "min_std", "gd_steps",
+                     "gd_lr", "gd_restarts"},
+                    [&] {
+                      o.method = j.value("method", o.method);
+                      o.horizon = j.value("horizon", o.horizon);
+                      o.samples = j.value("samples", o.samples);
+                      o.topk = j.value("topk", o.topk);
+                      o.iterations = j.value("iterations", o.iterations);
+                      o.init_std = j.value("init_std", o.init_std);
+                      o.min_std = j.value("min_std", o.min_std);
+                      o.gd_steps = j.value("gd_steps", o.gd_steps);
+                      o.gd_lr = j.value("gd_lr", o.gd_lr);
+                      o.gd_restarts = j.value("gd_restarts", o.gd_restarts);
+                    });
 }
 
 DinoWmPlanner::DinoWmPlanner(std::shared_ptr<const Encoder> encoder, std::shared_ptr<const DinoWmPredictor> predictor)
