@@ -90,7 +90,7 @@ void set_torch_threads(int threads);
 /// instead of fresh mmap pages (glibc mallopt: mmap threshold 256 MB, no trim).
 /// With glibc's defaults every tensor above its dynamic mmap threshold is
 /// mapped and unmapped per op and each use page-faults it in: one batched
-/// DINO-WM predictor step (300 x 64 patches) took 432 ms on one core, 135 ms
+/// DINO-WM predictor step (300 x 64 patches) took 432 ms on one core, 168 ms
 /// with this (tests/bench/dinowm_bench). Process-wide; freed memory stays
 /// with the process. Call once from main(); idempotent.
 void configure_tensor_allocator();
