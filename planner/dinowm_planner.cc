@@ -40,12 +40,26 @@ void DinoWmPlanOptions::validate() const {
   need(gd_steps >= 1 && gd_steps <= 100000, "gd_steps must be in [1, 100000], got " + std::to_string(gd_steps));
   need(std::isfinite(gd_lr) && gd_lr > 0 && gd_lr <= 10, "gd_lr must be in (0, 10], got " + std::to_string(gd_lr));
   need(gd_restarts >= 1 && gd_restarts <= 1000, "gd_restarts must be in [1, 1000], got " + std::to_string(gd_restarts));
+  need(objective == "last" || objective == "all",
+       "objective must be \"last\" or \"all\", got \"" + objective + "\"");
+  need(std::isfinite(objective_base) && objective_base > 0 && objective_base <= 100,
+       "objective_base must be in (0, 100], got " + std::to_string(objective_base));
+}
+
+std::vector<float> DinoWmPlanOptions::step_weights() const {
+  if (objective != "all") return {};
+  std::vector<double> w(static_cast<size_t>(std::max(0, horizon)));
+  double sum = 0;
+  for (size_t i = 0; i < w.size(); ++i) sum += (w[i] = std::pow(objective_base, static_cast<double>(i)));
+  std::vector<float> out(w.size());
+  for (size_t i = 0; i < w.size(); ++i) out[i] = static_cast<float>(w[i] / sum);
+  return out;
 }
 
 void from_json(const nlohmann::json& j, DinoWmPlanOptions& o) {
   read_json_options(j, "DinoWmPlanOptions",
                     {"method", "horizon", "samples", "topk", "iterations", "init_std", "min_std", "gd_steps",
-                     "gd_lr", "gd_restarts"},
+                     "gd_lr", "gd_restarts", "objective", "objective_base"},
                     [&] {
                       o.method = j.value("method", o.method);
                       o.horizon = j.value("horizon", o.horizon);
@@ -57,6 +71,8 @@ void from_json(const nlohmann::json& j, DinoWmPlanOptions& o) {
                       o.gd_steps = j.value("gd_steps", o.gd_steps);
                       o.gd_lr = j.value("gd_lr", o.gd_lr);
                       o.gd_restarts = j.value("gd_restarts", o.gd_restarts);
+                      o.objective = j.value("objective", o.objective);
+                      o.objective_base = j.value("objective_base", o.objective_base);
                     });
 }
 
@@ -128,6 +144,7 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
     return invalid(e.what());
   }
   if (!goal.allFinite() || !history.back().allFinite()) return invalid("non-finite features");
+  const std::vector<float> weights = options.step_weights();
   const Eigen::VectorXf& low = predictor.action_low();
   const Eigen::VectorXf& high = predictor.action_high();
   // Normalised u in [-1, 1] <-> raw actions; element i of a plan is action dim i % a.
@@ -171,7 +188,7 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
           u(s, i) = std::clamp(v, -1.f, 1.f);
         }
       for (int s = 0; s < S; ++s) raw.row(s) = to_raw(u.row(s));
-      const Eigen::VectorXf cost = predictor.rollout_cost(history, raw, H, goal);
+      const Eigen::VectorXf cost = predictor.rollout_cost(history, raw, H, goal, weights);
       inf->rollouts += S;
       std::iota(order.begin(), order.end(), 0);
       std::partial_sort(order.begin(), order.begin() + K, order.end(),
@@ -191,7 +208,7 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
       inf->cost_trace.push_back(best_cost);
     }
     // DINO-WM returns the final mean; keep it unless an evaluated candidate was better.
-    const Eigen::VectorXf mc = predictor.rollout_cost(history, to_raw(mu), H, goal);
+    const Eigen::VectorXf mc = predictor.rollout_cost(history, to_raw(mu), H, goal, weights);
     inf->rollouts += 1;
     if (mc[0] <= best_cost) {
       best_cost = mc[0];
@@ -208,7 +225,7 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
       double rbest = 0;
       Eigen::RowVectorXf rbest_u = u;
       for (int st = 0; st < options.gd_steps; ++st) {
-        const double c = predictor.rollout_cost_grad(history, to_raw(u), H, goal, &g);
+        const double c = predictor.rollout_cost_grad(history, to_raw(u), H, goal, &g, weights);
         inf->rollouts += 1;
         if (st == 0 || c < rbest) {
           rbest = c;
@@ -222,7 +239,7 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
                 .max(-1.f)
                 .min(1.f);
       }
-      const double c = predictor.rollout_cost(history, to_raw(u), H, goal)[0];
+      const double c = predictor.rollout_cost(history, to_raw(u), H, goal, weights)[0];
       inf->rollouts += 1;
       if (c < rbest) {
         rbest = c;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <stdexcept>
@@ -217,13 +218,17 @@ struct DinoWmPredictor::Impl {
 
   /// frames [B, h, N, d] (normalised), past [B, h-1, ka] (normalised, may be empty),
   /// plan [B, H, ka] (normalised) -> final predicted features [B, N, d] (normalised).
-  torch::Tensor roll(torch::Tensor frames, torch::Tensor past, const torch::Tensor& plan) const {
+  /// Autoregressive rollout of `plan` [B, H, k*a]; returns the features after the last chunk.
+  /// `each` (optional) sees the features after every chunk i, [B, N, d].
+  torch::Tensor roll(torch::Tensor frames, torch::Tensor past, const torch::Tensor& plan,
+                     const std::function<void(int64_t, const torch::Tensor&)>& each = nullptr) const {
     const auto H = plan.size(1);
     auto acts = o.history > 1 ? torch::cat({past, plan.narrow(1, 0, 1)}, 1) : plan.narrow(1, 0, 1);
     torch::Tensor next;
     for (int64_t i = 0; i < H; ++i) {
       auto outp = net->forward(frames, acts);
       next = outp.select(1, outp.size(1) - 1);  // [B, N, d]
+      if (each) each(i, next);
       if (i + 1 == H) break;
       if (o.history > 1) {
         frames = torch::cat({frames.narrow(1, 1, o.history - 1), next.unsqueeze(1)}, 1);
@@ -234,6 +239,24 @@ struct DinoWmPredictor::Impl {
       }
     }
     return next;
+  }
+
+  /// Per-candidate objective [B] of rolling `plan` out from `frames`: the MSE (normalised) of the
+  /// final features to `g` [1, N, d], or with `w` (H weights) the weighted sum over every chunk.
+  torch::Tensor roll_cost(const torch::Tensor& frames, const torch::Tensor& past, const torch::Tensor& plan,
+                          const torch::Tensor& g, const std::vector<float>& w) const {
+    const auto H = plan.size(1);
+    if (!w.empty() && static_cast<int64_t>(w.size()) != H)
+      throw std::invalid_argument("DinoWmPredictor: " + std::to_string(w.size()) + " objective weights for " +
+                                  std::to_string(H) + " chunks");
+    if (w.empty()) return (roll(frames, past, plan) - g).pow(2).mean({1, 2});
+    torch::Tensor cost;
+    roll(frames, past, plan, [&](int64_t i, const torch::Tensor& f) {
+      if (w[static_cast<size_t>(i)] == 0.f) return;
+      auto c = (f - g).pow(2).mean({1, 2}) * w[static_cast<size_t>(i)];
+      cost = cost.defined() ? cost + c : c;
+    });
+    return cost.defined() ? cost : torch::zeros({plan.size(0)});
   }
 
   torch::Tensor zero_past(int64_t B) const {
@@ -399,7 +422,8 @@ std::vector<MatrixRowF> DinoWmPredictor::predict(const std::vector<std::vector<M
 }
 
 Eigen::VectorXf DinoWmPredictor::rollout_cost(const std::vector<MatrixRowF>& history, const Eigen::MatrixXf& plans,
-                                              int horizon, const MatrixRowF& goal) const {
+                                              int horizon, const MatrixRowF& goal,
+                                              const std::vector<float>& step_weights) const {
   const auto& o = impl_->o;
   const int64_t ka = o.frameskip * o.action_dim;
   if (horizon < 1 || plans.cols() != horizon * ka)
@@ -413,16 +437,16 @@ Eigen::VectorXf DinoWmPredictor::rollout_cost(const std::vector<MatrixRowF>& his
   Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rm = plans;
   auto plan = impl_->norm_acts(impl_->plans_tensor(rm.data(), B, horizon));
   auto hist = impl_->history_tensor(history).expand({B, -1, -1, -1});
-  auto fin = impl_->roll(hist, impl_->zero_past(B), plan);
   auto g = impl_->norm_feats(frames_tensor({goal}, o.tokens, o.feature_dim));  // [1, N, d]
-  auto cost = (fin - g).pow(2).mean({1, 2}).contiguous();
+  auto cost = impl_->roll_cost(hist, impl_->zero_past(B), plan, g, step_weights).contiguous();
   Eigen::VectorXf out(B);
   std::copy(cost.data_ptr<float>(), cost.data_ptr<float>() + B, out.data());
   return out;
 }
 
 double DinoWmPredictor::rollout_cost_grad(const std::vector<MatrixRowF>& history, const Eigen::RowVectorXf& plan,
-                                          int horizon, const MatrixRowF& goal, Eigen::RowVectorXf* grad) const {
+                                          int horizon, const MatrixRowF& goal, Eigen::RowVectorXf* grad,
+                                          const std::vector<float>& step_weights) const {
   const auto& o = impl_->o;
   const int64_t ka = o.frameskip * o.action_dim;
   if (horizon < 1 || plan.size() != horizon * ka)
@@ -437,8 +461,7 @@ double DinoWmPredictor::rollout_cost_grad(const std::vector<MatrixRowF>& history
     hist = impl_->history_tensor(history);
     g = impl_->norm_feats(frames_tensor({goal}, o.tokens, o.feature_dim));
   }
-  auto fin = impl_->roll(hist, impl_->zero_past(1), impl_->norm_acts(raw));
-  auto cost = (fin - g).pow(2).mean();
+  auto cost = impl_->roll_cost(hist, impl_->zero_past(1), impl_->norm_acts(raw), g, step_weights).sum();
   if (grad) {
     auto gr = torch::autograd::grad({cost}, {raw})[0].contiguous();
     grad->resize(plan.size());

@@ -52,6 +52,7 @@ struct CompareArgs {
   int cem_iters = 30;
   int horizon = 5;
   std::string dinowm_method = "cem";
+  std::string dinowm_objective = "last";
   std::string data;       // optional: recompute predictor errors + NN picture
   std::string nn_out;
 };
@@ -111,6 +112,8 @@ void run_one(sim::Environment& env, const PlanFn& plan_fn, bool open, int replan
         break;
       }
     }
+    spdlog::debug("plan {}: {} steps executed, goal distance {:.4f}, plan call {:.1f} ms", st.plans, steps,
+                  goal_distance(env, goal), ms);
     if (open) break;
   }
   ++st.episodes;
@@ -204,6 +207,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   dopt.topk = a.cem_topk;
   dopt.iterations = a.cem_iters;
   dopt.horizon = a.horizon;
+  dopt.objective = a.dinowm_objective;
   dopt.validate();  // std::invalid_argument -> exit 2, naming the value
   if (a.goals != "dset" && a.goals != "random") throw UsageError("--goals must be dset or random, got '" + a.goals + "'");
   require_file(fs::path(model) / kManifestFileName, "bundle manifest");
@@ -313,7 +317,8 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   j["step_budget"] = budget;
   j["replan_every_chunks"] = a.replan_every;
   j["dinowm_options"] = {{"method", dopt.method},     {"horizon", dopt.horizon}, {"samples", dopt.samples},
-                         {"topk", dopt.topk},         {"iterations", dopt.iterations}};
+                         {"topk", dopt.topk},         {"iterations", dopt.iterations},
+                         {"objective", dopt.objective}};
   j["predictor"] = pred_json;
   std::ostringstream md;
   md << "### stamo compare --env " << a.env << " (" << a.episodes << " episodes, seed " << a.seed << ", goals "
@@ -369,7 +374,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
     md << line;
   }
   md << "\nDINO-WM: " << dopt.method << ", H=" << dopt.horizon << ", " << dopt.samples << " samples, top-"
-     << dopt.topk << ", " << dopt.iterations << " iterations; MPC replans every " << a.replan_every
+     << dopt.topk << ", " << dopt.iterations << " iterations, \"" << dopt.objective << "\" objective; MPC replans every " << a.replan_every
      << " chunk(s), warm-started.\n";
   j["markdown"] = md.str();
 
@@ -408,6 +413,8 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--cem-iters", a->cem_iters, "DINO-WM CEM iterations (default 30)");
   c->add_option("--horizon", a->horizon, "DINO-WM horizon in chunks (default 5)");
   c->add_option("--dinowm-method", a->dinowm_method, "cem or gd");
+  c->add_option("--dinowm-objective", a->dinowm_objective,
+                "last (final predicted features vs goal, DINO-WM's default) or all (every chunk, weighted 2^i)");
   c->add_option("--data", a->data, "Dataset: recompute the predictor's held-out errors and the NN picture");
   c->add_option("--nn-out", a->nn_out, "With --data: write the nearest-neighbour picture (PNG)");
   c->callback([a, &g] { run(*a, g); });

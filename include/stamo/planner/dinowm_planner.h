@@ -27,12 +27,19 @@ struct DinoWmPlanOptions {
   int gd_steps = 100;          ///< gradient-descent iterations
   double gd_lr = 0.05;         ///< step size (normalised action units)
   int gd_restarts = 1;         ///< independent random initialisations; the best is kept
+  /// "last": MSE of the predicted final features to the goal's (DINO-WM's default). "all": the
+  /// predicted features after every chunk count, chunk i (0-based) weighted objective_base^i and the
+  /// weights normalised to sum 1 (DINO-WM's "all" mode), so reaching the goal early pays.
+  std::string objective = "last";
+  double objective_base = 2.0;  ///< "all": weight ratio of consecutive chunks (DINO-WM: 2)
+  /// Per-chunk weights of the objective for `horizon` chunks: empty for "last", else as above.
+  std::vector<float> step_weights() const;
   /// Throws std::invalid_argument naming the first value out of range.
   void validate() const;
 };
 
 /// Reads the keys present in `j` (method, horizon, samples, topk, iterations, init_std, min_std,
-/// gd_steps, gd_lr, gd_restarts) into `o`, keeping the others. Throws std::invalid_argument on a
+/// gd_steps, gd_lr, gd_restarts, objective, objective_base) into `o`, keeping the others. Throws std::invalid_argument on a
 /// non-object, an unknown key or a value of the wrong type (ranges: DinoWmPlanOptions::validate).
 void from_json(const nlohmann::json& j, DinoWmPlanOptions& o);
 
@@ -46,7 +53,8 @@ struct DinoWmPlanInfo {
 
 /// DINO-WM style planner: dense patch features, the learned predictor, and
 /// CEM (or gradient descent) over H action chunks minimising the MSE between
-/// the predicted final features and the goal's ("last" objective). Actions
+/// the predicted final features and the goal's ("last" objective; "all" as an
+/// option, DinoWmPlanOptions::objective). Actions
 /// are clipped to the predictor's action bounds. Const methods are
 /// thread-safe; randomness comes only from the generator passed in.
 class DinoWmPlanner {
@@ -80,7 +88,7 @@ class DinoWmPlanner {
   std::shared_ptr<const DinoWmPredictor> predictor_;
 };
 
-/// The DINO-WM search (CEM or gradient descent over H chunks, "last" objective) through any
+/// The DINO-WM search (CEM or gradient descent over H chunks, "last" or "all" objective) through any
 /// predictor, on whatever features it was trained on: the dense patch features for the baseline
 /// (DinoWmPlanner::plan_features calls this), or the compact StaMo latent (2 tokens x D) for the
 /// Planner's "cem" search. Arguments as DinoWmPlanner::plan_features.

@@ -106,12 +106,17 @@ class DinoWmPredictor {
   /// one batched forward per chunk. plans: B x (H * k * a), chunk after chunk,
   /// row-major (k x a per chunk). Returns the mean squared error (normalised
   /// units) between the predicted final features and `goal`, per candidate.
+  /// With `step_weights` (H values), the cost is instead the weighted sum of
+  /// the MSE after every chunk (DinoWmPlanOptions::step_weights); throws
+  /// std::invalid_argument if it has neither 0 nor H entries.
   Eigen::VectorXf rollout_cost(const std::vector<MatrixRowF>& history, const Eigen::MatrixXf& plans,
-                               int horizon, const MatrixRowF& goal) const;
+                               int horizon, const MatrixRowF& goal,
+                               const std::vector<float>& step_weights = {}) const;
 
   /// Same cost for one plan (1 x H*k*a) and its gradient with respect to the raw actions.
   double rollout_cost_grad(const std::vector<MatrixRowF>& history, const Eigen::RowVectorXf& plan,
-                           int horizon, const MatrixRowF& goal, Eigen::RowVectorXf* grad) const;
+                           int horizon, const MatrixRowF& goal, Eigen::RowVectorXf* grad,
+                           const std::vector<float>& step_weights = {}) const;
 
   /// Final predicted features of one plan (H chunks), for pictures and tests.
   MatrixRowF rollout(const std::vector<MatrixRowF>& history, const Eigen::RowVectorXf& plan,

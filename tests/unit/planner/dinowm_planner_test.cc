@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include "dinowm_fixtures.h"
 
 namespace stamo {
@@ -152,6 +154,58 @@ TEST(DinoWmPlanner, OptionsOutOfRangeThrowNamingTheValue) {
   o = small_cem();
   o.method = "mppi";
   expect_named(o, "method");
+  o = small_cem();
+  o.objective = "first";
+  expect_named(o, "objective");
+  o = small_cem();
+  o.objective = "all";
+  o.objective_base = 0;
+  expect_named(o, "objective_base");
+}
+
+TEST(DinoWmPlanner, AllObjectiveWeightsGrowByTheBaseAndSumToOne) {
+  DinoWmPlanOptions o;
+  o.horizon = 3;
+  EXPECT_TRUE(o.step_weights().empty());  // "last"
+  o.objective = "all";
+  const auto w = o.step_weights();
+  ASSERT_EQ(w.size(), 3u);
+  EXPECT_NEAR(w[0], 1.0 / 7, 1e-6);
+  EXPECT_NEAR(w[1], 2.0 / 7, 1e-6);
+  EXPECT_NEAR(w[2], 4.0 / 7, 1e-6);
+  o.objective_base = 1;
+  for (float x : o.step_weights()) EXPECT_NEAR(x, 1.0 / 3, 1e-6);
+  const nlohmann::json j = {{"objective", "all"}, {"objective_base", 3.0}};
+  DinoWmPlanOptions p;
+  from_json(j, p);
+  EXPECT_EQ(p.objective, "all");
+  EXPECT_EQ(p.objective_base, 3.0);
+}
+
+// Why the "all" objective exists: with the terminal-only objective the first chunk of a plan is
+// free as long as the later chunks can make up for it, so an MPC loop that executes only the first
+// chunk makes little progress per replan. With "all" the predicted features after the first chunk
+// count too, and the executed chunk moves towards the goal. Goals 0.2 away need all 3 chunks
+// (6 steps of at most 0.05 per axis), so the progress of the first chunk is not capped by the goal.
+TEST(DinoWmPlanner, AllObjectiveMakesTheFirstChunkMoveTowardsTheGoal) {
+  const auto pl = planner();
+  double progress_last = 0, progress_all = 0;
+  for (int trial = 0; trial < 4; ++trial) {
+    const Eigen::Vector2d s(0.3 + 0.05 * trial, 0.35), g(0.45 + 0.05 * trial, 0.5);
+    for (const char* objective : {"last", "all"}) {
+      auto o = small_cem();
+      o.objective = objective;
+      std::mt19937_64 rng(100 + trial);
+      const PlanResult r = pl.plan(disc_image(s), disc_image(g), o, rng);
+      ASSERT_TRUE(r) << r.message;
+      const Eigen::Vector2d after_first = execute(s, r.actions.topRows(r.chunk));
+      const double progress = (g - s).norm() - (g - after_first).norm();
+      (std::string(objective) == "all" ? progress_all : progress_last) += progress;
+    }
+  }
+  // At most 2 steps x 0.05 x sqrt(2) = 0.141 per trial towards the goal.
+  EXPECT_GT(progress_all, progress_last) << "all " << progress_all << ", last " << progress_last;
+  EXPECT_GT(progress_all, 4 * 0.05) << progress_all;
 }
 
 TEST(DinoWmPlanner, BadImagesAndFeatureShapesAreInvalidInput) {

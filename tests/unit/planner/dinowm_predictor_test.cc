@@ -97,6 +97,46 @@ TEST(DinoWmPredictor, CostGradientMatchesFiniteDifferences) {
   EXPECT_GT(c, 0);
 }
 
+// The "all" objective: the cost with per-chunk weights is the weighted sum of the MSE of the
+// features after each chunk (the rollout of the plan's first i chunks) to the goal; its gradient
+// matches finite differences; weights of the wrong length are refused.
+TEST(DinoWmPredictor, WeightedObjectiveIsTheWeightedSumOverChunks) {
+  const auto& p = trained();
+  const auto ep = disc_episodes(1, 30, 11)[0];
+  const int H = 3, ka = 4;
+  Eigen::RowVectorXf plan(H * ka);
+  for (int i = 0; i < plan.size(); ++i) plan[i] = 0.02f * ((i % 5) - 2);
+  const std::vector<float> w = {0.2f, 0.3f, 0.5f};
+  double expected = 0;
+  for (int i = 0; i < H; ++i) {
+    const MatrixRowF fi = p.rollout({ep.features[0]}, plan.head((i + 1) * ka), i + 1);
+    expected += w[i] * p.feature_mse(fi, ep.features[12]);
+  }
+  const double got = p.rollout_cost({ep.features[0]}, plan, H, ep.features[12], w)[0];
+  EXPECT_NEAR(got, expected, 1e-4 * (1 + expected));
+  // Last-only weights give the "last" cost.
+  EXPECT_NEAR(p.rollout_cost({ep.features[0]}, plan, H, ep.features[12], {0.f, 0.f, 1.f})[0],
+              p.rollout_cost({ep.features[0]}, plan, H, ep.features[12])[0], 1e-6);
+  Eigen::RowVectorXf g;
+  const double c = p.rollout_cost_grad({ep.features[0]}, plan, H, ep.features[12], &g, w);
+  EXPECT_NEAR(c, got, 1e-5 * (1 + got));
+  const float h = 2e-3f;
+  for (int i = 0; i < plan.size(); i += 3) {
+    Eigen::RowVectorXf up = plan, dn = plan;
+    up[i] += h;
+    dn[i] -= h;
+    const double fd = (p.rollout_cost({ep.features[0]}, up, H, ep.features[12], w)[0] -
+                       p.rollout_cost({ep.features[0]}, dn, H, ep.features[12], w)[0]) / (2 * h);
+    EXPECT_NEAR(g[i], fd, 0.05 * std::abs(fd) + 0.05 * g.norm() / std::sqrt(plan.size())) << "element " << i;
+  }
+  try {
+    p.rollout_cost({ep.features[0]}, plan, H, ep.features[12], {0.5f, 0.5f});
+    ADD_FAILURE() << "no exception for 2 weights and 3 chunks";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("2 objective weights for 3 chunks"), std::string::npos) << e.what();
+  }
+}
+
 TEST(DinoWmPredictor, HistoryThreeTrainsAndBeatsCopyLast) {
   DinoWmPredictor p = testing::trained_disc_predictor(300, 2, 3);
   EXPECT_EQ(p.options().history, 3);
