@@ -61,8 +61,11 @@ double ssim(const cv::Mat& a, const cv::Mat& b) {
   const cv::Mat mx = blur(x), my = blur(y);
   const cv::Mat mx2 = mx.mul(mx), my2 = my.mul(my), mxy = mx.mul(my);
   const cv::Mat sx = blur(x.mul(x)) - mx2, sy = blur(y.mul(y)) - my2, sxy = blur(x.mul(y)) - mxy;
-  cv::Mat num = (2 * mxy + c1).mul(2 * sxy + c2);
-  cv::Mat den = (mx2 + my2 + c1).mul(sx + sy + c2);
+  // Scalar::all, explicitly: OpenCV 4.6 adds a plain double to every channel of a multi-channel
+  // MatExpr but warns that this may change to the first channel only (opencv issue 16739).
+  const cv::Scalar k1 = cv::Scalar::all(c1), k2 = cv::Scalar::all(c2);
+  cv::Mat num = (2 * mxy + k1).mul(2 * sxy + k2);
+  cv::Mat den = (mx2 + my2 + k1).mul(sx + sy + k2);
   cv::Mat map;
   cv::divide(num, den, map);
   const cv::Scalar m = cv::mean(map);

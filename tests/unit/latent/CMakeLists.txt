@@ -33,3 +33,8 @@ stamo_test(encoder_report_test
   LIBS stamo_latent stamo_data
   LABELS unit latent
   TIMEOUT 300)
+
+stamo_test(image_metrics_test
+  SOURCES image_metrics_test.cc
+  LIBS stamo_latent
+  LABELS unit latent)
