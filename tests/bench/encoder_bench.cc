@@ -98,4 +98,12 @@ BENCHMARK(BM_TrainStep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iteratio
 }  // namespace
 }  // namespace stamo
 
-BENCHMARK_MAIN();
+// As the `stamo` program does: keep large tensors in the heap (configure_tensor_allocator).
+int main(int argc, char** argv) {
+  stamo::configure_tensor_allocator();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
