@@ -103,6 +103,8 @@ void add_request_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--max-waypoints", a->options.max_waypoints, "Upper bound on segments K")->check(CLI::PositiveNumber);
   c->add_option("--planner", a->options.path_planner, "Latent path planner: rrtconnect, prm, bitstar, none");
   c->add_option("--head", a->options.head, "Action head: linear, mlp, or empty for the bundle's default");
+  c->add_option("--search", a->options.search,
+                "After the head: none, cem (through the bundle's latent dynamics), or empty for the bundle's default");
   c->add_option("--seed", a->options.seed, "Seed for sampling planners");
   c->add_flag("--no-refine", a->no_refine, "Skip the NLopt refinement");
   c->add_flag("--no-waypoints", a->no_waypoints, "Do not return the latent waypoints");

@@ -125,6 +125,7 @@ void request_to_msg(const PlanRequestData& req, uint64_t guid, int64_t seq, stam
   out.options.refine = req.options.refine;
   out.options.head = cstr(req.options.head);
   out.options.planner = cstr(req.options.path_planner);
+  out.options.search = cstr(req.options.search);
   out.options.max_waypoints = req.options.max_waypoints;
   out.options.min_waypoints = req.options.min_waypoints;
   out.options.deadline_ms = req.options.deadline_ms;
@@ -136,7 +137,7 @@ size_t request_payload_bytes(const stamo_msg_PlanRequest& m) {
   auto slen = [](const char* s) { return s ? std::char_traits<char>::length(s) : size_t{0}; };
   return static_cast<size_t>(m.start.data._length) + m.goal.data._length +
          sizeof(float) * (static_cast<size_t>(m.start_latent.values._length) + m.goal_latent.values._length) +
-         slen(m.model) + slen(m.options.head) + slen(m.options.planner);
+         slen(m.model) + slen(m.options.head) + slen(m.options.planner) + slen(m.options.search);
 }
 
 IncomingRequest request_from_msg(const stamo_msg_PlanRequest& m) {
@@ -153,6 +154,7 @@ IncomingRequest request_from_msg(const stamo_msg_PlanRequest& m) {
   d.options.refine = m.options.refine;
   d.options.head = m.options.head ? m.options.head : "";
   d.options.path_planner = m.options.planner ? m.options.planner : "";
+  d.options.search = m.options.search ? m.options.search : "";
   d.options.max_waypoints = m.options.max_waypoints;
   d.options.min_waypoints = m.options.min_waypoints;
   d.options.deadline_ms = m.options.deadline_ms;

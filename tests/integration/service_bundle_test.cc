@@ -193,22 +193,27 @@ TEST_F(ServiceBundleTest, PlanOverDdsEqualsTheInProcessPlannerBitForBit) {
     cv::cvtColor(g_rgb, bgr, cv::COLOR_RGB2BGR);
     ASSERT_TRUE(cv::imwrite(g_png.string(), bgr));
 
-    for (const std::string path_planner : {"none", "rrtconnect"}) {
+    // The bundle's default search (push_cube: "cem"), and the search switched off over the wire.
+    std::vector<Eigen::MatrixXd> served;
+    for (const auto& [path_planner, search] : std::vector<std::pair<std::string, std::string>>{
+             {"none", ""}, {"rrtconnect", ""}, {"none", "none"}}) {
       PlanRequestData q;
       q.model = name;
       q.start = ImageData::from_file(a_png.string());
       q.goal = ImageData::from_file(g_png.string());
       q.options.path_planner = path_planner;
+      q.options.search = search;
       const PlanReplyData r = client.plan(q);
       const PlanResult want = planner->plan(a_rgb, g_rgb, q.options);
       ASSERT_EQ(static_cast<int>(r.result.status), static_cast<int>(want.status)) << name << ": " << r.message
                                                                                   << " / " << want.message;
       if (!want) continue;
       ++ok_plans;
+      if (path_planner == "none") served.push_back(r.result.actions);
       ASSERT_EQ(r.result.actions.rows(), want.actions.rows()) << name;
       ASSERT_EQ(r.result.actions.cols(), want.actions.cols()) << name;
       EXPECT_TRUE((r.result.actions.array() == want.actions.array()).all())
-          << name << " " << path_planner << ": max difference "
+          << name << " " << path_planner << " search '" << search << "': max difference "
           << (r.result.actions - want.actions).cwiseAbs().maxCoeff();
       ASSERT_EQ(r.result.waypoints.size(), want.waypoints.size());
       for (size_t i = 0; i < want.waypoints.size(); ++i) {
@@ -217,6 +222,10 @@ TEST_F(ServiceBundleTest, PlanOverDdsEqualsTheInProcessPlannerBitForBit) {
       EXPECT_EQ(r.result.confidence, want.confidence);
       EXPECT_EQ(r.result.chunk, want.chunk);
       EXPECT_EQ(r.model_hash, file_hash(b / kManifestFileName));
+    }
+    // push_cube searches by default: the plan without it differs, so the option crossed the wire.
+    if (name == "push_cube" && served.size() == 2) {
+      EXPECT_FALSE(served[0].isApprox(served[1])) << name << ": search none served the default plan";
     }
   }
   EXPECT_GT(ok_plans, 0) << "no bundle produced an OK plan: nothing was compared";

@@ -73,6 +73,7 @@ TEST(ServiceCodec, RequestRoundTripKeepsEveryField) {
   q.options.refine = false;
   q.options.head = "mlp";
   q.options.path_planner = "prm";
+  q.options.search = "cem";
   q.options.max_waypoints = 9;
   q.options.min_waypoints = 2;
   q.options.deadline_ms = 12.5;
@@ -93,12 +94,14 @@ TEST(ServiceCodec, RequestRoundTripKeepsEveryField) {
   EXPECT_FALSE(in.data.options.refine);
   EXPECT_EQ(in.data.options.head, "mlp");
   EXPECT_EQ(in.data.options.path_planner, "prm");
+  EXPECT_EQ(in.data.options.search, "cem");
   EXPECT_EQ(in.data.options.max_waypoints, 9);
   EXPECT_EQ(in.data.options.min_waypoints, 2);
   EXPECT_EQ(in.data.options.deadline_ms, 12.5);
   EXPECT_EQ(in.data.options.seed, 99u);
   EXPECT_FALSE(in.data.return_waypoints);
-  EXPECT_EQ(in.wire_bytes, q.start.bytes.size() + 3 + 4 + 3 + 3);
+  // start pixels, goal bytes 3, "push" 4, "mlp" 3, "prm" 3, "cem" 3
+  EXPECT_EQ(in.wire_bytes, q.start.bytes.size() + 3 + 4 + 3 + 3 + 3);
 }
 
 TEST(ServiceCodec, LatentWhoseValueCountDisagreesWithItsShapeIsFlagged) {
