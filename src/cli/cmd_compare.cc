@@ -135,7 +135,7 @@ std::vector<std::string> split(const std::string& s) {
 /// Bar chart: success rate per method (left) and plan-call latency p50 on a log scale (right).
 cv::Mat chart(const std::string& title, const std::vector<std::string>& names,
               const std::map<std::string, MethodStats>& stats) {
-  const int W = 760, Hh = 360, top = 50, bottom = 300, panel_w = 340;
+  const int W = 760, Hh = 360, top = 66, bottom = 300, panel_w = 340;
   cv::Mat img(Hh, W, CV_8UC3, cv::Scalar(255, 255, 255));
   cv::putText(img, title, cv::Point(10, 22), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   const cv::Scalar colours[4] = {cv::Scalar(31, 119, 180), cv::Scalar(120, 180, 230), cv::Scalar(214, 39, 40),
@@ -143,7 +143,7 @@ cv::Mat chart(const std::string& title, const std::vector<std::string>& names,
   auto axis = [&](int x0, const std::string& label) {
     cv::line(img, {x0, top}, {x0, bottom}, cv::Scalar(0, 0, 0));
     cv::line(img, {x0, bottom}, {x0 + panel_w - 20, bottom}, cv::Scalar(0, 0, 0));
-    cv::putText(img, label, cv::Point(x0 + 5, top - 8), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
+    cv::putText(img, label, cv::Point(x0 + 5, top - 24), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
                 cv::LINE_AA);
   };
   const int x_s = 50, x_l = 50 + panel_w + 40;
@@ -380,8 +380,9 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
 
   if (!a.out.empty()) {
     std::vector<std::string> names = methods;
-    write_rgb(a.out, chart("stamo compare --env " + a.env + ", " + std::to_string(a.episodes) + " episodes", names,
-                           stats));
+    write_rgb(a.out, chart("stamo compare --env " + a.env + ", " + std::to_string(a.episodes) + " episodes, DINO-WM " +
+                               dopt.method + " \"" + dopt.objective + "\" objective",
+                           names, stats));
   }
   if (!a.md.empty()) write_text_atomic(a.md, md.str());
   if (!a.json_out.empty()) write_text_atomic(a.json_out, j.dump(2) + "\n");

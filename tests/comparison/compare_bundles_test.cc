@@ -27,13 +27,14 @@ bool shipped(const std::string& env) {
   return head && j["parts"].contains("predictor");
 }
 
-nlohmann::json compare(const std::string& env) {
-  const fs::path out = fs::temp_directory_path() / ("compare_bundles_" + env + ".json");
+nlohmann::json compare(const std::string& env, const std::string& methods = "stamo-open,dinowm-open",
+                       const std::string& extra = "") {
+  const fs::path out = fs::temp_directory_path() / ("compare_bundles_" + env + "_" + methods + ".json");
   const std::string cmd = std::string(STAMO_BIN) + " compare --env " + env + " --model " + STAMO_SOURCE_DIR +
-                          "/models/" + env + " --episodes 4 --seed 11 --methods stamo-open,dinowm-open"
-                          // A ninth of DINO-WM's default CEM budget (300 x 30): a default call takes about a
-                          // minute here; the full-budget comparison is `stamo compare` in the README.
-                          " --cem-samples 100 --cem-topk 10 --cem-iters 10 --json-out " +
+                          "/models/" + env + " --episodes 4 --seed 11 --methods " + methods +
+                          // A ninth of DINO-WM's default CEM budget (300 x 30): a default call takes 16-30 s
+                          // here; the full-budget comparison is `stamo compare` in the README.
+                          " --cem-samples 100 --cem-topk 10 --cem-iters 10 " + extra + " --json-out " +
                           out.string() + " > /dev/null";
   const int status = std::system(cmd.c_str());
   EXPECT_EQ(status, 0) << cmd;
@@ -56,5 +57,18 @@ void check(const std::string& env) {
 // StaMo MPC reaches 10/10. Measured 2026-12-14; issue 6 stays open on it.
 TEST(CompareBundles, DISABLED_StamoSucceedsAtLeastAsOftenAndPlansFasterOnReach) { check("reach"); }
 TEST(CompareBundles, StamoSucceedsAtLeastAsOftenAndPlansFasterOnWall) { check("wall"); }
+
+// Closed loop, both planners replanning every chunk, DINO-WM with its "all" objective (with "last"
+// its MPC reached 1/10 on reach with the full budget: README). Measured 2026-12-16 (seed 11, reduced
+// CEM budget): StaMo MPC 4/4, DINO-WM MPC 4/4 (a tie;
+// DINO-WM used 7.5 plans per episode, StaMo 5.8), call ratio 8349x.
+TEST(CompareBundles, StamoMpcSucceedsAtLeastAsOftenAsDinoWmMpcAndPlansFasterOnReach) {
+  if (!shipped("reach")) GTEST_SKIP() << "models/reach has no heads + predictor yet";
+  const auto j = compare("reach", "stamo-mpc,dinowm-mpc", "--dinowm-objective all");
+  const auto& s = j["methods"]["stamo-mpc"];
+  const auto& d = j["methods"]["dinowm-mpc"];
+  EXPECT_GE(s["success_rate"].get<double>(), d["success_rate"].get<double>()) << j.dump(2);
+  EXPECT_GT(j["speed_ratio_mpc_p50"].get<double>(), 1.0) << j.dump(2);
+}
 
 }  // namespace
