@@ -39,6 +39,7 @@ struct CompareArgs {
   std::string env;
   std::string model;  // default models/<env>
   int episodes = 10;
+  int first_episode = 0;  // episodes first_episode .. first_episode + episodes - 1 (split long runs)
   uint64_t seed = 1000;
   std::string out;    // chart PNG
   std::string md;     // Markdown report file
@@ -62,6 +63,7 @@ struct MethodStats {
   std::vector<double> call_ms, episode_ms, steps;
   std::vector<double> final_distance;
   int successes = 0, episodes = 0, failed_plans = 0, plans = 0;
+  nlohmann::json per_episode = nlohmann::json::array();  ///< one record per episode (merge-compare.py)
 };
 
 double percentile(std::vector<double> v, double q) {
@@ -88,6 +90,7 @@ void run_one(sim::Environment& env, const PlanFn& plan_fn, bool open, int replan
   int steps = 0;
   double plan_total = 0;
   bool success = env.success();
+  const size_t first_call = st.call_ms.size();
   while (!success && steps < budget) {
     const cv::Mat now = env.render(ro).clone();
     const auto t0 = Clock::now();
@@ -121,6 +124,12 @@ void run_one(sim::Environment& env, const PlanFn& plan_fn, bool open, int replan
   st.episode_ms.push_back(plan_total);
   st.steps.push_back(steps);
   st.final_distance.push_back(goal_distance(env, goal));
+  st.per_episode.push_back({{"success", success},
+                            {"steps", steps},
+                            {"plan_ms", plan_total},
+                            {"final_distance", st.final_distance.back()},
+                            {"call_ms", std::vector<double>(st.call_ms.begin() + static_cast<long>(first_call),
+                                                            st.call_ms.end())}});
 }
 
 std::vector<std::string> split(const std::string& s) {
@@ -193,6 +202,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   namespace fs = std::filesystem;
   const std::string model = a.model.empty() ? "models/" + a.env : a.model;
   if (a.episodes < 1) throw UsageError("--episodes must be >= 1, got " + std::to_string(a.episodes));
+  if (a.first_episode < 0) throw UsageError("--first-episode must be >= 0, got " + std::to_string(a.first_episode));
   if (a.replan_every < 1) throw UsageError("--replan-every must be >= 1, got " + std::to_string(a.replan_every));
   if (a.budget < 0) throw UsageError("--budget must be >= 0, got " + std::to_string(a.budget));
   const auto methods = split(a.methods);
@@ -233,7 +243,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   for (const auto& m : methods) stats[m];
   ProgressBar bar("compare " + a.env, static_cast<long>(a.episodes) * static_cast<long>(methods.size()));
   long done = 0;
-  for (int ep = 0; ep < a.episodes; ++ep) {
+  for (int ep = a.first_episode; ep < a.first_episode + a.episodes; ++ep) {
     const uint64_t seed = a.seed * 1000003ull + static_cast<uint64_t>(ep);
     for (const auto& m : methods) {
       const Eigen::VectorXd goal_state = make_episode_goal(*env, seed, goals);
@@ -254,6 +264,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
           return r;
         };
         run_one(*env, fn, open, a.replan_every, budget, ro, stats[m]);
+        stats[m].per_episode.back()["episode"] = ep;
       } else {
         std::mt19937_64 rng(seed ^ 0xD1B54A32D192ED03ull);
         const MatrixRowF goal_f = dwm->encoder().dense_features(goal_img);
@@ -278,6 +289,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
           return r;
         };
         run_one(*env, fn, open, a.replan_every, budget, ro, stats[m]);
+        stats[m].per_episode.back()["episode"] = ep;
       }
       bar.update(++done);
     }
@@ -312,6 +324,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   j["env"] = a.env;
   j["model"] = model;
   j["episodes"] = a.episodes;
+  j["first_episode"] = a.first_episode;
   j["seed"] = a.seed;
   j["goals"] = a.goals;
   j["step_budget"] = budget;
@@ -321,7 +334,9 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
                          {"objective", dopt.objective}};
   j["predictor"] = pred_json;
   std::ostringstream md;
-  md << "### stamo compare --env " << a.env << " (" << a.episodes << " episodes, seed " << a.seed << ", goals "
+  md << "### stamo compare --env " << a.env << " (" << a.episodes << " episodes"
+     << (a.first_episode > 0 ? " from episode " + std::to_string(a.first_episode) : std::string()) << ", seed "
+     << a.seed << ", goals "
      << a.goals << ", budget " << budget << " steps)\n\n";
   md << "| method | success | plan call p50 / p95 (ms) | planning per episode p50 / p95 (ms) | env steps (mean) | "
         "plans / episode | final goal distance (mean) |\n|---|---|---|---|---|---|---|\n";
@@ -338,7 +353,8 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
                        {"env_steps_mean", mean(s.steps)},
                        {"plans", s.plans},
                        {"failed_plans", s.failed_plans},
-                       {"final_distance_mean", mean(s.final_distance)}};
+                       {"final_distance_mean", mean(s.final_distance)},
+                       {"per_episode", s.per_episode}};
     char line[512];
     std::snprintf(line, sizeof line, "| %s | %d/%d (%.0f%%) | %.3g / %.3g | %.3g / %.3g | %.1f | %.1f | %.4f |\n",
                   m.c_str(), s.successes, s.episodes, 100 * rate, percentile(s.call_ms, 0.5),
@@ -402,6 +418,8 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--model", a->model, "Bundle with encoder, heads and predictor (default models/<env>)");
   c->add_option("--episodes", a->episodes, "Episodes (each method runs the same start/goal pairs)");
   c->add_option("--seed", a->seed, "Episode seeds: seed * 1000003 + i");
+  c->add_option("--first-episode", a->first_episode,
+                "Run episodes i = first .. first + episodes - 1 (split a long run; scripts/merge-compare.py joins)");
   c->add_option("--out", a->out, "Chart (PNG)");
   c->add_option("--md", a->md, "Also write the Markdown report here");
   c->add_option("--json-out", a->json_out, "Also write the JSON report here");
