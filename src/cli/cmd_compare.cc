@@ -83,9 +83,9 @@ double mean(const std::vector<double>& v) {
 /// A planning function: current image -> plan (the caller times it).
 using PlanFn = std::function<PlanResult(const cv::Mat& now)>;
 
-/// Executes one episode with `plan_fn`; the env is reset and its goal set.
+/// Executes episode `episode` with `plan_fn`; the env is reset and its goal set.
 void run_one(sim::Environment& env, const PlanFn& plan_fn, bool open, int replan_every, int budget,
-             const sim::RenderOptions& ro, MethodStats& st) {
+             const sim::RenderOptions& ro, int episode, MethodStats& st) {
   const Eigen::VectorXd goal = env.goal();
   int steps = 0;
   double plan_total = 0;
@@ -124,7 +124,8 @@ void run_one(sim::Environment& env, const PlanFn& plan_fn, bool open, int replan
   st.episode_ms.push_back(plan_total);
   st.steps.push_back(steps);
   st.final_distance.push_back(goal_distance(env, goal));
-  st.per_episode.push_back({{"success", success},
+  st.per_episode.push_back({{"episode", episode},
+                            {"success", success},
                             {"steps", steps},
                             {"plan_ms", plan_total},
                             {"final_distance", st.final_distance.back()},
@@ -263,8 +264,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
           }
           return r;
         };
-        run_one(*env, fn, open, a.replan_every, budget, ro, stats[m]);
-        stats[m].per_episode.back()["episode"] = ep;
+        run_one(*env, fn, open, a.replan_every, budget, ro, ep, stats[m]);
       } else {
         std::mt19937_64 rng(seed ^ 0xD1B54A32D192ED03ull);
         const MatrixRowF goal_f = dwm->encoder().dense_features(goal_img);
@@ -288,8 +288,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
           }
           return r;
         };
-        run_one(*env, fn, open, a.replan_every, budget, ro, stats[m]);
-        stats[m].per_episode.back()["episode"] = ep;
+        run_one(*env, fn, open, a.replan_every, budget, ro, ep, stats[m]);
       }
       bar.update(++done);
     }

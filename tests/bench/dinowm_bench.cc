@@ -7,6 +7,7 @@
 
 #include <random>
 
+#include "bench_main.h"
 #include "stamo/latent/stamo_encoder.h"
 #include "stamo/planner/dinowm_planner.h"
 
@@ -57,12 +58,4 @@ BENCHMARK(BM_DinoWmCemCallDefaults)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecon
 
 }  // namespace
 
-// BENCHMARK_MAIN, with the allocator set as the `stamo` program sets it.
-int main(int argc, char** argv) {
-  stamo::configure_tensor_allocator();
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+int main(int argc, char** argv) { return stamo::bench::run_benchmarks(argc, argv); }

@@ -13,6 +13,7 @@
 #include <random>
 #include <thread>
 
+#include "bench_main.h"
 #include "stamo/latent/encoder_training.h"
 #include "stamo/latent/stamo_encoder.h"
 
@@ -98,12 +99,4 @@ BENCHMARK(BM_TrainStep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iteratio
 }  // namespace
 }  // namespace stamo
 
-// As the `stamo` program does: keep large tensors in the heap (configure_tensor_allocator).
-int main(int argc, char** argv) {
-  stamo::configure_tensor_allocator();
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+int main(int argc, char** argv) { return stamo::bench::run_benchmarks(argc, argv); }

@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "bench_main.h"
 #include "stamo/latent/stamo_encoder.h"
 #include "stamo/planner/action_head.h"
 #include "stamo/planner/forward_model.h"
@@ -210,10 +211,5 @@ BENCHMARK_CAPTURE(BM_BundlePlan, push_cube_cem, std::string("push_cube"), std::s
 // The goals are for one core: one torch thread (run under `taskset -c 0`).
 int main(int argc, char** argv) {
   stamo::set_torch_threads(1);
-  stamo::configure_tensor_allocator();  // as the `stamo` program does
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
+  return stamo::bench::run_benchmarks(argc, argv);
 }
