@@ -12,6 +12,7 @@ add_library(stamo_planner STATIC
   probe.cc
   manifold.cc
   latent_path.cc
+  roadmap.cc
   dinowm_predictor.cc
   dinowm_planner.cc
   plan.cc

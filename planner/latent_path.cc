@@ -13,6 +13,11 @@
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
+#include <chrono>
+#include <numeric>
+
+#include "stamo/planner/roadmap.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -111,7 +116,7 @@ std::vector<LatentState> subdivide_edges(const std::vector<LatentState>& path, i
   return out;
 }
 
-std::vector<std::string> path_planner_names() { return {"rrtconnect", "prm", "bitstar", "none"}; }
+std::vector<std::string> path_planner_names() { return {"rrtconnect", "roadmap", "prm", "bitstar", "none"}; }
 
 void configure_ompl(uint64_t seed, bool verbose) {
   static std::once_flag once;
@@ -131,13 +136,13 @@ struct Validity {
   Eigen::VectorXf z0, zg;
   double r0 = 0, rg = 0;
 
-  bool relaxed(const Eigen::VectorXf& z, double knn) const {
-    if (knn <= m->radius()) return true;
-    if (r0 > 0 && (z - z0).norm() <= r0) return true;
-    if (rg > 0 && (z - zg).norm() <= rg) return true;
-    return false;
+  bool near_end(const Eigen::VectorXf& z) const {
+    return (r0 > 0 && (z - z0).norm() <= r0) || (rg > 0 && (z - zg).norm() <= rg);
   }
-  bool point(const Eigen::VectorXf& z) const { return relaxed(z, m->knn_distance(z)); }
+  bool relaxed(const Eigen::VectorXf& z, double knn) const { return knn <= m->radius() || near_end(z); }
+  bool point(const Eigen::VectorXf& z) const {
+    return m->within_radius(MatrixRowF(z.transpose()))[0] || near_end(z);
+  }
   /// Every point of a -> b at spacing <= res.
   bool segment(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double res) const {
     const double len = (b - a).norm();
@@ -147,9 +152,9 @@ struct Validity {
       const float t = static_cast<float>(i) / static_cast<float>(steps);
       zs.row(i) = (a + t * (b - a)).transpose();
     }
-    const Eigen::VectorXd d = m->knn_distances(zs);
+    const std::vector<char> in = m->within_radius(zs);
     for (int i = 0; i <= steps; ++i)
-      if (!relaxed(zs.row(i).transpose(), d[i])) return false;
+      if (!in[static_cast<size_t>(i)] && !near_end(zs.row(i).transpose())) return false;
     return true;
   }
   bool polyline(const std::vector<LatentState>& p, double res) const {
@@ -236,16 +241,30 @@ class Checker : public ob::StateValidityChecker {
 
 LatentPathPlanner::LatentPathPlanner(std::shared_ptr<const LatentManifold> manifold,
                                      double motion_length)
-    : manifold_(std::move(manifold)), motion_length_(motion_length) {
+    : manifold_(std::move(manifold)), motion_length_(motion_length),
+      roadmap_(std::make_shared<RoadmapCache>()) {
   if (motion_length_ <= 0 && manifold_) motion_length_ = manifold_->motion_length();
 }
+
+const LatentRoadmap* LatentPathPlanner::roadmap() const {
+  if (!manifold_ || manifold_->empty()) return nullptr;
+  std::call_once(roadmap_->once, [this] {
+    const auto t0 = std::chrono::steady_clock::now();
+    roadmap_->map = LatentRoadmap::build(*manifold_);
+    roadmap_->build_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  });
+  return &roadmap_->map;
+}
+
+double LatentPathPlanner::roadmap_build_ms() const { return roadmap_->build_ms; }
 
 LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentState& zg,
                                          const PathOptions& options) const {
   const auto names = path_planner_names();
   if (std::find(names.begin(), names.end(), options.planner) == names.end())
     throw std::invalid_argument("LatentPathPlanner: unknown path planner '" + options.planner +
-                                "' (known: rrtconnect, prm, bitstar, none)");
+                                "' (known: rrtconnect, roadmap, prm, bitstar, none)");
   if (z0.tokens() != zg.tokens() || z0.dim() != zg.dim())
     throw std::invalid_argument("LatentPathPlanner: start is " + std::to_string(z0.tokens()) + "x" +
                                 std::to_string(z0.dim()) + ", goal " + std::to_string(zg.tokens()) +
@@ -293,7 +312,95 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
     return finish(interpolate(z0, zg, k_straight), PathMode::kStraight);
   }
 
+  // A valid polyline z0 -> ... -> zg becomes K + 1 waypoints: K from its length, every vertex kept
+  // (its chords lie on the valid polyline), unless it has more edges than max_segments.
+  auto waypoints_on = [&](const std::vector<LatentState>& poly, PathMode mode) {
+    const double len = path_length(poly);
+    const int edges = static_cast<int>(poly.size()) - 1;
+    std::vector<LatentState> wp;
+    if (edges <= options.max_segments) {
+      int K = std::max(edges, choose_segments(len, motion_length_, options.min_segments, options.max_segments));
+      wp = subdivide_edges(poly, K);
+      // Sub-chords are checked at other points than the edges were: where one grazes the
+      // manifold's edge, subdivide finer (bounded by max_segments).
+      bool valid = v.polyline(wp, res);
+      while (!valid && K < options.max_segments) {
+        K = std::min(options.max_segments, 2 * K);
+        wp = subdivide_edges(poly, K);
+        valid = v.polyline(wp, res);
+      }
+      if (!valid) out.message = "the subdivided path grazes the edge of the manifold";
+    } else {
+      wp = resample_by_arc_length(poly, options.max_segments);
+      if (!v.polyline(wp, res))
+        out.message = "the path has " + std::to_string(edges) + " edges; resampled into max_segments " +
+                      std::to_string(options.max_segments) + " it cuts a corner of the manifold";
+    }
+    return finish(std::move(wp), mode);
+  };
+
+  std::string fallback;
+  if (options.planner == "roadmap") {
+    // Dijkstra over the manifold's roadmap: start and goal join the nodes nearest to them
+    // whose chord is valid (relaxed around an off-manifold end, as for OMPL).
+    const LatentRoadmap* rm = roadmap();
+    const MatrixRowF& P = manifold_->points();
+    auto connect = [&](const Eigen::VectorXf& z) {
+      const Eigen::VectorXf d2 = (P.rowwise() - z.transpose()).rowwise().squaredNorm();
+      std::vector<int> order(static_cast<size_t>(P.rows()));
+      std::iota(order.begin(), order.end(), 0);
+      const int c = std::min<int>(kRoadmapConnect, static_cast<int>(order.size()));
+      std::partial_sort(order.begin(), order.begin() + c, order.end(), [&](int a, int b) {
+        return d2[a] < d2[b] || (d2[a] == d2[b] && a < b);
+      });
+      std::vector<std::pair<int, double>> ends;
+      for (int q = 0; q < c; ++q) {
+        const int j = order[static_cast<size_t>(q)];
+        if (v.segment(z, P.row(j).transpose(), res)) ends.emplace_back(j, std::sqrt(std::max(0.0f, d2[j])));
+      }
+      return ends;
+    };
+    const auto src = connect(v.z0), dst = connect(v.zg);
+    const std::vector<int> nodes =
+        src.empty() || dst.empty() ? std::vector<int>{} : rm->shortest_path(src, dst);
+    if (!nodes.empty()) {
+      std::vector<LatentState> poly = {z0};
+      for (const int i : nodes)
+        poly.push_back(LatentState::from_flat(P.row(i).transpose(), z0.tokens(), z0.dim()));
+      poly.push_back(zg);
+      // Shortcut, deterministically: from each kept vertex jump as far along the path as a valid
+      // chord reaches, found by doubling the jump and then bisecting (O(log n) chord checks per
+      // kept vertex; trying every later vertex in turn cost more than the search itself).
+      std::vector<LatentState> cut = {poly.front()};
+      const size_t last = poly.size() - 1;
+      auto chord = [&](size_t i, size_t j) { return v.segment(poly[i].flat(), poly[j].flat(), res); };
+      for (size_t i = 0; i < last;) {
+        size_t good = i + 1, bad = last + 1;
+        for (size_t step = 2; good < last; step *= 2) {
+          const size_t j = std::min(last, i + step);
+          if (!chord(i, j)) {
+            bad = j;
+            break;
+          }
+          good = j;
+        }
+        while (bad - good > 1) {
+          const size_t mid = good + (bad - good) / 2;
+          (chord(i, mid) ? good : bad) = mid;
+        }
+        cut.push_back(poly[good]);
+        i = good;
+      }
+      return waypoints_on(cut, PathMode::kRoadmap);
+    }
+    fallback = std::string(src.empty() ? "the start joins no roadmap node"
+                           : dst.empty() ? "the goal joins no roadmap node"
+                                         : "start and goal are in different roadmap components") +
+               "; RRTConnect instead";
+  }
+
   // OMPL detour through the manifold.
+  const std::string ompl_planner = options.planner == "roadmap" ? "rrtconnect" : options.planner;
   configure_ompl(options.seed, options.verbose);
   const int n = static_cast<int>(v.z0.size());
   const MatrixRowF& P = manifold_->points();
@@ -325,11 +432,11 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
                        : motion_length_ > 0 ? 2.0 * motion_length_
                                             : 4.0 * R;
   ob::PlannerPtr planner;
-  if (options.planner == "rrtconnect") {
+  if (ompl_planner == "rrtconnect") {
     auto p = std::make_shared<og::RRTConnect>(si);
     p->setRange(range);
     planner = p;
-  } else if (options.planner == "prm") {
+  } else if (ompl_planner == "prm") {
     planner = std::make_shared<og::PRM>(si);
   } else {
     planner = std::make_shared<og::BITstar>(si);
@@ -340,8 +447,8 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   if (st != ob::PlannerStatus::EXACT_SOLUTION) {
     out.found = false;
     out.mode = PathMode::kOmpl;
-    out.message = std::string("no valid latent path found by ") + options.planner + " (" +
-                  st.asString() + ")";
+    out.message = (fallback.empty() ? "" : fallback + ": ") + "no valid latent path found by " +
+                  ompl_planner + " (" + st.asString() + ")";
     return out;
   }
   auto* raw = pdef->getSolutionPath()->as<og::PathGeometric>();
@@ -363,30 +470,9 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   std::vector<LatentState> poly = to_states(simplified);
   if (!v.polyline(poly, res)) poly = unsimplified;  // simplification touched invalid space
 
-  // K from the path's length; every vertex kept (its chords lie on the valid
-  // polyline), unless the polyline has more edges than max_segments.
-  const double len = path_length(poly);
-  const int edges = static_cast<int>(poly.size()) - 1;
-  std::vector<LatentState> wp;
-  if (edges <= options.max_segments) {
-    int K = std::max(edges, choose_segments(len, motion_length_, options.min_segments, options.max_segments));
-    wp = subdivide_edges(poly, K);
-    // Sub-chords are checked at other points than the edges were: where one grazes the
-    // manifold's edge, subdivide finer (bounded by max_segments).
-    bool valid = v.polyline(wp, res);
-    while (!valid && K < options.max_segments) {
-      K = std::min(options.max_segments, 2 * K);
-      wp = subdivide_edges(poly, K);
-      valid = v.polyline(wp, res);
-    }
-    if (!valid) out.message = "the subdivided path grazes the edge of the manifold";
-  } else {
-    wp = resample_by_arc_length(poly, options.max_segments);
-    if (!v.polyline(wp, res))
-      out.message = "the path has " + std::to_string(edges) + " edges; resampled into max_segments " +
-                    std::to_string(options.max_segments) + " it cuts a corner of the manifold";
-  }
-  return finish(std::move(wp), PathMode::kOmpl);
+  LatentPathResult r = waypoints_on(poly, PathMode::kOmpl);
+  if (!fallback.empty()) r.message = fallback + (r.message.empty() ? "" : "; " + r.message);
+  return r;
 }
 
 }  // namespace stamo

@@ -132,6 +132,32 @@ Eigen::VectorXd LatentManifold::knn_distances(const MatrixRowF& zs) const {
   return out;
 }
 
+std::vector<char> LatentManifold::within_radius(const MatrixRowF& zs) const {
+  check_dim(zs.cols(), "within_radius");
+  std::vector<char> out(static_cast<size_t>(zs.rows()), 0);
+  if (empty()) return out;
+  // The largest squared distance whose root (as kth_distance takes it) is <= radius_, so the count
+  // below decides exactly as knn_distance(z) <= radius() does, without selecting the k-th.
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  float t = static_cast<float>(radius_ * radius_);
+  while (t > 0 && static_cast<double>(std::sqrt(t)) > radius_) t = std::nextafter(t, 0.0f);
+  while (static_cast<double>(std::sqrt(std::nextafter(t, kInf))) <= radius_) t = std::nextafter(t, kInf);
+  const int need = std::min(k_, size());
+  const MatrixRowF g = zs * points_.transpose();
+  const long n = points_.rows();
+  for (long i = 0; i < zs.rows(); ++i) {
+    const float zn = zs.row(i).squaredNorm();
+    const float* gi = g.row(i).data();
+    int c = 0;
+    for (long j = 0; j < n; ++j)
+      if (sq_norms_[j] - 2.0f * gi[j] + zn <= t && ++c >= need) {
+        out[static_cast<size_t>(i)] = 1;
+        break;
+      }
+  }
+  return out;
+}
+
 double LatentManifold::nearest(const Eigen::VectorXf& z, int* index) const {
   check_dim(z.size(), "nearest");
   if (empty()) return std::numeric_limits<double>::infinity();
@@ -157,8 +183,8 @@ bool LatentManifold::segment_valid(const Eigen::VectorXf& a, const Eigen::Vector
     const float t = static_cast<float>(i) / static_cast<float>(steps);
     zs.row(i) = (a + t * (b - a)).transpose();
   }
-  const Eigen::VectorXd d = knn_distances(zs);
-  return (d.array() <= radius_).all();
+  const std::vector<char> ok = within_radius(zs);
+  return std::all_of(ok.begin(), ok.end(), [](char c) { return c != 0; });
 }
 
 double LatentManifold::confidence(const Eigen::VectorXf& z) const {

@@ -16,6 +16,7 @@ const char* to_string(PathMode mode) {
   switch (mode) {
     case PathMode::kStraight: return "straight";
     case PathMode::kOmpl: return "ompl";
+    case PathMode::kRoadmap: return "roadmap";
   }
   return "unknown";
 }

@@ -322,7 +322,7 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
   const auto names = path_planner_names();
   if (std::find(names.begin(), names.end(), o.path_planner) == names.end())
     return done(PlanStatus::kInvalidInput,
-                "unknown path planner '" + o.path_planner + "' (rrtconnect, prm, bitstar, none)");
+                "unknown path planner '" + o.path_planner + "' (rrtconnect, roadmap, prm, bitstar, none)");
 
   // Latent path.
   PathOptions po = p.path;

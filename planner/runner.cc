@@ -57,7 +57,7 @@ RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::M
       ++r.failed_plans;
       return finish(std::string("plan failed: ") + to_string(plan.status) + ": " + plan.message);
     }
-    if (plan.mode == PathMode::kOmpl) ++r.ompl_plans;
+    if (plan.mode != PathMode::kStraight) ++r.ompl_plans;
     const int rows = static_cast<int>(plan.actions.rows());
     const int execute = o.mode == "open" ? rows : std::min(rows, o.replan_every * std::max(1, plan.chunk));
     if (execute == 0) return finish("plan has no actions");

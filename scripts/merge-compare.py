@@ -12,7 +12,7 @@ before); DINO-WM episodes are seeded per episode and do not.
 """
 import json, os, sys, tempfile
 
-KEYS = ("env", "model", "seed", "goals", "step_budget", "replan_every_chunks", "dinowm_options")
+KEYS = ("env", "model", "seed", "goals", "step_budget", "replan_every_chunks", "dinowm_options", "stamo_path")
 
 
 def percentile(v, q):
@@ -54,7 +54,8 @@ def main(argv):
     out["predictor"] = first.get("predictor", {})
     out["methods"] = {}
     lines = [f"### stamo compare --env {first['env']} ({len(seen)} episodes merged from {len(reports)} runs, "
-             f"seed {first['seed']}, goals {first['goals']}, budget {first['step_budget']} steps)", "",
+             f"seed {first['seed']}, goals {first['goals']}, budget {first['step_budget']} steps"
+             + (f", StaMo path {first['stamo_path']}" if first.get("stamo_path") else "") + ")", "",
              "| method | success | plan call p50 / p95 (ms) | planning per episode p50 / p95 (ms) | env steps (mean) | "
              "plans / episode | final goal distance (mean) |", "|---|---|---|---|---|---|---|"]
     p50 = {}

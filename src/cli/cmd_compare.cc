@@ -54,6 +54,7 @@ struct CompareArgs {
   int horizon = 5;
   std::string dinowm_method = "cem";
   std::string dinowm_objective = "last";
+  std::string stamo_path = PlanOptions{}.path_planner;  // StaMo's latent path planner
   std::string data;       // optional: recompute predictor errors + NN picture
   std::string nn_out;
 };
@@ -253,6 +254,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
       if (m.rfind("stamo", 0) == 0) {
         PlanOptions po;
         po.seed = seed;
+        po.path_planner = a.stamo_path;
         bool fallback_used = false;
         PlanFn fn = [&](const cv::Mat& now) {
           PlanResult r = stamo->plan(now, goal_img, po);
@@ -325,6 +327,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   j["episodes"] = a.episodes;
   j["first_episode"] = a.first_episode;
   j["seed"] = a.seed;
+  j["stamo_path"] = a.stamo_path;
   j["goals"] = a.goals;
   j["step_budget"] = budget;
   j["replan_every_chunks"] = a.replan_every;
@@ -336,7 +339,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   md << "### stamo compare --env " << a.env << " (" << a.episodes << " episodes"
      << (a.first_episode > 0 ? " from episode " + std::to_string(a.first_episode) : std::string()) << ", seed "
      << a.seed << ", goals "
-     << a.goals << ", budget " << budget << " steps)\n\n";
+     << a.goals << ", budget " << budget << " steps, StaMo path " << a.stamo_path << ")\n\n";
   md << "| method | success | plan call p50 / p95 (ms) | planning per episode p50 / p95 (ms) | env steps (mean) | "
         "plans / episode | final goal distance (mean) |\n|---|---|---|---|---|---|---|\n";
   for (const auto& m : methods) {
@@ -433,6 +436,8 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--dinowm-method", a->dinowm_method, "cem or gd");
   c->add_option("--dinowm-objective", a->dinowm_objective,
                 "last (final predicted features vs goal, DINO-WM's default) or all (every chunk, weighted 2^i)");
+  c->add_option("--stamo-path", a->stamo_path, "StaMo's latent path planner (default: the planner's)")
+      ->check(CLI::IsMember(path_planner_names()));
   c->add_option("--data", a->data, "Dataset: recompute the predictor's held-out errors and the NN picture");
   c->add_option("--nn-out", a->nn_out, "With --data: write the nearest-neighbour picture (PNG)");
   c->callback([a, &g] { run(*a, g); });

@@ -84,7 +84,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
       ->check(CLI::IsMember({"open", "mpc"}));
   c->add_option("--goals", a->goals, "dset (end of an expert segment) or random (env sampler)")
       ->check(CLI::IsMember({"dset", "random"}));
-  c->add_option("--path", a->path, "Latent path planner: rrtconnect, prm, bitstar or none")
+  c->add_option("--path", a->path, "Latent path planner: rrtconnect, roadmap, prm, bitstar or none")
       ->check(CLI::IsMember(path_planner_names()));
   c->add_option("--head", a->head, "Action head: linear or mlp (default: the bundle's)")
       ->check(CLI::IsMember({"linear", "mlp"}));

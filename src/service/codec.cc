@@ -181,7 +181,9 @@ void WireReply::to_msg(stamo_msg_PlanReply& out) const {
   out.waypoints._maximum = out.waypoints._length = static_cast<uint32_t>(waypoints.size());
   out.waypoints._buffer = const_cast<float*>(waypoints.data());
   out.waypoints._release = false;
-  out.mode = mode == PathMode::kOmpl ? stamo_msg_PATH_OMPL : stamo_msg_PATH_STRAIGHT;
+  out.mode = mode == PathMode::kOmpl      ? stamo_msg_PATH_OMPL
+             : mode == PathMode::kRoadmap ? stamo_msg_PATH_ROADMAP
+                                          : stamo_msg_PATH_STRAIGHT;
   out.confidence = confidence;
   out.timings = timings;
   out.model_hash = cstr(model_hash);
@@ -245,7 +247,9 @@ PlanReplyData reply_from_msg(const stamo_msg_PlanReply& m) {
       r.waypoints.emplace_back(std::move(mat));
     }
   }
-  r.mode = m.mode == stamo_msg_PATH_OMPL ? PathMode::kOmpl : PathMode::kStraight;
+  r.mode = m.mode == stamo_msg_PATH_OMPL      ? PathMode::kOmpl
+           : m.mode == stamo_msg_PATH_ROADMAP ? PathMode::kRoadmap
+                                              : PathMode::kStraight;
   r.confidence = m.confidence;
   r.timings.encode_ms = m.timings.encode_ms;
   r.timings.path_ms = m.timings.path_ms;

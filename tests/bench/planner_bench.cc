@@ -179,20 +179,22 @@ void BM_BundlePlan(benchmark::State& st, const std::string& env, const std::stri
   PlanOptions o;
   o.refine = st.range(0) != 0;
   o.path_planner = path;
+  (void)planner->plan(a, b, o);  // untimed: the roadmap is built on its first query
   PlanTimings sum;
   int n = 0, ompl = 0;
   for (auto _ : st) {
     const PlanResult r = planner->plan(a, b, o);
     if (!r) st.SkipWithError(r.message.c_str());
-    ompl += r.mode == PathMode::kOmpl;
+    ompl += r.mode != PathMode::kStraight;
     accumulate(sum, r.timings);
     ++n;
   }
   report(st, sum, n);
-  st.counters["ompl"] = n ? static_cast<double>(ompl) / n : 0;
+  st.counters["detour"] = n ? static_cast<double>(ompl) / n : 0;
 }
 // Arg: refine off (0) / on (1). "straight": the path planner off (a straight-line plan);
-// "rrtconnect": the default, which detours when the line leaves the data manifold.
+// "rrtconnect" / "roadmap": detour (OMPL's RRTConnect / Dijkstra over the manifold's roadmap) when the
+// line leaves the data manifold.
 BENCHMARK_CAPTURE(BM_BundlePlan, reach_straight, std::string("reach"), std::string("none"))
     ->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_BundlePlan, reach_rrtconnect, std::string("reach"), std::string("rrtconnect"))
@@ -200,6 +202,10 @@ BENCHMARK_CAPTURE(BM_BundlePlan, reach_rrtconnect, std::string("reach"), std::st
 BENCHMARK_CAPTURE(BM_BundlePlan, wall_rrtconnect, std::string("wall"), std::string("rrtconnect"))
     ->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_BundlePlan, point_maze_rrtconnect, std::string("point_maze"), std::string("rrtconnect"))
+    ->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundlePlan, wall_roadmap, std::string("wall"), std::string("roadmap"))
+    ->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundlePlan, point_maze_roadmap, std::string("point_maze"), std::string("roadmap"))
     ->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 // push_cube's bundle default adds the CEM search through its learned latent dynamics.
 BENCHMARK_CAPTURE(BM_BundlePlan, push_cube_cem, std::string("push_cube"), std::string("rrtconnect"))

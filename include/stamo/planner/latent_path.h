@@ -2,12 +2,14 @@
 
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
 #include "stamo/latent/latent_state.h"
 #include "stamo/planner/manifold.h"
 #include "stamo/planner/plan.h"
+#include "stamo/planner/roadmap.h"
 
 namespace stamo {
 
@@ -34,7 +36,9 @@ std::vector<LatentState> subdivide_edges(const std::vector<LatentState>& path, i
 
 /// Options of one latent path query (plain struct).
 struct PathOptions {
-  std::string planner = "rrtconnect";  ///< "rrtconnect", "prm", "bitstar", or "none" (straight only)
+  /// "rrtconnect", "roadmap" (Dijkstra over a roadmap of the manifold's latents, built on first
+  /// use; RRTConnect if start and goal do not join it), "prm", "bitstar", or "none" (straight only)
+  std::string planner = "rrtconnect";
   int min_segments = 1;
   int max_segments = 32;
   /// Validity-check spacing in latent units (0: manifold radius / 2).
@@ -76,10 +80,23 @@ class LatentPathPlanner {
 
   const LatentManifold* manifold() const { return manifold_.get(); }
   double motion_length() const { return motion_length_; }
+  /// The roadmap over the manifold (built on the first call, thread-safe); null without a manifold.
+  const LatentRoadmap* roadmap() const;
+  /// Time the roadmap took to build (0 until built).
+  double roadmap_build_ms() const;
+
+  /// Roadmap nodes nearest to a query's start (goal) tried as its connections.
+  static constexpr int kRoadmapConnect = 16;
 
  private:
+  struct RoadmapCache {
+    std::once_flag once;
+    LatentRoadmap map;
+    double build_ms = 0;
+  };
   std::shared_ptr<const LatentManifold> manifold_;
   double motion_length_ = 0;
+  std::shared_ptr<RoadmapCache> roadmap_;
 };
 
 /// Sets OMPL's global seed (first call in the process only; later calls are

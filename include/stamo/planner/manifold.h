@@ -68,6 +68,9 @@ class LatentManifold {
   double knn_distance(const Eigen::VectorXf& z) const;
   /// k-th nearest distances of many points (rows of `zs`), one matrix product.
   Eigen::VectorXd knn_distances(const MatrixRowF& zs) const;
+  /// For each row of `zs`: whether knn_distance(row) <= radius() (decided by counting the stored
+  /// latents within the radius, cheaper than knn_distances: no k-th selection).
+  std::vector<char> within_radius(const MatrixRowF& zs) const;
   /// Distance to the nearest stored latent and its row index.
   double nearest(const Eigen::VectorXf& z, int* index = nullptr) const;
   /// knn_distance(z) <= radius().

@@ -19,15 +19,15 @@ enum class PlanStatus {
 /// Name of a status ("ok", "invalid_input", "no_path", "deadline_exceeded").
 const char* to_string(PlanStatus status);
 
-/// How the latent path was made.
-enum class PathMode { kStraight = 0, kOmpl = 1 };
+/// How the latent path was made: the straight line, an OMPL detour, or a roadmap detour.
+enum class PathMode { kStraight = 0, kOmpl = 1, kRoadmap = 2 };
 const char* to_string(PathMode mode);
 
 /// Options of one planning call (plain struct, serialisable to JSON).
 struct PlanOptions {
   bool refine = true;           ///< run the NLopt refiner on the head's actions
   std::string head = "";        ///< "linear", "mlp", or "" for the bundle's default
-  std::string path_planner = "rrtconnect";  ///< "rrtconnect", "prm", "bitstar", "none"
+  std::string path_planner = "rrtconnect";  ///< "rrtconnect", "roadmap", "prm", "bitstar", "none"
   /// After the head (and refiner): "none", "cem" (search the first chunks through the bundle's
   /// learned latent dynamics, warm-started from the head's actions), or "" for the bundle's default.
   std::string search = "";

@@ -33,7 +33,7 @@ struct RunResult {
   int steps = 0;         ///< environment steps taken
   int plans = 0;         ///< planning calls made
   int failed_plans = 0;  ///< calls that did not return kOk
-  int ompl_plans = 0;    ///< plans whose path was an OMPL detour
+  int ompl_plans = 0;    ///< plans whose path was a detour (OMPL or roadmap)
   double plan_ms = 0;    ///< total planning time
   std::string message;   ///< why the episode ended if not by success
   /// Distance over the goal indices at the end.

@@ -62,3 +62,8 @@ stamo_test(bundle_probe_test
   LIBS stamo_planner
   LABELS unit planner bundle
   TIMEOUT 300)
+
+stamo_test(roadmap_test
+  SOURCES roadmap_test.cc
+  LIBS stamo_planner stamo_ompl
+  LABELS unit planner)

@@ -12,12 +12,9 @@ namespace {
 
 using testing::Embedding;
 using testing::wall_free;
-using testing::wall_latents;
 
-std::shared_ptr<const LatentManifold> wall_manifold(const Embedding& e) {
-  std::mt19937_64 rng(3);
-  return std::make_shared<LatentManifold>(
-      LatentManifold::build(wall_latents(e), ManifoldOptions{}, rng, 4, 0.05));
+std::shared_ptr<const LatentManifold> shared_wall_manifold(const Embedding& e) {
+  return std::make_shared<LatentManifold>(testing::wall_manifold(e));
 }
 
 TEST(ChooseSegments, IsCeilOfDistanceOverMotionLengthClamped) {
@@ -49,7 +46,7 @@ TEST(ResampleByArcLength, GivesEvenlySpacedPointsOnThePolylineWithExactEnds) {
 
 TEST(LatentPathPlanner, StraightLineInFreeSpaceHasKFromTheMotionLength) {
   const Embedding e;
-  const LatentPathPlanner planner(wall_manifold(e));
+  const LatentPathPlanner planner(shared_wall_manifold(e));
   const auto r = planner.plan(e(0.1, 0.1), e(0.1, 0.7), PathOptions{});
   ASSERT_TRUE(r.found) << r.message;
   EXPECT_EQ(r.mode, PathMode::kStraight);
@@ -72,7 +69,7 @@ class WallDetour : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(WallDetour, StraightLineThroughTheWallIsInvalidAndTheOmplPathIsValid) {
   const Embedding e;
-  const auto m = wall_manifold(e);
+  const auto m = shared_wall_manifold(e);
   const LatentPathPlanner planner(m);
   PathOptions o;
   o.planner = GetParam();
@@ -82,7 +79,7 @@ TEST_P(WallDetour, StraightLineThroughTheWallIsInvalidAndTheOmplPathIsValid) {
   const auto r = planner.plan(z0, zg, o);
   EXPECT_FALSE(r.straight_valid);
   ASSERT_TRUE(r.found) << r.message;
-  EXPECT_EQ(r.mode, PathMode::kOmpl);
+  EXPECT_EQ(r.mode, GetParam() == std::string("roadmap") ? PathMode::kRoadmap : PathMode::kOmpl);
   EXPECT_TRUE(r.waypoints.front().matrix() == z0.matrix());
   EXPECT_TRUE(r.waypoints.back().matrix() == zg.matrix());
   // Every chord is on the manifold, and in the 2-D world every waypoint is
@@ -101,7 +98,7 @@ TEST_P(WallDetour, StraightLineThroughTheWallIsInvalidAndTheOmplPathIsValid) {
   EXPECT_GE(static_cast<int>(r.waypoints.size()) - 1, static_cast<int>(std::ceil(r.length / 0.05)) - 1);
 }
 
-INSTANTIATE_TEST_SUITE_P(Planners, WallDetour, ::testing::Values("rrtconnect", "bitstar"));
+INSTANTIATE_TEST_SUITE_P(Planners, WallDetour, ::testing::Values("rrtconnect", "roadmap", "bitstar"));
 // DISABLED: PRM grows its roadmap for as long as its time budget allows, so its path depends on
 // the machine's speed; measured 2026-12-14: 1 pass in 3 runs (a chord next to the relaxed goal
 // ball fails the strict segment_valid check). Issue 4 stays open on it.
@@ -109,7 +106,7 @@ INSTANTIATE_TEST_SUITE_P(DISABLED_Prm, WallDetour, ::testing::Values("prm"));
 
 TEST(LatentPathPlanner, PathPlannerNoneKeepsTheInvalidStraightLineAndSaysSo) {
   const Embedding e;
-  const LatentPathPlanner planner(wall_manifold(e));
+  const LatentPathPlanner planner(shared_wall_manifold(e));
   PathOptions o;
   o.planner = "none";
   const auto r = planner.plan(e(0.2, 0.3), e(0.8, 0.3), o);
@@ -121,7 +118,7 @@ TEST(LatentPathPlanner, PathPlannerNoneKeepsTheInvalidStraightLineAndSaysSo) {
 
 TEST(LatentPathPlanner, OffManifoldGoalIsReachedThroughItsNearestData) {
   const Embedding e;
-  const LatentPathPlanner planner(wall_manifold(e));
+  const LatentPathPlanner planner(shared_wall_manifold(e));
   PathOptions o;
   o.time_limit_s = 5;
   // A goal slightly off the data (outside the unit square), behind the wall.
@@ -132,7 +129,7 @@ TEST(LatentPathPlanner, OffManifoldGoalIsReachedThroughItsNearestData) {
 
 TEST(LatentPathPlanner, BadInputThrowsInvalidArgument) {
   const Embedding e;
-  const LatentPathPlanner planner(wall_manifold(e));
+  const LatentPathPlanner planner(shared_wall_manifold(e));
   LatentState nan = e(0.1, 0.1);
   nan.matrix()(0, 0) = std::numeric_limits<float>::quiet_NaN();
   EXPECT_THROW(planner.plan(nan, e(0.1, 0.2), PathOptions{}), std::invalid_argument);

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <random>
 
 #include "planner_fixtures.h"
 
@@ -12,11 +13,7 @@ namespace {
 
 using testing::Embedding;
 using testing::wall_latents;
-
-LatentManifold wall_manifold(const Embedding& e) {
-  std::mt19937_64 rng(3);
-  return LatentManifold::build(wall_latents(e), ManifoldOptions{}, rng, 4, 0.05);
-}
+using testing::wall_manifold;
 
 TEST(LatentManifold, RadiusIsAQuantileOfTheDataOwnLeaveOneOutDistances) {
   const Embedding e;
@@ -40,6 +37,30 @@ TEST(LatentManifold, PointsInsideTheWallAreInvalidAndFreeOnesValid) {
   EXPECT_TRUE(m.segment_valid(e(0.2, 0.9).flat(), e(0.8, 0.9).flat()));
   EXPECT_DOUBLE_EQ(m.confidence(e(0.21, 0.33).flat()), 1.0);
   EXPECT_LT(m.confidence(e(0.5, 0.3).flat()), 0.5);
+}
+
+TEST(LatentManifold, WithinRadiusDecidesAsTheKthNeighbourDistanceDoes) {
+  const Embedding e;
+  const LatentManifold m = wall_manifold(e);
+  // Points all over the square and around it, many near the validity boundary (the wall's face).
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(-0.1, 1.1);
+  MatrixRowF zs(3000, 8);
+  for (int i = 0; i < zs.rows(); ++i) {
+    const double x = i % 3 == 0 ? 0.4 - 0.06 * (u(rng) + 0.1) / 1.2 + 0.01 : u(rng);
+    zs.row(i) = e(x, u(rng)).flat().transpose();
+  }
+  const std::vector<char> in = m.within_radius(zs);
+  const Eigen::VectorXd d = m.knn_distances(zs);
+  int valid = 0, mismatch = 0;
+  for (int i = 0; i < zs.rows(); ++i) {
+    valid += in[static_cast<size_t>(i)];
+    mismatch += (in[static_cast<size_t>(i)] != 0) != (d[i] <= m.radius());
+  }
+  EXPECT_EQ(mismatch, 0);
+  EXPECT_GT(valid, 300);                 // both answers occur
+  EXPECT_LT(valid, zs.rows() - 300);
+  EXPECT_TRUE(LatentManifold{}.within_radius(MatrixRowF(0, 0)).empty());
 }
 
 TEST(LatentManifold, SubsamplesToMaxPoints) {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "stamo/latent/latent_state.h"
+#include "stamo/planner/manifold.h"
 
 namespace stamo::testing {
 
@@ -61,6 +62,12 @@ inline std::vector<LatentState> wall_latents(const Embedding& e) {
       if (wall_free(x, y)) out.push_back(e(x, y));
     }
   return out;
+}
+
+/// The manifold of wall_latents (seed 3, default options, chunk 4, motion length 0.05).
+inline LatentManifold wall_manifold(const Embedding& e) {
+  std::mt19937_64 rng(3);
+  return LatentManifold::build(wall_latents(e), ManifoldOptions{}, rng, 4, 0.05);
 }
 
 }  // namespace stamo::testing
