@@ -207,7 +207,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
     if (g.json) {
       std::printf("%s\n", j.dump(2).c_str());
     } else {
-      std::printf("| env | mode | goals | path | head | refine | search | episodes | success | mean steps | OMPL plans | mean plan ms |\n");
+      std::printf("| env | mode | goals | path | head | refine | search | episodes | success | mean steps | detour plans | mean plan ms |\n");
       std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
       std::printf("| %s | %s | %s | %s | %s | %s | %s | %d | %.1f%% (%d/%d) | %.1f | %d/%d | %.2f |\n",
                   a->env.c_str(), a->mode.c_str(), a->goals.c_str(), a->path.c_str(),
