@@ -47,7 +47,7 @@ def main(argv):
         for e in range(r.get("first_episode", 0), r.get("first_episode", 0) + r["episodes"]):
             if e in seen: sys.exit(f"merge-compare: error: episode {e} is in both {seen[e]} and {f}")
             seen[e] = f
-    out = {k: first[k] for k in KEYS}
+    out = {k: first[k] for k in KEYS if k in first}  # (reports before --stamo-path have no stamo_path)
     out["episodes"] = len(seen)
     out["episode_indices"] = sorted(seen)
     out["merged_from"] = argv[2:]
