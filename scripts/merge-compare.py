@@ -13,6 +13,8 @@ before); DINO-WM episodes are seeded per episode and do not.
 import json, os, sys, tempfile
 
 KEYS = ("env", "model", "seed", "goals", "step_budget", "replan_every_chunks", "dinowm_options", "stamo_path")
+# Reports written before a key existed ran with its then (and still) default value.
+DEFAULTS = {"stamo_path": "rrtconnect"}
 
 
 def percentile(v, q):
@@ -35,8 +37,9 @@ def main(argv):
     first = reports[0]
     for f, r in zip(argv[2:], reports):
         for k in KEYS:
-            if r.get(k) != first.get(k):
-                sys.exit(f"merge-compare: error: {f}: {k} is {r.get(k)!r}, the first report has {first.get(k)!r}")
+            mine, theirs = r.get(k, DEFAULTS.get(k)), first.get(k, DEFAULTS.get(k))
+            if mine != theirs:
+                sys.exit(f"merge-compare: error: {f}: {k} is {mine!r}, the first report has {theirs!r}")
         if set(r["methods"]) != set(first["methods"]):
             sys.exit(f"merge-compare: error: {f}: methods {sorted(r['methods'])} differ from {sorted(first['methods'])}")
         for m, s in r["methods"].items():
@@ -47,7 +50,7 @@ def main(argv):
         for e in range(r.get("first_episode", 0), r.get("first_episode", 0) + r["episodes"]):
             if e in seen: sys.exit(f"merge-compare: error: episode {e} is in both {seen[e]} and {f}")
             seen[e] = f
-    out = {k: first[k] for k in KEYS if k in first}  # (reports before --stamo-path have no stamo_path)
+    out = {k: first.get(k, DEFAULTS.get(k)) for k in KEYS}
     out["episodes"] = len(seen)
     out["episode_indices"] = sorted(seen)
     out["merged_from"] = argv[2:]
