@@ -13,16 +13,15 @@
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
-#include <chrono>
-#include <numeric>
-
-#include "stamo/planner/roadmap.h"
-
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <mutex>
+#include <numeric>
 #include <stdexcept>
+
+#include "stamo/planner/roadmap.h"
 
 namespace stamo {
 namespace ob = ompl::base;
@@ -139,21 +138,14 @@ struct Validity {
   bool near_end(const Eigen::VectorXf& z) const {
     return (r0 > 0 && (z - z0).norm() <= r0) || (rg > 0 && (z - zg).norm() <= rg);
   }
-  bool relaxed(const Eigen::VectorXf& z, double knn) const { return knn <= m->radius() || near_end(z); }
   bool point(const Eigen::VectorXf& z) const {
     return m->within_radius(MatrixRowF(z.transpose()))[0] || near_end(z);
   }
   /// Every point of a -> b at spacing <= res.
   bool segment(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double res) const {
-    const double len = (b - a).norm();
-    const int steps = std::max(1, static_cast<int>(std::ceil(len / res)));
-    MatrixRowF zs(steps + 1, a.size());
-    for (int i = 0; i <= steps; ++i) {
-      const float t = static_cast<float>(i) / static_cast<float>(steps);
-      zs.row(i) = (a + t * (b - a)).transpose();
-    }
+    const MatrixRowF zs = chord_points(a, b, res);
     const std::vector<char> in = m->within_radius(zs);
-    for (int i = 0; i <= steps; ++i)
+    for (long i = 0; i < zs.rows(); ++i)
       if (!in[static_cast<size_t>(i)] && !near_end(zs.row(i).transpose())) return false;
     return true;
   }

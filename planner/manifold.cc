@@ -176,15 +176,19 @@ bool LatentManifold::segment_valid(const Eigen::VectorXf& a, const Eigen::Vector
   check_dim(a.size(), "segment_valid");
   check_dim(b.size(), "segment_valid");
   const double res = resolution > 0 ? resolution : std::max(radius_ * 0.5, 1e-9);
+  const std::vector<char> ok = within_radius(chord_points(a, b, res));
+  return std::all_of(ok.begin(), ok.end(), [](char c) { return c != 0; });
+}
+
+MatrixRowF chord_points(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double resolution) {
   const double len = (b - a).norm();
-  const int steps = std::max(1, static_cast<int>(std::ceil(len / res)));
+  const int steps = std::max(1, static_cast<int>(std::ceil(len / resolution)));
   MatrixRowF zs(steps + 1, a.size());
   for (int i = 0; i <= steps; ++i) {
     const float t = static_cast<float>(i) / static_cast<float>(steps);
     zs.row(i) = (a + t * (b - a)).transpose();
   }
-  const std::vector<char> ok = within_radius(zs);
-  return std::all_of(ok.begin(), ok.end(), [](char c) { return c != 0; });
+  return zs;
 }
 
 double LatentManifold::confidence(const Eigen::VectorXf& z) const {

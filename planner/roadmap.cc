@@ -7,6 +7,7 @@
 #include <queue>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace stamo {
 
@@ -68,11 +69,10 @@ LatentRoadmap LatentRoadmap::build(const LatentManifold& m, const RoadmapOptions
       ok[e] = 0;
       continue;
     }
-    const int steps = std::max(1, static_cast<int>(std::ceil(len[e] / res)));
-    for (int s = 1; s < steps; ++s) {
+    const MatrixRowF chord = chord_points(P.row(i).transpose(), P.row(j).transpose(), res);
+    for (long s = 1; s + 1 < chord.rows(); ++s) {  // the interior: both ends were checked above
       if (rows == batch.rows()) flush(std::exchange(rows, 0));
-      const float t = static_cast<float>(s) / static_cast<float>(steps);
-      batch.row(rows++) = P.row(i) + t * (P.row(j) - P.row(i));
+      batch.row(rows++) = chord.row(s);
       owner.push_back(e);
     }
   }

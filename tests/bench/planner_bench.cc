@@ -181,16 +181,16 @@ void BM_BundlePlan(benchmark::State& st, const std::string& env, const std::stri
   o.path_planner = path;
   (void)planner->plan(a, b, o);  // untimed: the roadmap is built on its first query
   PlanTimings sum;
-  int n = 0, ompl = 0;
+  int n = 0, detours = 0;
   for (auto _ : st) {
     const PlanResult r = planner->plan(a, b, o);
     if (!r) st.SkipWithError(r.message.c_str());
-    ompl += r.mode != PathMode::kStraight;
+    detours += r.mode != PathMode::kStraight;
     accumulate(sum, r.timings);
     ++n;
   }
   report(st, sum, n);
-  st.counters["detour"] = n ? static_cast<double>(ompl) / n : 0;
+  st.counters["detour"] = n ? static_cast<double>(detours) / n : 0;
 }
 // Arg: refine off (0) / on (1). "straight": the path planner off (a straight-line plan);
 // "rrtconnect" / "roadmap": detour (OMPL's RRTConnect / Dijkstra over the manifold's roadmap) when the

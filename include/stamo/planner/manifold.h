@@ -90,6 +90,11 @@ class LatentManifold {
   double radius_ = 0, quantile_ = 0.95, motion_length_ = 0;
 };
 
+/// The points of the chord a -> b at spacing <= `resolution` (> 0), ends included: steps + 1 rows,
+/// steps = max(1, ceil(|b - a| / resolution)), row i = a + (i / steps) (b - a). What every
+/// validity check along a chord (segment_valid, the path planners, the roadmap) tests.
+MatrixRowF chord_points(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double resolution);
+
 /// Median latent motion length |z_{t+chunk} - z_t| over consecutive latents
 /// of episodes (each inner vector one episode in time order). 0 if no pair.
 double median_motion_length(const std::vector<std::vector<LatentState>>& episodes, int chunk);

@@ -93,7 +93,10 @@ TEST(LatentRoadmap, ShortestPathEqualsBellmanFordOnASmallManifold) {
 TEST(LatentRoadmap, BadInputThrows) {
   EXPECT_THROW(LatentRoadmap::build(LatentManifold{}), std::invalid_argument);
   const Embedding e;
-  const LatentManifold m = wall_manifold(e);
+  std::vector<LatentState> pts;  // a small manifold: the checks need a roadmap, not a large one
+  for (int i = 0; i < 30; ++i) pts.push_back(e(0.02 * (i % 6), 0.02 * (i / 6)));
+  std::mt19937_64 rng(1);
+  const LatentManifold m = LatentManifold::build(pts, ManifoldOptions{}, rng);
   RoadmapOptions o;
   o.neighbours = 0;
   EXPECT_THROW(LatentRoadmap::build(m, o), std::invalid_argument);
