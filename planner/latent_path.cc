@@ -20,6 +20,7 @@
 #include <mutex>
 #include <numeric>
 #include <stdexcept>
+#include <string>
 
 #include "stamo/planner/roadmap.h"
 
@@ -337,17 +338,23 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
     // whose chord is valid (relaxed around an off-manifold end, as for OMPL).
     const LatentRoadmap* rm = roadmap();
     const MatrixRowF& P = manifold_->points();
+    // An end joins its kRoadmapConnect nearest nodes with a valid chord, scanning at most the
+    // kRoadmapScan nearest and skipping nodes without edges: those are the manifold's own outliers
+    // (latents beyond the radius of their neighbours), isolated in the roadmap, and an end that joined
+    // only them (near an off-manifold start the relaxed check admits them) found no path.
+    constexpr int kRoadmapScan = 4 * kRoadmapConnect;
     auto connect = [&](const Eigen::VectorXf& z) {
       const Eigen::VectorXf d2 = (P.rowwise() - z.transpose()).rowwise().squaredNorm();
       std::vector<int> order(static_cast<size_t>(P.rows()));
       std::iota(order.begin(), order.end(), 0);
-      const int c = std::min<int>(kRoadmapConnect, static_cast<int>(order.size()));
+      const int c = std::min<int>(kRoadmapScan, static_cast<int>(order.size()));
       std::partial_sort(order.begin(), order.begin() + c, order.end(), [&](int a, int b) {
         return d2[a] < d2[b] || (d2[a] == d2[b] && a < b);
       });
       std::vector<std::pair<int, double>> ends;
-      for (int q = 0; q < c; ++q) {
+      for (int q = 0; q < c && static_cast<int>(ends.size()) < kRoadmapConnect; ++q) {
         const int j = order[static_cast<size_t>(q)];
+        if (rm->neighbours(j).empty()) continue;
         if (v.segment(z, P.row(j).transpose(), res)) ends.emplace_back(j, std::sqrt(std::max(0.0f, d2[j])));
       }
       return ends;
@@ -388,7 +395,8 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
     fallback = std::string(src.empty() ? "the start joins no roadmap node"
                            : dst.empty() ? "the goal joins no roadmap node"
                                          : "start and goal are in different roadmap components") +
-               "; RRTConnect instead";
+               " (" + std::to_string(rm->components()) + " components over " + std::to_string(rm->nodes()) +
+               " nodes, " + std::to_string(rm->edges()) + " edges); RRTConnect instead";
   }
 
   // OMPL detour through the manifold.

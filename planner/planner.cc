@@ -439,6 +439,7 @@ const ForwardModel* Planner::forward() const { return impl_->p.forward.get(); }
 const DinoWmPredictor* Planner::latent_predictor() const { return impl_->p.latent_predictor.get(); }
 const std::string& Planner::default_search() const { return impl_->p.search; }
 const DinoWmPlanOptions& Planner::search_options() const { return impl_->p.search_options; }
+const RefinerOptions& Planner::refiner_options() const { return impl_->p.refiner; }
 const ActionHead* Planner::head(const std::string& name) const {
   const std::string n = name.empty() ? impl_->p.default_head : name;
   if (n == "linear") return impl_->p.linear_head.get();

@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # The README's planner figures: `stamo eval`, closed loop (MPC), 100 episodes, dset goals, seed 100,
-# for every shipped bundle with and without OMPL detours and refinement (and, on push_cube, without
+# for every shipped bundle with and without latent path detours and refinement (and, on push_cube, without
 # its CEM search). Reports go to out/eval/.
-# Usage: scripts/eval-all.sh [EPISODES] [SEED]
+# Usage: [STAMO_BIN=build/src/cli/stamo] [EVAL_ENVS="reach wall point_maze push_cube"] scripts/eval-all.sh [EPISODES] [SEED]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-B=build/src/cli/stamo
+B=${STAMO_BIN:-build/src/cli/stamo}
 N=${1:-100}; S=${2:-100}
 mkdir -p out/eval
-for e in reach wall point_maze push_cube; do
+for e in ${EVAL_ENVS:-reach wall point_maze push_cube}; do
   variants=(default "--path none" "--no-refine")
   [ "$e" = push_cube ] && variants+=("--search none")  # its default adds the CEM search
   for v in "${variants[@]}"; do

@@ -12,9 +12,11 @@ before); DINO-WM episodes are seeded per episode and do not.
 """
 import json, os, sys, tempfile
 
-KEYS = ("env", "model", "seed", "goals", "step_budget", "replan_every_chunks", "dinowm_options", "stamo_path")
-# Reports written before a key existed ran with its then (and still) default value.
-DEFAULTS = {"stamo_path": "rrtconnect"}
+KEYS = ("env", "model", "seed", "goals", "step_budget", "replan_every_chunks", "dinowm_options", "stamo_path",
+        "stamo_refiner")
+# Reports written before a key existed ran with the default of their day (roadmap and MMA became the
+# defaults on 2026-12-16, when the reports started to record them).
+DEFAULTS = {"stamo_path": "rrtconnect", "stamo_refiner": "slsqp"}
 
 
 def percentile(v, q):
@@ -58,7 +60,8 @@ def main(argv):
     out["methods"] = {}
     lines = [f"### stamo compare --env {first['env']} ({len(seen)} episodes merged from {len(reports)} runs, "
              f"seed {first['seed']}, goals {first['goals']}, budget {first['step_budget']} steps"
-             + (f", StaMo path {first['stamo_path']}" if first.get("stamo_path") else "") + ")", "",
+             + (f", StaMo path {first['stamo_path']}" if first.get("stamo_path") else "")
+             + (f", refiner {first['stamo_refiner']}" if first.get("stamo_refiner") else "") + ")", "",
              "| method | success | plan call p50 / p95 (ms) | planning per episode p50 / p95 (ms) | env steps (mean) | "
              "plans / episode | final goal distance (mean) |", "|---|---|---|---|---|---|---|"]
     p50 = {}

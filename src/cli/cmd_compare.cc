@@ -328,6 +328,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   j["first_episode"] = a.first_episode;
   j["seed"] = a.seed;
   j["stamo_path"] = a.stamo_path;
+  if (stamo) j["stamo_refiner"] = stamo->refiner_options().algorithm;
   j["goals"] = a.goals;
   j["step_budget"] = budget;
   j["replan_every_chunks"] = a.replan_every;
@@ -339,7 +340,8 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   md << "### stamo compare --env " << a.env << " (" << a.episodes << " episodes"
      << (a.first_episode > 0 ? " from episode " + std::to_string(a.first_episode) : std::string()) << ", seed "
      << a.seed << ", goals "
-     << a.goals << ", budget " << budget << " steps, StaMo path " << a.stamo_path << ")\n\n";
+     << a.goals << ", budget " << budget << " steps, StaMo path " << a.stamo_path
+     << (stamo ? ", refiner " + stamo->refiner_options().algorithm : std::string()) << ")\n\n";
   md << "| method | success | plan call p50 / p95 (ms) | planning per episode p50 / p95 (ms) | env steps (mean) | "
         "plans / episode | final goal distance (mean) |\n|---|---|---|---|---|---|---|\n";
   for (const auto& m : methods) {

@@ -24,7 +24,7 @@ namespace stamo::cli {
 namespace {
 
 struct EvalArgs {
-  std::string env, model, mode = "mpc", goals = "dset", path = "rrtconnect", head, out, search;
+  std::string env, model, mode = "mpc", goals = "dset", path = PlanOptions{}.path_planner, head, out, search;
   int episodes = 100;
   uint64_t seed = 1;
   bool no_refine = false;
@@ -84,7 +84,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
       ->check(CLI::IsMember({"open", "mpc"}));
   c->add_option("--goals", a->goals, "dset (end of an expert segment) or random (env sampler)")
       ->check(CLI::IsMember({"dset", "random"}));
-  c->add_option("--path", a->path, "Latent path planner: rrtconnect, roadmap, prm, bitstar or none")
+  c->add_option("--path", a->path, "Latent path planner: roadmap (default), rrtconnect, prm, bitstar or none")
       ->check(CLI::IsMember(path_planner_names()));
   c->add_option("--head", a->head, "Action head: linear or mlp (default: the bundle's)")
       ->check(CLI::IsMember({"linear", "mlp"}));

@@ -22,7 +22,7 @@ namespace stamo::cli {
 namespace {
 
 struct PlanArgs {
-  std::string model, start, goal, viz, head, path = "rrtconnect", search;
+  std::string model, start, goal, viz, head, path = PlanOptions{}.path_planner, search;
   bool no_refine = false;
   int max_waypoints = 32;
   double deadline_ms = 0;
@@ -94,7 +94,7 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
   c->add_flag("--no-refine", a->no_refine, "Skip the NLopt refinement");
   c->add_option("--head", a->head, "Action head: linear or mlp (default: the bundle's)")
       ->check(CLI::IsMember({"linear", "mlp"}));
-  c->add_option("--path", a->path, "Latent path planner: rrtconnect, roadmap, prm, bitstar or none")
+  c->add_option("--path", a->path, "Latent path planner: roadmap (default), rrtconnect, prm, bitstar or none")
       ->check(CLI::IsMember(path_planner_names()));
   c->add_option("--search", a->search,
                 "After the head: none, or cem through the bundle's latent dynamics (default: the bundle's)")

@@ -101,7 +101,7 @@ void add_request_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--deadline-ms", a->options.deadline_ms, "Planning deadline at the service (0: none)")
       ->check(CLI::NonNegativeNumber);
   c->add_option("--max-waypoints", a->options.max_waypoints, "Upper bound on segments K")->check(CLI::PositiveNumber);
-  c->add_option("--planner", a->options.path_planner, "Latent path planner: rrtconnect, roadmap, prm, bitstar, none");
+  c->add_option("--planner", a->options.path_planner, "Latent path planner: roadmap (default), rrtconnect, prm, bitstar, none");
   c->add_option("--head", a->options.head, "Action head: linear, mlp, or empty for the bundle's default");
   c->add_option("--search", a->options.search,
                 "After the head: none, cem (through the bundle's latent dynamics), or empty for the bundle's default");

@@ -10,6 +10,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <Eigen/Dense>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -159,23 +160,35 @@ void BM_SyntheticPlanWallDetour(benchmark::State& st) {
 }
 BENCHMARK(BM_SyntheticPlanWallDetour)->Unit(benchmark::kMillisecond);
 
-/// The real pipeline on a shipped bundle, start/goal from examples/data.
-void BM_BundlePlan(benchmark::State& st, const std::string& env, const std::string& path) {
+/// A shipped bundle and its example start/goal pair (examples/data), or null after marking `st`
+/// skipped (and running its loop empty) when either is missing.
+struct BundleCase {
+  std::unique_ptr<Planner> planner;
+  cv::Mat start, goal;
+};
+std::optional<BundleCase> bundle_case(benchmark::State& st, const std::string& env) {
   const std::filesystem::path dir = std::filesystem::path(STAMO_SOURCE_DIR) / "models" / env;
   const std::filesystem::path ex = std::filesystem::path(STAMO_SOURCE_DIR) / "examples" / "data";
   if (!std::filesystem::exists(dir / "manifest.json") || !std::filesystem::exists(ex / (env + "_start.png"))) {
     st.SkipWithError(("no bundle at " + dir.string()).c_str());
     for (auto _ : st) {
     }
-    return;
+    return std::nullopt;
   }
-  const auto planner = Planner::load(dir);
   auto read = [](const std::filesystem::path& p) {
     cv::Mat bgr = cv::imread(p.string(), cv::IMREAD_COLOR), rgb;
     cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
     return rgb;
   };
-  const cv::Mat a = read(ex / (env + "_start.png")), b = read(ex / (env + "_goal.png"));
+  return BundleCase{Planner::load(dir), read(ex / (env + "_start.png")), read(ex / (env + "_goal.png"))};
+}
+
+/// The real pipeline on a shipped bundle, start/goal from examples/data.
+void BM_BundlePlan(benchmark::State& st, const std::string& env, const std::string& path) {
+  auto c = bundle_case(st, env);
+  if (!c) return;
+  const auto& planner = c->planner;
+  const cv::Mat &a = c->start, &b = c->goal;
   PlanOptions o;
   o.refine = st.range(0) != 0;
   o.path_planner = path;
@@ -210,6 +223,77 @@ BENCHMARK_CAPTURE(BM_BundlePlan, point_maze_roadmap, std::string("point_maze"), 
 // push_cube's bundle default adds the CEM search through its learned latent dynamics.
 BENCHMARK_CAPTURE(BM_BundlePlan, push_cube_cem, std::string("push_cube"), std::string("rrtconnect"))
     ->Arg(1)->Unit(benchmark::kMillisecond);
+
+
+/// The refiner alone on a shipped bundle's plan of the example pair (roadmap path, deterministic), for
+/// each NLopt algorithm, with the bundle's refiner weights. Counters: `rel_obj` = objective / the
+/// head's (clipped) objective, `gap` = (objective - reference) / reference, the reference being SLSQP
+/// run to a tight tolerance (ftol 1e-12, 20000 evaluations), and `evals`. Run:
+/// build/tests/bench/planner_bench --benchmark_filter=BM_BundleRefine
+void BM_BundleRefine(benchmark::State& st, const std::string& env, const std::string& algorithm) {
+  auto c = bundle_case(st, env);
+  if (!c) return;
+  const auto& planner = c->planner;
+  PlanOptions po;
+  po.refine = false;
+  po.search = "none";
+  po.path_planner = "roadmap";
+  const PlanResult pr = planner->plan(c->start, c->goal, po);
+  if (!pr) {
+    st.SkipWithError(pr.message.c_str());
+    for (auto _ : st) {
+    }
+    return;
+  }
+  RefineProblem prob;
+  prob.head_actions = pr.actions;
+  prob.chunk = pr.chunk;
+  prob.waypoints = pr.waypoints;
+  prob.action_low = planner->action_low();
+  prob.action_high = planner->action_high();
+  RefinerOptions ro = planner->refiner_options();
+  const std::shared_ptr<const ForwardModel> fwd(planner->forward(), [](const ForwardModel*) {});
+  RefinerOptions ref = ro;
+  ref.algorithm = "slsqp";
+  ref.max_eval = 20000;
+  ref.ftol_rel = 1e-12;
+  ref.xtol_rel = 1e-10;
+  const double best = Refiner(fwd, ref).refine(prob).objective;
+  ro.algorithm = algorithm.substr(0, algorithm.find(':'));
+  if (algorithm.find(':') != std::string::npos) ro.ftol_rel = std::stod(algorithm.substr(algorithm.find(':') + 1));
+  const Refiner refiner(fwd, ro);
+  RefineResult r;
+  for (auto _ : st) r = refiner.refine(prob);
+  st.counters["rel_obj"] = r.initial_objective > 0 ? r.objective / r.initial_objective : 0;
+  st.counters["gap"] = best > 0 ? (r.objective - best) / best : 0;
+  st.counters["evals"] = r.evaluations;
+  st.counters["steps"] = static_cast<double>(prob.head_actions.rows());
+}
+BENCHMARK_CAPTURE(BM_BundleRefine, wall_slsqp, std::string("wall"), std::string("slsqp"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundleRefine, wall_mma, std::string("wall"), std::string("mma"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundleRefine, wall_lbfgs, std::string("wall"), std::string("lbfgs"))->Unit(benchmark::kMillisecond);
+// "ALGORITHM:FTOL": another ftol_rel (MMA at the old default 1e-6).
+BENCHMARK_CAPTURE(BM_BundleRefine, wall_mma_ftol1e-6, std::string("wall"), std::string("mma:1e-6"))
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundleRefine, push_cube_mma_ftol1e-6, std::string("push_cube"), std::string("mma:1e-6"))
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundleRefine, point_maze_slsqp, std::string("point_maze"), std::string("slsqp"))
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundleRefine, point_maze_mma, std::string("point_maze"), std::string("mma"))
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundleRefine, point_maze_lbfgs, std::string("point_maze"), std::string("lbfgs"))
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundleRefine, reach_slsqp, std::string("reach"), std::string("slsqp"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundleRefine, reach_mma, std::string("reach"), std::string("mma"))
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundleRefine, reach_lbfgs, std::string("reach"), std::string("lbfgs"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundleRefine, push_cube_slsqp, std::string("push_cube"), std::string("slsqp"))
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundleRefine, push_cube_mma, std::string("push_cube"), std::string("mma"))
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BundleRefine, push_cube_lbfgs, std::string("push_cube"), std::string("lbfgs"))
+    ->Unit(benchmark::kMillisecond);
+
 
 }  // namespace
 }  // namespace stamo

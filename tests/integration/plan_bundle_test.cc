@@ -52,7 +52,7 @@ TEST(PlanWall, OppositeSidesStraightLineInvalidOmplPathValidAndExecutionSucceeds
       << "the straight latent line through the wall stays on the data manifold";
   const PlanResult r = planner->plan(start_img, goal_img, PlanOptions{});
   ASSERT_TRUE(r) << to_string(r.status) << ": " << r.message;
-  EXPECT_EQ(r.mode, PathMode::kOmpl);
+  EXPECT_EQ(r.mode, PathMode::kRoadmap) << r.message;  // the default path planner
   for (size_t i = 1; i + 1 < r.waypoints.size(); ++i)
     EXPECT_TRUE(planner->manifold()->valid(r.waypoints[i].flat())) << "waypoint " << i;
 

@@ -27,7 +27,9 @@ const char* to_string(PathMode mode);
 struct PlanOptions {
   bool refine = true;           ///< run the NLopt refiner on the head's actions
   std::string head = "";        ///< "linear", "mlp", or "" for the bundle's default
-  std::string path_planner = "rrtconnect";  ///< "rrtconnect", "roadmap", "prm", "bitstar", "none"
+  /// "roadmap" (the default: Dijkstra over a k-NN roadmap of the manifold, deterministic), "rrtconnect",
+  /// "prm", "bitstar" (OMPL), "none" (straight line only)
+  std::string path_planner = "roadmap";
   /// After the head (and refiner): "none", "cem" (search the first chunks through the bundle's
   /// learned latent dynamics, warm-started from the head's actions), or "" for the bundle's default.
   std::string search = "";

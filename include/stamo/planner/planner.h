@@ -97,6 +97,8 @@ class Planner {
   /// The default search ("none" or "cem") and its CEM settings.
   const std::string& default_search() const;
   const DinoWmPlanOptions& search_options() const;
+  /// The refiner's options (RefinerOptions defaults, then the manifest's planner.refiner).
+  const RefinerOptions& refiner_options() const;
   /// The head `name` ("linear", "mlp", "" = default); null if absent.
   const ActionHead* head(const std::string& name = "") const;
   /// Names of the heads present.

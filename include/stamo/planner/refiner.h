@@ -21,7 +21,11 @@ namespace stamo {
 /// with h the head's actions, s the bounds' half-range, F the forward model,
 /// z_i the path's waypoints and A_i the i-th chunk.
 struct RefinerOptions {
-  std::string algorithm = "slsqp";  ///< "slsqp" (default), "mma", "lbfgs" (bounds only)
+  /// "mma" (the default), "slsqp", "lbfgs" (bounds only). With ftol_rel 1e-10 MMA reaches SLSQP's
+  /// optimum on the shipped bundles' plans (relative gap < 1e-8) 10-500x faster: SLSQP is dense, cubic
+  /// in the plan length; L-BFGS stops early on push_cube (gap 2%). tests/bench/planner_bench
+  /// BM_BundleRefine measures all three.
+  std::string algorithm = "mma";
   double w_head = 1.0;
   double w_smooth = 0.1;
   double w_goal = 1.0;              ///< ignored without a forward model
@@ -33,7 +37,9 @@ struct RefinerOptions {
   /// deterministic, so a plan served over DDS equals the in-process one). The
   /// planner sets it from a request's deadline.
   double max_time_ms = 0;
-  double ftol_rel = 1e-6;
+  /// Tight: at 1e-6 MMA stopped up to 4e-7 (relative) above the optimum, enough to change where a
+  /// closed-loop wall episode went (plan_bundle_test PlanWall).
+  double ftol_rel = 1e-10;
   double xtol_rel = 1e-5;
 };
 void to_json(nlohmann::json& j, const RefinerOptions& o);

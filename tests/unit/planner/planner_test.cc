@@ -68,6 +68,7 @@ TEST(Planner, WallDetourIsCollisionFreeAndTheStraightPlanIsNot) {
   PlanOptions o;
   o.max_waypoints = 64;
   o.refine = false;  // without a forward model, refinement only smooths (it may round corners)
+  o.path_planner = "rrtconnect";  // an OMPL detour (the roadmap's: latent_path_test WallDetour)
   const PlanResult r = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
   if (!r.message.empty()) ADD_FAILURE() << r.message;
   ASSERT_TRUE(r) << r.message;

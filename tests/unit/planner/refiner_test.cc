@@ -183,7 +183,7 @@ TEST(RefinerTest, OptionsRoundTripThroughJsonAndUnknownKeysAreRefused) {
 }
 
 TEST(RefinerTest, EveryAlgorithmLowersTheObjectiveOfATypicalPlan) {
-  // 4 chunks x 4 steps x 2 dims, default options (SLSQP, evaluation budget). Times are printed
+  // 4 chunks x 4 steps x 2 dims, default options (MMA, evaluation budget). Times are printed
   // for information only: speed is measured by tests/bench/planner_bench, not asserted here.
   Fixture f;
   RefinerOptions o;
@@ -195,21 +195,22 @@ TEST(RefinerTest, EveryAlgorithmLowersTheObjectiveOfATypicalPlan) {
     const RefineResult r = refiner.refine(f.problem);
     ms.push_back(r.time_ms);
     evals = r.evaluations;
-    if (i == 0) std::printf("slsqp objective %.4f (initial %.4f)\n", r.objective, r.initial_objective);
+    if (i == 0) std::printf("%s objective %.4f (initial %.4f)\n", o.algorithm.c_str(), r.objective, r.initial_objective);
     ASSERT_LT(r.objective, r.initial_objective) << r.termination << " after " << r.evaluations << " evaluations, " << r.time_ms << " ms";
   }
   const double cpu_ms = 1000.0 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC / 30;
   std::sort(ms.begin(), ms.end());
-  std::printf("refine 16x2, slsqp: mean CPU time %.3f ms per refine\n", cpu_ms);
-  std::printf("refine 16x2, slsqp: p50 %.3f ms, max %.3f ms, %d evaluations\n", ms[ms.size() / 2], ms.back(), evals);
-  for (const std::string algo : {"mma", "lbfgs"}) {
+  std::printf("refine 16x2, %s: mean CPU time %.3f ms per refine\n", o.algorithm.c_str(), cpu_ms);
+  std::printf("refine 16x2, %s: p50 %.3f ms, max %.3f ms, %d evaluations\n", o.algorithm.c_str(), ms[ms.size() / 2],
+              ms.back(), evals);
+  for (const std::string algo : {"slsqp", "lbfgs"}) {
     RefinerOptions oa = o;
     oa.algorithm = algo;
     Refiner ra(f.model, oa);
     const std::clock_t c1 = std::clock();
     RefineResult r;
     for (int i = 0; i < 30; ++i) r = ra.refine(f.problem);
-    std::printf("refine 16x2, %s: mean CPU time %.3f ms, %d evaluations, objective %.4f (slsqp-default run above)\n",
+    std::printf("refine 16x2, %s: mean CPU time %.3f ms, %d evaluations, objective %.4f (the default run above)\n",
                 algo.c_str(), 1000.0 * static_cast<double>(std::clock() - c1) / CLOCKS_PER_SEC / 30,
                 r.evaluations, r.objective);
     EXPECT_LT(r.objective, r.initial_objective) << algo << ": " << r.termination;
