@@ -53,8 +53,10 @@ void check(const std::string& env) {
 }
 
 // DISABLED: on reach DINO-WM's open-loop CEM succeeds more often than StaMo's one open-loop plan:
-// 1/4 vs 0/4 here (seed 11, reduced CEM budget), 7/10 vs 3/10 with the full budget in the README;
-// StaMo MPC reaches 10/10. Measured 2026-12-14; issue 6 stays open on it.
+// 27/50 vs 9/50 with the full budget (README, results/compare50); StaMo MPC reaches 50/50. Here (seed 11,
+// reduced CEM budget, 4 episodes) it was 1/4 vs 0/4 on 2026-12-14 and is 1/4 vs 1/4 with the roadmap and
+// MMA defaults (2026-12-16): it would pass, by the luck of 4 episodes against what 50 show, so it stays
+// disabled.
 TEST(CompareBundles, DISABLED_StamoSucceedsAtLeastAsOftenAndPlansFasterOnReach) { check("reach"); }
 TEST(CompareBundles, StamoSucceedsAtLeastAsOftenAndPlansFasterOnWall) { check("wall"); }
 
