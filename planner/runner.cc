@@ -4,6 +4,8 @@
 #include <chrono>
 #include <stdexcept>
 
+#include <spdlog/spdlog.h>
+
 #include "stamo/planner/planner.h"
 
 namespace stamo {
@@ -48,6 +50,9 @@ RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::M
     const auto t0 = std::chrono::steady_clock::now();
     PlanResult plan = planner.plan(now, goal_image, po);
     ++r.plans;
+    if (!plan.message.empty())  // why a detour fell back or failed (stamo -v)
+      spdlog::debug("runner: plan {} ({}, {:.0f} ms): {}", r.plans, to_string(plan.status), plan.timings.total_ms,
+                    plan.message);
     if (!plan && plan.status == PlanStatus::kNoPath && o.straight_fallback && o.mode == "mpc") {
       po.path_planner = "none";
       plan = planner.plan(now, goal_image, po);
