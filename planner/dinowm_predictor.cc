@@ -402,7 +402,7 @@ std::vector<MatrixRowF> DinoWmPredictor::predict(const std::vector<std::vector<M
     throw std::invalid_argument("DinoWmPredictor::predict: " + std::to_string(histories.size()) +
                                 " histories but " + std::to_string(chunks.size()) + " chunks");
   if (histories.empty()) return {};
-  torch::NoGradGuard ng;
+  c10::InferenceMode im;  // no autograd bookkeeping: less per-op dispatch on small batches
   const int64_t B = static_cast<int64_t>(histories.size());
   std::vector<torch::Tensor> hs;
   auto plan = torch::empty({B, 1, o.frameskip * o.action_dim});
@@ -431,7 +431,7 @@ Eigen::VectorXf DinoWmPredictor::rollout_cost(const std::vector<MatrixRowF>& his
                                 " columns, expected horizon " + std::to_string(horizon) + " x " +
                                 std::to_string(ka));
   impl_->check(goal, "goal");
-  torch::NoGradGuard ng;
+  c10::InferenceMode im;  // no autograd bookkeeping: less per-op dispatch on small batches
   const int64_t B = plans.rows();
   // Eigen::MatrixXf is column-major: copy into a row-major buffer.
   Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rm = plans;
@@ -477,7 +477,7 @@ MatrixRowF DinoWmPredictor::rollout(const std::vector<MatrixRowF>& history, cons
   if (horizon < 1 || plan.size() != horizon * ka)
     throw std::invalid_argument("DinoWmPredictor::rollout: plan has " + std::to_string(plan.size()) +
                                 " values, expected " + std::to_string(horizon * ka));
-  torch::NoGradGuard ng;
+  c10::InferenceMode im;  // no autograd bookkeeping: less per-op dispatch on small batches
   auto p = impl_->norm_acts(impl_->plans_tensor(plan.data(), 1, horizon));
   auto fin = impl_->roll(impl_->history_tensor(history), impl_->zero_past(1), p);
   return to_matrix(fin[0] * impl_->std + impl_->mean);
@@ -486,7 +486,7 @@ MatrixRowF DinoWmPredictor::rollout(const std::vector<MatrixRowF>& history, cons
 double DinoWmPredictor::feature_mse(const MatrixRowF& a, const MatrixRowF& b) const {
   impl_->check(a, "features");
   impl_->check(b, "features");
-  torch::NoGradGuard ng;
+  c10::InferenceMode im;  // no autograd bookkeeping: less per-op dispatch on small batches
   const auto& o = impl_->o;
   auto ta = impl_->norm_feats(frames_tensor({a}, o.tokens, o.feature_dim));
   auto tb = impl_->norm_feats(frames_tensor({b}, o.tokens, o.feature_dim));

@@ -354,7 +354,7 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
       std::vector<std::pair<int, double>> ends;
       for (int q = 0; q < c && static_cast<int>(ends.size()) < kRoadmapConnect; ++q) {
         const int j = order[static_cast<size_t>(q)];
-        if (rm->neighbours(j).empty()) continue;
+        if (rm->degree(j) == 0) continue;
         if (v.segment(z, P.row(j).transpose(), res)) ends.emplace_back(j, std::sqrt(std::max(0.0f, d2[j])));
       }
       return ends;
@@ -443,7 +443,10 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   }
   planner->setProblemDefinition(pdef);
   planner->setup();
-  const ob::PlannerStatus st = planner->solve(std::max(1e-3, options.time_limit_s));
+  const double limit = !fallback.empty() && options.fallback_time_limit_s > 0
+                            ? std::min(options.fallback_time_limit_s, options.time_limit_s)
+                            : options.time_limit_s;
+  const ob::PlannerStatus st = planner->solve(std::max(1e-3, limit));
   if (st != ob::PlannerStatus::EXACT_SOLUTION) {
     out.found = false;
     out.mode = PathMode::kOmpl;

@@ -111,6 +111,11 @@ Planner::Planner(PlannerParts parts) : impl_(std::make_unique<Impl>()) {
     const auto& o = p.latent_predictor->options();
     check_fits("latent predictor", o.tokens, o.feature_dim, o.frameskip, o.action_dim);
   }
+  if (!(std::isfinite(p.path.time_limit_s) && p.path.time_limit_s > 0))
+    throw std::invalid_argument(who + ": path time limit must be > 0 s, got " + std::to_string(p.path.time_limit_s));
+  if (!(std::isfinite(p.path.fallback_time_limit_s) && p.path.fallback_time_limit_s >= 0))
+    throw std::invalid_argument(who + ": path fallback time limit must be >= 0 s, got " +
+                                std::to_string(p.path.fallback_time_limit_s));
   if (p.search != "none" && p.search != "cem")
     throw std::invalid_argument(who + ": unknown search '" + p.search + "' (none, cem)");
   if (p.search == "cem" && !p.latent_predictor)
@@ -196,6 +201,7 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
   if (planner_cfg.is_object()) {
     if (planner_cfg.contains("refiner")) from_json(planner_cfg["refiner"], p.refiner);
     p.path.time_limit_s = planner_cfg.value("path_time_limit_s", p.path.time_limit_s);
+    p.path.fallback_time_limit_s = planner_cfg.value("path_fallback_time_limit_s", p.path.fallback_time_limit_s);
     p.path.resolution = planner_cfg.value("path_resolution", p.path.resolution);
     p.path.range = planner_cfg.value("path_range", p.path.range);
     p.motion_length = planner_cfg.value("motion_length", p.motion_length);

@@ -129,6 +129,12 @@ int LatentRoadmap::components() const {
   return c;
 }
 
+int LatentRoadmap::degree(int i) const {
+  if (i < 0 || i >= nodes())
+    throw std::invalid_argument("LatentRoadmap: node " + std::to_string(i) + " out of range");
+  return offsets_[static_cast<size_t>(i) + 1] - offsets_[static_cast<size_t>(i)];
+}
+
 std::vector<std::pair<int, double>> LatentRoadmap::neighbours(int i) const {
   if (i < 0 || i >= nodes())
     throw std::invalid_argument("LatentRoadmap: node " + std::to_string(i) + " out of range");

@@ -18,6 +18,8 @@ envs=("$@")
 scale_of() { case "$1" in wall) echo 1.0 ;; reach) echo 2.0 ;; *) echo 1.5 ;; esac; }   # manifold radius multiplier
 w_goal_of() { case "$1" in wall|point_maze) echo 0 ;; *) echo 1 ;; esac; }  # refiner latent-goal weight
 time_of() { case "$1" in wall) echo 5 ;; *) echo 1 ;; esac; }  # OMPL budget (s): sparse corners of wall need more
+# RRTConnect's budget after a roadmap miss (s): on wall (tuning seed 1) it rescued none of 97 misses in 5 s.
+fallback_of() { echo 1; }
 
 for e in "${envs[@]}"; do
   [ -f "data/$e.hdf5" ] || { echo "build-bundles: error: data/$e.hdf5 missing" >&2; exit 2; }
@@ -26,7 +28,7 @@ for e in "${envs[@]}"; do
   "$B" init-bundle --model "models/$e" --env "$e" --chunk 4 --force
   "$B" build-manifold --model "models/$e" --data "data/$e.hdf5" --scale "$(scale_of "$e")"
   "$B" train-head --model "models/$e" --data "data/$e.hdf5" --horizon 4 --seed 0 --max-seconds 30
-  python3 scripts/set-planner-config.py "models/$e" "{\"refiner\": {\"w_goal\": $(w_goal_of "$e")}, \"path_time_limit_s\": $(time_of "$e")}"
+  python3 scripts/set-planner-config.py "models/$e" "{\"refiner\": {\"w_goal\": $(w_goal_of "$e")}, \"path_time_limit_s\": $(time_of "$e"), \"path_fallback_time_limit_s\": $(fallback_of "$e")}"
   "$B" train-predictor --model "models/$e" --data "data/$e.hdf5" --steps 3000 --seed 0 --threads 1 \
     --viz "models/$e/predictor_nn.png"
   if [ "$e" = push_cube ]; then

@@ -45,6 +45,21 @@ void BM_PredictorBatchedStep(benchmark::State& state) {
 }
 BENCHMARK(BM_PredictorBatchedStep)->Args({300, 1})->Args({300, 2})->Unit(benchmark::kMillisecond);
 
+// The planner's "cem" search shape: the same architecture over the compact latent (2 tokens x 32,
+// as models/push_cube's latent_predictor), B candidates rolled H = 5 chunks; one thread.
+void BM_LatentPredictorRollout(benchmark::State& state) {
+  stamo::set_predictor_threads(1);
+  stamo::DinoWmPredictorOptions o = options();
+  o.tokens = 2;
+  o.feature_dim = 32;
+  stamo::DinoWmPredictor p(o, 1);
+  const stamo::MatrixRowF f = stamo::MatrixRowF::Random(2, 32);
+  const Eigen::MatrixXf plans = Eigen::MatrixXf::Random(state.range(0), 5 * 8) * 0.05f;
+  for (auto _ : state) benchmark::DoNotOptimize(p.rollout_cost({f}, plans, 5, f));
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+BENCHMARK(BM_LatentPredictorRollout)->Arg(1)->Arg(20)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMillisecond);
+
 void BM_DinoWmCemCallDefaults(benchmark::State& state) {
   stamo::set_predictor_threads(static_cast<int>(state.range(0)));
   auto p = std::make_shared<const stamo::DinoWmPredictor>(options(), 1);

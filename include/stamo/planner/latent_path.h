@@ -47,6 +47,9 @@ struct PathOptions {
   /// manifold's motion length, or 4 x its radius if that is unknown).
   double range = 0;
   double time_limit_s = 1.0;  ///< OMPL solve budget
+  /// "roadmap": RRTConnect's budget when start or goal joins no roadmap node or they are in different
+  /// components (0: time_limit_s; never more than time_limit_s, which a deadline caps).
+  double fallback_time_limit_s = 0;
   uint64_t seed = 1;          ///< used for the first OMPL call in the process (ompl::RNG::setSeed)
   bool verbose = false;       ///< let OMPL print to the console
 };

@@ -22,8 +22,8 @@ namespace stamo {
 /// z_i the path's waypoints and A_i the i-th chunk.
 struct RefinerOptions {
   /// "mma" (the default), "slsqp", "lbfgs" (bounds only). With ftol_rel 1e-10 MMA reaches SLSQP's
-  /// optimum on the shipped bundles' plans (relative gap < 1e-8) 10-500x faster: SLSQP is dense, cubic
-  /// in the plan length; L-BFGS stops early on push_cube (gap 2%). tests/bench/planner_bench
+  /// optimum on the shipped bundles' plans (relative gap < 3e-9) 16-375x faster: SLSQP is dense, cubic
+  /// in the plan length; L-BFGS stops early on push_cube (1.8% above). tests/bench/planner_bench
   /// BM_BundleRefine measures all three.
   std::string algorithm = "mma";
   double w_head = 1.0;

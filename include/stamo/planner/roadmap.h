@@ -34,6 +34,8 @@ class LatentRoadmap {
   int rejected_edges() const { return rejected_; }
   /// Number of connected components (isolated nodes count).
   int components() const;
+  /// Number of edges at node i (0 for the manifold's isolated outliers); no allocation.
+  int degree(int i) const;
   /// Neighbours of node i with the edge lengths.
   std::vector<std::pair<int, double>> neighbours(int i) const;
 

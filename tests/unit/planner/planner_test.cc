@@ -138,6 +138,22 @@ TEST(Planner, BadInputIsAnInvalidInputStatusNotACrash) {
   EXPECT_EQ(planner.plan_latent(e(0.1, 0.1), e(0.2, 0.2), o).status, PlanStatus::kInvalidInput);
 }
 
+TEST(Planner, PathBudgetsOutOfRangeAreRefusedNamingThem) {
+  for (const double bad : {-1.0, std::numeric_limits<double>::quiet_NaN()}) {
+    PlannerParts p = world_parts();
+    p.path.fallback_time_limit_s = bad;
+    try {
+      const Planner planner(std::move(p));
+      ADD_FAILURE() << "fallback time limit " << bad << " accepted";
+    } catch (const std::invalid_argument& ex) {
+      EXPECT_NE(std::string(ex.what()).find("fallback time limit"), std::string::npos) << ex.what();
+    }
+    p = world_parts();
+    p.path.time_limit_s = bad;
+    EXPECT_THROW(Planner{std::move(p)}, std::invalid_argument);
+  }
+}
+
 TEST(Planner, HeadTrainedForAnotherEncoderIsRefusedNamingBothHashes) {
   PlannerParts p = world_parts(false);
   p.linear_head = std::make_shared<PlaneHead>(Embedding(), 2, "1111111111111111");

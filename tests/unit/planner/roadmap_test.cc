@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <limits>
 #include <random>
 
@@ -24,7 +25,8 @@ TEST(LatentRoadmap, EveryEdgeIsOnTheManifoldAndNoneCrossesTheWall) {
   EXPECT_GT(rm.edges(), 2 * m.size());  // ~10 neighbours each, shared
   EXPECT_EQ(rm.components(), 1);        // the free space is connected (through the gap)
   int crossing = 0;  // points of an edge inside the wall (the physical one, thinner than the data's hole)
-  for (int i = 0; i < rm.nodes(); ++i)
+  for (int i = 0; i < rm.nodes(); ++i) {
+    ASSERT_EQ(rm.degree(i), static_cast<int>(rm.neighbours(i).size())) << "node " << i;
     for (const auto& [j, len] : rm.neighbours(i)) {
       const Eigen::VectorXf a = m.points().row(i).transpose(), b = m.points().row(j).transpose();
       EXPECT_NEAR(len, (a - b).norm(), 1e-5);
@@ -36,6 +38,7 @@ TEST(LatentRoadmap, EveryEdgeIsOnTheManifoldAndNoneCrossesTheWall) {
         if (!physically_free(p.x(), p.y())) ++crossing;
       }
     }
+  }
   EXPECT_EQ(crossing, 0);
 }
 
@@ -102,6 +105,7 @@ TEST(LatentRoadmap, BadInputThrows) {
   EXPECT_THROW(LatentRoadmap::build(m, o), std::invalid_argument);
   const LatentRoadmap rm = LatentRoadmap::build(m);
   EXPECT_THROW(rm.neighbours(-1), std::invalid_argument);
+  EXPECT_THROW(rm.degree(rm.nodes()), std::invalid_argument);
   EXPECT_THROW(rm.shortest_path({{rm.nodes(), 0.0}}, {{0, 0.0}}), std::invalid_argument);
 }
 
@@ -144,6 +148,16 @@ TEST(RoadmapPath, DisconnectedDataFallsBackToRrtConnectAndSaysWhy) {
   EXPECT_FALSE(r.found);
   EXPECT_NE(r.message.find("different roadmap components"), std::string::npos) << r.message;
   EXPECT_NE(r.message.find("rrtconnect"), std::string::npos) << r.message;
+
+  // The fallback's own budget: RRTConnect gives up after fallback_time_limit_s, not time_limit_s (it
+  // cannot succeed here, so it uses its whole budget: without the fallback limit this call takes 60 s).
+  o.time_limit_s = 60;
+  o.fallback_time_limit_s = 0.1;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto q = planner.plan(e(0.1, 0.1), e(0.9, 0.1), o);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_FALSE(q.found);
+  EXPECT_LT(s, 30.0) << "the fallback ran for its 60 s time_limit_s instead of 0.1 s";
 }
 
 }  // namespace
