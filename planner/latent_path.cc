@@ -343,7 +343,7 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
     // (latents beyond the radius of their neighbours), isolated in the roadmap, and an end that joined
     // only them (near an off-manifold start the relaxed check admits them) found no path.
     constexpr int kRoadmapScan = 4 * kRoadmapConnect;
-    auto connect = [&](const Eigen::VectorXf& z) {
+    auto connect = [&](const Eigen::VectorXf& z, bool* forced) {
       const Eigen::VectorXf d2 = (P.rowwise() - z.transpose()).rowwise().squaredNorm();
       std::vector<int> order(static_cast<size_t>(P.rows()));
       std::iota(order.begin(), order.end(), 0);
@@ -351,15 +351,26 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
       std::partial_sort(order.begin(), order.begin() + c, order.end(), [&](int a, int b) {
         return d2[a] < d2[b] || (d2[a] == d2[b] && a < b);
       });
-      std::vector<std::pair<int, double>> ends;
+      std::vector<std::pair<int, double>> ends, nearest;  // nearest: nodes with edges, whatever the chord
       for (int q = 0; q < c && static_cast<int>(ends.size()) < kRoadmapConnect; ++q) {
         const int j = order[static_cast<size_t>(q)];
         if (rm->degree(j) == 0) continue;
-        if (v.segment(z, P.row(j).transpose(), res)) ends.emplace_back(j, std::sqrt(std::max(0.0f, d2[j])));
+        const double d = std::sqrt(std::max(0.0f, d2[j]));
+        if (static_cast<int>(nearest.size()) < kRoadmapConnect) nearest.emplace_back(j, d);
+        if (v.segment(z, P.row(j).transpose(), res)) ends.emplace_back(j, d);
+      }
+      // No valid chord from this end (it lies off the data, beyond even the relaxed check): join it to
+      // its nearest connected nodes anyway (Dijkstra picks one whose component reaches the other end).
+      // The first (or last) edge then leaves the manifold, as any path from there must; RRTConnect from
+      // such an end found nothing in 215 of 217 wall calls.
+      if (ends.empty() && !nearest.empty() && options.roadmap_join_nearest) {
+        ends = std::move(nearest);
+        *forced = true;
       }
       return ends;
     };
-    const auto src = connect(v.z0), dst = connect(v.zg);
+    bool start_forced = false, goal_forced = false;
+    const auto src = connect(v.z0, &start_forced), dst = connect(v.zg, &goal_forced);
     const std::vector<int> nodes =
         src.empty() || dst.empty() ? std::vector<int>{} : rm->shortest_path(src, dst);
     if (!nodes.empty()) {
@@ -390,7 +401,20 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
         cut.push_back(poly[good]);
         i = good;
       }
-      return waypoints_on(cut, PathMode::kRoadmap);
+      if (!start_forced && !goal_forced) return waypoints_on(cut, PathMode::kRoadmap);
+      // A forced end edge is off the manifold by construction: keep the path's subdivision as it is
+      // (no refining of an edge that cannot become valid) and say which end it was.
+      const int K = std::max(static_cast<int>(cut.size()) - 1,
+                             choose_segments(path_length(cut), motion_length_, options.min_segments,
+                                             options.max_segments));
+      const bool fits = static_cast<int>(cut.size()) - 1 <= options.max_segments;
+      LatentPathResult r = finish(fits ? subdivide_edges(cut, K) : resample_by_arc_length(cut, options.max_segments),
+                                  PathMode::kRoadmap);
+      r.message = std::string(start_forced && goal_forced ? "start and goal join"
+                              : start_forced              ? "the start joins"
+                                                          : "the goal joins") +
+                  " no roadmap node by a valid chord: joined to the nearest nodes";
+      return r;
     }
     fallback = std::string(src.empty() ? "the start joins no roadmap node"
                            : dst.empty() ? "the goal joins no roadmap node"

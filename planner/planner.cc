@@ -202,6 +202,7 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
     if (planner_cfg.contains("refiner")) from_json(planner_cfg["refiner"], p.refiner);
     p.path.time_limit_s = planner_cfg.value("path_time_limit_s", p.path.time_limit_s);
     p.path.fallback_time_limit_s = planner_cfg.value("path_fallback_time_limit_s", p.path.fallback_time_limit_s);
+    p.path.roadmap_join_nearest = planner_cfg.value("path_roadmap_join_nearest", p.path.roadmap_join_nearest);
     p.path.resolution = planner_cfg.value("path_resolution", p.path.resolution);
     p.path.range = planner_cfg.value("path_range", p.path.range);
     p.motion_length = planner_cfg.value("motion_length", p.motion_length);

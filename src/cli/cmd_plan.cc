@@ -148,7 +148,9 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
       if (!a->viz.empty() && r) std::printf("\npicture     %s\n", a->viz.c_str());
     }
     if (r.status == PlanStatus::kInvalidInput) throw UsageError(r.message);
-    if (!r) throw std::runtime_error(std::string("planning failed: ") + to_string(r.status));
+    if (!r)
+      throw CommandFailed(std::string("no plan: ") + to_string(r.status) + (r.message.empty() ? "" : ": ") +
+                          r.message);
   });
 }
 

@@ -18,6 +18,12 @@ struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// The command ran but did not achieve its job (e.g. no plan found): exit code 1 with a one-line
+/// message, not reported as an internal error.
+struct CommandFailed : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 /// Each subcommand file defines one `add_<name>_command(app, globals)` that
 /// registers its CLI11 subcommand and callback. Callbacks throw UsageError or
 /// std::invalid_argument for bad input (exit 2), anything else for internal

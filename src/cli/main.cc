@@ -61,6 +61,9 @@ int main(int argc, char** argv) {
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "stamo: error: %s\n", e.what());
     return 2;
+  } catch (const CommandFailed& e) {
+    std::fprintf(stderr, "stamo: %s\n", e.what());
+    return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "stamo: internal error: %s\n", e.what());
     return 1;

@@ -229,6 +229,21 @@ TEST_F(CliPlan, JsonPlanIsOkBoundedAndDrawsThePicture) {
   EXPECT_GT(img.cols, 0);
 }
 
+TEST_F(CliPlan, NoPathIsAOneLineFailureNotAnInternalError) {
+  // Wall episode 5 of `stamo compare --seed 1000`: the start joins no roadmap node and RRTConnect finds
+  // nothing in the bundle's fallback budget (PlanWall.AStartOffTheData... checks the planner's side).
+  const fs::path wall = fs::path(STAMO_SOURCE_DIR) / "models" / "wall";
+  if (!fs::exists(wall / "manifest.json")) GTEST_SKIP() << "no bundle at " << wall;
+  const fs::path s = dir_ / "s.png", g = dir_ / "g.png";
+  ASSERT_EQ(stamo("render --env wall --seed 1000003005 --out " + q(s) + " --goal-out " + q(g)).code, 0);
+  const CmdResult r = stamo("plan --model " + q(wall) + " --start " + q(s) + " --goal " + q(g));
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(count_lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("stamo: no plan: no_path: the start joins no roadmap node"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("status      no_path"), std::string::npos) << r.out;  // the plan table still prints
+}
+
 TEST_F(CliPlan, NoRefineAlsoPlans) {
   const CmdResult r = stamo(plan_args() + " --no-refine --json");
   ASSERT_EQ(r.code, 0) << r.err;

@@ -63,6 +63,39 @@ TEST(PlanWall, OppositeSidesStraightLineInvalidOmplPathValidAndExecutionSucceeds
   EXPECT_GT(run.ompl_plans, 0);
 }
 
+TEST(PlanWall, AStartOffTheDataFailsOverToRrtConnectOrJoinsTheNearestRoadmapNodes) {
+  // Episode 5 of `stamo compare --env wall --seed 1000`: its start has no valid chord to any nearby
+  // roadmap node. By default RRTConnect tries from there, for the bundle's fallback budget, and finds
+  // nothing; with planner.path_roadmap_join_nearest the start joins its nearest nodes and the roadmap
+  // gives a plan, saying so.
+  if (!has_bundle("wall")) GTEST_SKIP() << "no bundle at " << bundle("wall");
+  const fs::path dir = fs::temp_directory_path() / "stamo_plan_bundle_join_test";
+  fs::remove_all(dir);
+  fs::copy(bundle("wall"), dir, fs::copy_options::recursive);
+  nlohmann::json m = nlohmann::json::parse(std::ifstream(dir / "manifest.json"));
+  m["planner"]["path_roadmap_join_nearest"] = true;
+  std::ofstream(dir / "manifest.json") << m.dump(2);
+  const auto plain = Planner::load(bundle("wall")), joining = Planner::load(dir);
+  fs::remove_all(dir);
+
+  auto env = sim::make_environment("wall");
+  const auto render = render_for(*plain);
+  const uint64_t seed = 1000ull * 1000003ull + 5;
+  const Eigen::VectorXd goal = make_episode_goal(*env, seed, GoalOptions{});
+  const cv::Mat start_img = env->render(render).clone(), goal_img = render_state(*env, goal, render);
+  const PlanResult r0 = plain->plan(start_img, goal_img, PlanOptions{});
+  EXPECT_EQ(r0.status, PlanStatus::kNoPath) << r0.message;
+  EXPECT_NE(r0.message.find("the start joins no roadmap node"), std::string::npos) << r0.message;
+  EXPECT_NE(r0.message.find("RRTConnect instead"), std::string::npos) << r0.message;
+
+  const PlanResult r = joining->plan(start_img, goal_img, PlanOptions{});
+  ASSERT_TRUE(r) << to_string(r.status) << ": " << r.message;
+  EXPECT_EQ(r.mode, PathMode::kRoadmap) << r.message;
+  EXPECT_NE(r.message.find("the start joins no roadmap node by a valid chord"), std::string::npos) << r.message;
+  EXPECT_EQ(r.message.find("RRTConnect"), std::string::npos) << r.message;
+  EXPECT_GE(r.waypoints.size(), 3u);  // start, through the joined node, ..., goal
+}
+
 TEST(PlanReach, ClosedLoopSucceedsInAtLeast90PercentOf50SeededEpisodes) {
   if (!has_bundle("reach")) GTEST_SKIP() << "no bundle at " << bundle("reach");
   configure_ompl(1, false);

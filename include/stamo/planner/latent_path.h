@@ -37,8 +37,15 @@ std::vector<LatentState> subdivide_edges(const std::vector<LatentState>& path, i
 /// Options of one latent path query (plain struct).
 struct PathOptions {
   /// "rrtconnect", "roadmap" (Dijkstra over a roadmap of the manifold's latents, built on first
-  /// use; RRTConnect if start and goal do not join it), "prm", "bitstar", or "none" (straight only)
+  /// use; RRTConnect if start and goal are in different components), "prm", "bitstar", or "none"
+  /// (straight only)
   std::string planner = "rrtconnect";
+  /// "roadmap": an end with no valid chord to any of its nearest nodes (off the data) joins its nearest
+  /// connected nodes anyway and the path says so in its message; false: RRTConnect from there (for
+  /// fallback_time_limit_s). Off by default: on wall's tuning episodes it planned every such call
+  /// (mean plan 110 -> 44 ms) but closed-loop success fell from 99 to 97 of 100. Manifest key
+  /// planner.path_roadmap_join_nearest.
+  bool roadmap_join_nearest = false;
   int min_segments = 1;
   int max_segments = 32;
   /// Validity-check spacing in latent units (0: manifold radius / 2).
