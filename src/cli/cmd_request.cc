@@ -85,7 +85,7 @@ void run_request(const RequestArgs& a, const GlobalOptions& g) {
                 r.queue_ms, r.decode_ms, r.result.timings.total_ms, r.service_ms, r.round_trip_ms);
   }
   if (r.status == service::ReplyStatus::kInvalidRequest) throw UsageError("request rejected: " + r.message);
-  if (!r) throw std::runtime_error(std::string("no plan: ") + service::to_string(r.status) + ": " + r.message);
+  if (!r) throw CommandFailed(std::string("no plan: ") + service::to_string(r.status) + ": " + r.message);
 }
 
 }  // namespace
