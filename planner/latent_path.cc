@@ -306,14 +306,17 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   }
 
   // A valid polyline z0 -> ... -> zg becomes K + 1 waypoints: K from its length, every vertex kept
-  // (its chords lie on the valid polyline), unless it has more edges than max_segments.
-  auto waypoints_on = [&](const std::vector<LatentState>& poly, PathMode mode) {
+  // (its chords lie on the valid polyline), unless it has more edges than max_segments. `check` false:
+  // an end edge is off the manifold by construction (a forced roadmap join), so the waypoints are
+  // neither re-checked nor subdivided finer for it.
+  auto waypoints_on = [&](const std::vector<LatentState>& poly, PathMode mode, bool check = true) {
     const double len = path_length(poly);
     const int edges = static_cast<int>(poly.size()) - 1;
     std::vector<LatentState> wp;
     if (edges <= options.max_segments) {
       int K = std::max(edges, choose_segments(len, motion_length_, options.min_segments, options.max_segments));
       wp = subdivide_edges(poly, K);
+      if (!check) return finish(std::move(wp), mode);
       // Sub-chords are checked at other points than the edges were: where one grazes the
       // manifold's edge, subdivide finer (bounded by max_segments).
       bool valid = v.polyline(wp, res);
@@ -325,7 +328,7 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
       if (!valid) out.message = "the subdivided path grazes the edge of the manifold";
     } else {
       wp = resample_by_arc_length(poly, options.max_segments);
-      if (!v.polyline(wp, res))
+      if (check && !v.polyline(wp, res))
         out.message = "the path has " + std::to_string(edges) + " edges; resampled into max_segments " +
                       std::to_string(options.max_segments) + " it cuts a corner of the manifold";
     }
@@ -402,14 +405,7 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
         i = good;
       }
       if (!start_forced && !goal_forced) return waypoints_on(cut, PathMode::kRoadmap);
-      // A forced end edge is off the manifold by construction: keep the path's subdivision as it is
-      // (no refining of an edge that cannot become valid) and say which end it was.
-      const int K = std::max(static_cast<int>(cut.size()) - 1,
-                             choose_segments(path_length(cut), motion_length_, options.min_segments,
-                                             options.max_segments));
-      const bool fits = static_cast<int>(cut.size()) - 1 <= options.max_segments;
-      LatentPathResult r = finish(fits ? subdivide_edges(cut, K) : resample_by_arc_length(cut, options.max_segments),
-                                  PathMode::kRoadmap);
+      LatentPathResult r = waypoints_on(cut, PathMode::kRoadmap, /*check=*/false);
       r.message = std::string(start_forced && goal_forced ? "start and goal join"
                               : start_forced              ? "the start joins"
                                                           : "the goal joins") +

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 
 #include "stamo/planner/latent_path.h"
@@ -21,6 +22,18 @@ namespace fs = std::filesystem;
 fs::path bundle(const std::string& env) { return fs::path(STAMO_SOURCE_DIR) / "models" / env; }
 
 bool has_bundle(const std::string& env) { return fs::exists(bundle(env) / "manifest.json"); }
+
+/// A copy of bundle `env` in the temp folder `name` (replaced if present), its manifest changed by `edit`.
+fs::path bundle_copy(const std::string& env, const std::string& name,
+                     const std::function<void(nlohmann::json&)>& edit) {
+  const fs::path dir = fs::temp_directory_path() / name;
+  fs::remove_all(dir);
+  fs::copy(bundle(env), dir, fs::copy_options::recursive);
+  nlohmann::json m = nlohmann::json::parse(std::ifstream(dir / "manifest.json"));
+  edit(m);
+  std::ofstream(dir / "manifest.json") << m.dump(2);
+  return dir;
+}
 
 sim::RenderOptions render_for(const Planner& p) {
   sim::RenderOptions r;
@@ -69,12 +82,8 @@ TEST(PlanWall, AStartOffTheDataFailsOverToRrtConnectOrJoinsTheNearestRoadmapNode
   // nothing; with planner.path_roadmap_join_nearest the start joins its nearest nodes and the roadmap
   // gives a plan, saying so.
   if (!has_bundle("wall")) GTEST_SKIP() << "no bundle at " << bundle("wall");
-  const fs::path dir = fs::temp_directory_path() / "stamo_plan_bundle_join_test";
-  fs::remove_all(dir);
-  fs::copy(bundle("wall"), dir, fs::copy_options::recursive);
-  nlohmann::json m = nlohmann::json::parse(std::ifstream(dir / "manifest.json"));
-  m["planner"]["path_roadmap_join_nearest"] = true;
-  std::ofstream(dir / "manifest.json") << m.dump(2);
+  const fs::path dir = bundle_copy("wall", "stamo_plan_bundle_join_test",
+                                   [](nlohmann::json& m) { m["planner"]["path_roadmap_join_nearest"] = true; });
   const auto plain = Planner::load(bundle("wall")), joining = Planner::load(dir);
   fs::remove_all(dir);
 
@@ -173,11 +182,7 @@ TEST(PlanBundle, BadSearchSettingsInTheManifestAreRefusedNamingThem) {
   if (!has_bundle("push_cube")) GTEST_SKIP() << "no bundle at " << bundle("push_cube");
   const fs::path dir = fs::temp_directory_path() / "stamo_plan_bundle_search_test";
   auto load_with = [&](const nlohmann::json& planner_cfg) -> std::string {
-    fs::remove_all(dir);
-    fs::copy(bundle("push_cube"), dir, fs::copy_options::recursive);
-    nlohmann::json m = nlohmann::json::parse(std::ifstream(dir / "manifest.json"));
-    m["planner"] = planner_cfg;
-    std::ofstream(dir / "manifest.json") << m.dump(2);
+    bundle_copy("push_cube", dir.filename().string(), [&](nlohmann::json& m) { m["planner"] = planner_cfg; });
     try {
       Planner::load(dir);
     } catch (const std::runtime_error& e) {
