@@ -57,23 +57,20 @@ std::vector<float> DinoWmPlanOptions::step_weights() const {
 }
 
 void from_json(const nlohmann::json& j, DinoWmPlanOptions& o) {
-  read_json_options(j, "DinoWmPlanOptions",
-                    {"method", "horizon", "samples", "topk", "iterations", "init_std", "min_std", "gd_steps",
-                     "gd_lr", "gd_restarts", "objective", "objective_base"},
-                    [&] {
-                      o.method = j.value("method", o.method);
-                      o.horizon = j.value("horizon", o.horizon);
-                      o.samples = j.value("samples", o.samples);
-                      o.topk = j.value("topk", o.topk);
-                      o.iterations = j.value("iterations", o.iterations);
-                      o.init_std = j.value("init_std", o.init_std);
-                      o.min_std = j.value("min_std", o.min_std);
-                      o.gd_steps = j.value("gd_steps", o.gd_steps);
-                      o.gd_lr = j.value("gd_lr", o.gd_lr);
-                      o.gd_restarts = j.value("gd_restarts", o.gd_restarts);
-                      o.objective = j.value("objective", o.objective);
-                      o.objective_base = j.value("objective_base", o.objective_base);
-                    });
+  read_json_options(j, "DinoWmPlanOptions", [&](JsonFields& f) {
+    f("method", o.method)
+        ("horizon", o.horizon)
+        ("samples", o.samples)
+        ("topk", o.topk)
+        ("iterations", o.iterations)
+        ("init_std", o.init_std)
+        ("min_std", o.min_std)
+        ("gd_steps", o.gd_steps)
+        ("gd_lr", o.gd_lr)
+        ("gd_restarts", o.gd_restarts)
+        ("objective", o.objective)
+        ("objective_base", o.objective_base);
+  });
 }
 
 DinoWmPlanner::DinoWmPlanner(std::shared_ptr<const Encoder> encoder, std::shared_ptr<const DinoWmPredictor> predictor)

@@ -1,36 +1,94 @@
-// Private to planner/: the shared checks of the from_json option readers
-// (refiner options, DINO-WM / search options).
+// Private to planner/: the shared reader of JSON option objects (refiner
+// options, DINO-WM / search options, a bundle manifest's "planner" object).
 #pragma once
 
-#include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <vector>
 
 namespace stamo {
 
-/// Throws std::invalid_argument "<what>: expected a JSON object" for a
-/// non-object and "<what>: unknown key 'k' (known, keys)" for a key not in
-/// `keys`; then runs `read` (the per-field j.value calls) and turns a JSON type
-/// error into std::invalid_argument "<what>: ...".
-template <class Read>
-void read_json_options(const nlohmann::json& j, const std::string& what, std::initializer_list<const char*> keys,
-                       Read&& read) {
-  if (!j.is_object()) throw std::invalid_argument(what + ": expected a JSON object");
-  for (const auto& [k, v] : j.items()) {
-    bool known = false;
-    std::string list;
-    for (const char* key : keys) {
-      known = known || k == key;
-      list += (list.empty() ? "" : ", ") + std::string(key);
-    }
-    if (!known) throw std::invalid_argument(what + ": unknown key '" + k + "' (" + list + ")");
+/// The fields of one JSON option object, read by name. Each read marks its key
+/// as known; a field of the wrong type throws std::invalid_argument
+/// "<what>: 'key' must be a number, not \"x\"" (naming the key, which
+/// nlohmann's own type error does not); check_unknown() then refuses any key no
+/// read asked for, listing the known ones. A missing key keeps the default.
+class JsonFields {
+ public:
+  JsonFields(const nlohmann::json& j, std::string what) : j_(j), what_(std::move(what)) {}
+
+  template <class T>
+  JsonFields& operator()(const char* key, T& dst) {
+    known_.emplace_back(key);
+    const auto it = j_.find(key);
+    if (it == j_.end()) return *this;
+    if (!holds<T>(*it))
+      throw std::invalid_argument(what_ + ": '" + key + "' must be " + type_name<T>() + ", not " + shown(*it));
+    dst = it->template get<T>();
+    return *this;
   }
+
+  /// A nested object (or null when the key is absent), for its own reader.
+  const nlohmann::json* object(const char* key) {
+    known_.emplace_back(key);
+    const auto it = j_.find(key);
+    return it == j_.end() ? nullptr : &*it;
+  }
+
+  void check_unknown() const {
+    for (const auto& [k, v] : j_.items()) {
+      bool found = false;
+      for (const auto& key : known_) found = found || k == key;
+      if (found) continue;
+      std::string list;
+      for (const auto& key : known_) list += (list.empty() ? "" : ", ") + key;
+      throw std::invalid_argument(what_ + ": unknown key '" + k + "' (" + list + ")");
+    }
+  }
+
+ private:
+  static std::string shown(const nlohmann::json& v) {
+    std::string s = v.dump();
+    return s.size() > 40 ? s.substr(0, 37) + "..." : s;
+  }
+  template <class T>
+  static bool holds(const nlohmann::json& v) {
+    if constexpr (std::is_same_v<T, bool>) return v.is_boolean();
+    else if constexpr (std::is_integral_v<T>) return v.is_number_integer();
+    else if constexpr (std::is_arithmetic_v<T>) return v.is_number();
+    else if constexpr (std::is_same_v<T, std::string>) return v.is_string();
+    else return true;  // other types: nlohmann's conversion decides (and names no key)
+  }
+  template <class T>
+  static std::string type_name() {
+    if constexpr (std::is_same_v<T, bool>) return "true or false";
+    else if constexpr (std::is_integral_v<T>) return "an integer";
+    else if constexpr (std::is_arithmetic_v<T>) return "a number";
+    else if constexpr (std::is_same_v<T, std::string>) return "a string";
+    else return "a valid value";
+  }
+
+  const nlohmann::json& j_;
+  std::string what_;
+  std::vector<std::string> known_;
+};
+
+/// Throws std::invalid_argument "<what>: expected a JSON object" for a
+/// non-object; then runs `read(fields)` (one fields("key", dst) per option) and
+/// refuses keys it did not read. Any other JSON error becomes
+/// std::invalid_argument "<what>: ...".
+template <class Read>
+void read_json_options(const nlohmann::json& j, const std::string& what, Read&& read) {
+  if (!j.is_object()) throw std::invalid_argument(what + ": expected a JSON object");
+  JsonFields fields(j, what);
   try {
-    read();
+    read(fields);
   } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(what + ": " + e.what());
   }
+  fields.check_unknown();
 }
 
 }  // namespace stamo

@@ -13,6 +13,7 @@
 #include "stamo/planner/forward_model.h"
 #include "stamo/planner/manifold.h"
 #include "stamo/planner/tuples.h"
+#include "json_options.h"
 
 namespace stamo {
 namespace fs = std::filesystem;
@@ -198,24 +199,30 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
     p.latent_predictor = std::move(lp);
   }
   const auto planner_cfg = top.is_object() && top.contains("planner") ? top["planner"] : nlohmann::json();
-  if (planner_cfg.is_object()) {
-    if (planner_cfg.contains("refiner")) from_json(planner_cfg["refiner"], p.refiner);
-    p.path.time_limit_s = planner_cfg.value("path_time_limit_s", p.path.time_limit_s);
-    p.path.fallback_time_limit_s = planner_cfg.value("path_fallback_time_limit_s", p.path.fallback_time_limit_s);
-    p.path.roadmap_join_nearest = planner_cfg.value("path_roadmap_join_nearest", p.path.roadmap_join_nearest);
-    p.path.resolution = planner_cfg.value("path_resolution", p.path.resolution);
-    p.path.range = planner_cfg.value("path_range", p.path.range);
-    p.motion_length = planner_cfg.value("motion_length", p.motion_length);
-    if (planner_cfg.contains("search") && !planner_cfg["search"].is_string())
-      throw std::runtime_error(src + ": planner.search must be a string (none, cem)");
-    p.search = planner_cfg.value("search", p.search);
-    p.search_cap_to_path = planner_cfg.value("search_cap_to_path", p.search_cap_to_path);
-    if (planner_cfg.contains("search_options")) {
-      try {
-        from_json(planner_cfg["search_options"], p.search_options);
-      } catch (const std::invalid_argument& e) {
-        throw std::runtime_error(src + ": planner.search_options: " + e.what());
-      }
+  if (!planner_cfg.is_null()) {
+    // Every key of the manifest's "planner" object is read here by name: a wrong type names the key,
+    // and a key nothing reads (a typo, or a setting of another version) is refused, not ignored.
+    try {
+      read_json_options(planner_cfg, "planner", [&](JsonFields& f) {
+        f("path_time_limit_s", p.path.time_limit_s)
+            ("path_fallback_time_limit_s", p.path.fallback_time_limit_s)
+            ("path_roadmap_join_nearest", p.path.roadmap_join_nearest)
+            ("path_resolution", p.path.resolution)
+            ("path_range", p.path.range)
+            ("motion_length", p.motion_length)
+            ("search", p.search)
+            ("search_cap_to_path", p.search_cap_to_path);
+        if (const auto* r = f.object("refiner")) from_json(*r, p.refiner);
+        if (const auto* so = f.object("search_options")) {
+          try {
+            from_json(*so, p.search_options);
+          } catch (const std::invalid_argument& e) {
+            throw std::invalid_argument(std::string("search_options: ") + e.what());
+          }
+        }
+      });
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(src + ": " + e.what());
     }
   }
   std::unique_ptr<Planner> out;

@@ -21,20 +21,17 @@ void to_json(nlohmann::json& j, const RefinerOptions& o) {
 }
 
 void from_json(const nlohmann::json& j, RefinerOptions& o) {
-  read_json_options(j, "refiner options",
-                    {"algorithm", "w_head", "w_smooth", "w_goal", "max_step_norm", "max_eval", "max_time_ms",
-                     "ftol_rel", "xtol_rel"},
-                    [&] {
-                      o.algorithm = j.value("algorithm", o.algorithm);
-                      o.w_head = j.value("w_head", o.w_head);
-                      o.w_smooth = j.value("w_smooth", o.w_smooth);
-                      o.w_goal = j.value("w_goal", o.w_goal);
-                      o.max_step_norm = j.value("max_step_norm", o.max_step_norm);
-                      o.max_eval = j.value("max_eval", o.max_eval);
-                      o.max_time_ms = j.value("max_time_ms", o.max_time_ms);
-                      o.ftol_rel = j.value("ftol_rel", o.ftol_rel);
-                      o.xtol_rel = j.value("xtol_rel", o.xtol_rel);
-                    });
+  read_json_options(j, "refiner options", [&](JsonFields& f) {
+    f("algorithm", o.algorithm)
+        ("w_head", o.w_head)
+        ("w_smooth", o.w_smooth)
+        ("w_goal", o.w_goal)
+        ("max_step_norm", o.max_step_norm)
+        ("max_eval", o.max_eval)
+        ("max_time_ms", o.max_time_ms)
+        ("ftol_rel", o.ftol_rel)
+        ("xtol_rel", o.xtol_rel);
+  });
 }
 
 namespace {

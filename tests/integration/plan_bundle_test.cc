@@ -35,6 +35,21 @@ fs::path bundle_copy(const std::string& env, const std::string& name,
   return dir;
 }
 
+/// Planner::load's error for a copy of bundle `env` whose manifest's "planner" object is `planner_cfg`
+/// ("" when it loads); the copy is removed.
+std::string load_error_with_planner(const std::string& env, const nlohmann::json& planner_cfg) {
+  const fs::path dir = bundle_copy(env, "stamo_plan_bundle_planner_cfg_test",
+                                   [&](nlohmann::json& m) { m["planner"] = planner_cfg; });
+  std::string error;
+  try {
+    Planner::load(dir);
+  } catch (const std::runtime_error& e) {
+    error = e.what();
+  }
+  fs::remove_all(dir);
+  return error;
+}
+
 sim::RenderOptions render_for(const Planner& p) {
   sim::RenderOptions r;
   r.width = p.encoder()->info().width;
@@ -180,26 +195,34 @@ TEST(PlanBundle, HeadForAnotherEncoderIsRefusedNamingBothHashes) {
 
 TEST(PlanBundle, BadSearchSettingsInTheManifestAreRefusedNamingThem) {
   if (!has_bundle("push_cube")) GTEST_SKIP() << "no bundle at " << bundle("push_cube");
-  const fs::path dir = fs::temp_directory_path() / "stamo_plan_bundle_search_test";
-  auto load_with = [&](const nlohmann::json& planner_cfg) -> std::string {
-    bundle_copy("push_cube", dir.filename().string(), [&](nlohmann::json& m) { m["planner"] = planner_cfg; });
-    try {
-      Planner::load(dir);
-    } catch (const std::runtime_error& e) {
-      return e.what();
-    }
-    return "";
-  };
+  auto load_with = [](const nlohmann::json& cfg) { return load_error_with_planner("push_cube", cfg); };
   std::string e = load_with({{"search", "cem"}, {"search_options", {{"sample", 5}}}});
   EXPECT_NE(e.find("unknown key 'sample'"), std::string::npos) << e;
   e = load_with({{"search", "cem"}, {"search_options", {{"horizon", 0}}}});
   EXPECT_NE(e.find("horizon"), std::string::npos) << e;
   e = load_with({{"search", "cem"}, {"search_options", {{"samples", "many"}}}});
-  EXPECT_NE(e.find("search_options"), std::string::npos) << e;
+  EXPECT_NE(e.find("search_options: DinoWmPlanOptions: 'samples' must be an integer"), std::string::npos) << e;
   e = load_with({{"search", "mppi"}});
   EXPECT_NE(e.find("unknown search 'mppi'"), std::string::npos) << e;
   EXPECT_EQ(load_with({{"search", "none"}}), "");  // a valid setting loads
-  fs::remove_all(dir);
+}
+
+// The manifest's top-level "planner" object: a key of the wrong type is named, a key nothing reads
+// (here a typo of path_time_limit_s) is refused instead of silently planning with the default.
+TEST(PlanBundle, BadPlannerKeysInTheManifestAreRefusedNamingThem) {
+  if (!has_bundle("reach")) GTEST_SKIP() << "no bundle at " << bundle("reach");
+  auto load_with = [](const nlohmann::json& cfg) { return load_error_with_planner("reach", cfg); };
+  std::string e = load_with({{"path_fallback_time_limit_s", "x"}});
+  EXPECT_NE(e.find("planner: 'path_fallback_time_limit_s' must be a number, not \"x\""), std::string::npos) << e;
+  e = load_with({{"path_time_limit", 2}});
+  EXPECT_NE(e.find("planner: unknown key 'path_time_limit' (path_time_limit_s,"), std::string::npos) << e;
+  e = load_with({{"refiner", {{"w_gaol", 1}}}});
+  EXPECT_NE(e.find("unknown key 'w_gaol'"), std::string::npos) << e;
+  e = load_with({{"path_roadmap_join_nearest", 1}});
+  EXPECT_NE(e.find("'path_roadmap_join_nearest' must be true or false"), std::string::npos) << e;
+  e = load_with(nlohmann::json::array());
+  EXPECT_NE(e.find("planner: expected a JSON object"), std::string::npos) << e;
+  EXPECT_EQ(load_with({{"path_time_limit_s", 2}, {"refiner", {{"w_goal", 0}}}}), "");  // valid keys load
 }
 
 }  // namespace

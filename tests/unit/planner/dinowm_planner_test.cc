@@ -182,6 +182,34 @@ TEST(DinoWmPlanner, AllObjectiveWeightsGrowByTheBaseAndSumToOne) {
   EXPECT_EQ(p.objective_base, 3.0);
 }
 
+TEST(DinoWmPlanner, OptionsFromJsonNameTheKeyOfAWrongTypeAndRefuseUnknownKeys) {
+  auto error_of = [](const nlohmann::json& j) -> std::string {
+    DinoWmPlanOptions o;
+    try {
+      from_json(j, o);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "";
+  };
+  std::string e = error_of({{"samples", "many"}});
+  EXPECT_NE(e.find("'samples' must be an integer, not \"many\""), std::string::npos) << e;
+  e = error_of({{"samples", 2.5}});
+  EXPECT_NE(e.find("'samples' must be an integer, not 2.5"), std::string::npos) << e;
+  e = error_of({{"init_std", true}});
+  EXPECT_NE(e.find("'init_std' must be a number"), std::string::npos) << e;
+  e = error_of({{"method", 3}});
+  EXPECT_NE(e.find("'method' must be a string"), std::string::npos) << e;
+  e = error_of({{"iteration", 3}});
+  EXPECT_NE(e.find("unknown key 'iteration' (method, horizon, samples, topk, iterations"), std::string::npos) << e;
+  EXPECT_NE(error_of(nlohmann::json::array()).find("expected a JSON object"), std::string::npos);
+  DinoWmPlanOptions o;
+  from_json({{"samples", 7}, {"init_std", 1}}, o);  // an integer is a number
+  EXPECT_EQ(o.samples, 7);
+  EXPECT_EQ(o.init_std, 1.0);
+  EXPECT_EQ(o.topk, DinoWmPlanOptions().topk);  // a missing key keeps the default
+}
+
 // Why the "all" objective exists: with the terminal-only objective the first chunk of a plan is
 // free as long as the later chunks can make up for it, so an MPC loop that executes only the first
 // chunk makes little progress per replan. With "all" the predicted features after the first chunk
