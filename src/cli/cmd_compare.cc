@@ -148,7 +148,11 @@ cv::Mat chart(const std::string& title, const std::vector<std::string>& names,
               const std::map<std::string, MethodStats>& stats) {
   const int W = 760, Hh = 360, top = 66, bottom = 300, panel_w = 340;
   cv::Mat img(Hh, W, CV_8UC3, cv::Scalar(255, 255, 255));
-  cv::putText(img, title, cv::Point(10, 22), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  double scale = 0.55;  // a long title (env, episodes, both planners' settings) shrinks to fit the width
+  int base = 0;
+  const int tw = cv::getTextSize(title, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &base).width;
+  if (tw > W - 20) scale *= static_cast<double>(W - 20) / tw;
+  cv::putText(img, title, cv::Point(10, 22), cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   const cv::Scalar colours[4] = {cv::Scalar(31, 119, 180), cv::Scalar(120, 180, 230), cv::Scalar(214, 39, 40),
                                  cv::Scalar(240, 150, 140)};  // RGB
   auto axis = [&](int x0, const std::string& label) {
@@ -400,8 +404,8 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
 
   if (!a.out.empty()) {
     std::vector<std::string> names = methods;
-    write_rgb(a.out, chart("stamo compare --env " + a.env + ", " + std::to_string(a.episodes) + " episodes, DINO-WM " +
-                               dopt.method + " \"" + dopt.objective + "\" objective",
+    write_rgb(a.out, chart("stamo compare --env " + a.env + ", " + std::to_string(a.episodes) + " episodes, StaMo path " +
+                               a.stamo_path + ", DINO-WM " + dopt.method + " \"" + dopt.objective + "\" objective",
                            names, stats));
   }
   if (!a.md.empty()) write_text_atomic(a.md, md.str());

@@ -147,6 +147,8 @@ TEST(DinoWmBadInput, CompareRefusesHorizonsAndBudgetsOutOfRangeWithExit2NamingTh
   EXPECT_NE(err.find("budget"), std::string::npos) << err;
   EXPECT_EQ(run_cli("compare --env reach --episodes 0", &err), 2);
   EXPECT_NE(err.find("episodes"), std::string::npos) << err;
+  EXPECT_EQ(run_cli("compare --env reach --first-episode -1", &err), 2);
+  EXPECT_NE(err.find("--first-episode must be >= 0, got -1"), std::string::npos) << err;
   EXPECT_EQ(run_cli("compare --env reach --model /nonexistent/bundle", &err), 2);
   EXPECT_NE(err.find("/nonexistent/bundle"), std::string::npos) << err;
 }
