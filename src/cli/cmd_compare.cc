@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <iostream>
 #include <map>
@@ -57,6 +58,7 @@ struct CompareArgs {
   std::string stamo_path = PlanOptions{}.path_planner;  // StaMo's latent path planner
   std::string data;       // optional: recompute predictor errors + NN picture
   std::string nn_out;
+  std::string chart_from;  // re-draw the chart from this report JSON instead of running
 };
 
 /// One method's episode outcomes.
@@ -204,8 +206,57 @@ cv::Mat chart(const std::string& title, const std::vector<std::string>& names,
   return img;
 }
 
+std::string chart_title(const std::string& env, int episodes, const std::string& stamo_path,
+                        const std::string& dinowm_method, const std::string& objective) {
+  return "stamo compare --env " + env + ", " + std::to_string(episodes) + " episodes, StaMo path " + stamo_path +
+         ", DINO-WM " + dinowm_method + " \"" + objective + "\" objective";
+}
+
+/// --chart-from: the chart of a report written by --json-out or merged by scripts/merge-compare.py
+/// (success counts and every plan call's latency from its per-episode records), nothing run.
+void chart_from_report(const CompareArgs& a) {
+  if (a.out.empty()) throw UsageError("--chart-from needs --out CHART.png");
+  std::ifstream in(a.chart_from);
+  if (!in) throw UsageError("--chart-from: cannot read " + a.chart_from);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw UsageError("--chart-from: " + a.chart_from + " is not JSON: " + e.what());
+  }
+  if (!j.is_object() || !j.contains("methods") || !j["methods"].is_object() || j["methods"].empty())
+    throw UsageError("--chart-from: " + a.chart_from + " is not a stamo compare report (no \"methods\")");
+  std::vector<std::string> names;
+  std::map<std::string, MethodStats> stats;
+  try {
+    for (const char* m : {"stamo-open", "stamo-mpc", "dinowm-open", "dinowm-mpc"}) {
+      if (!j["methods"].contains(m)) continue;
+      const auto& r = j["methods"][m];
+      MethodStats st;
+      st.successes = r.at("successes").get<int>();
+      st.episodes = r.at("episodes").get<int>();
+      for (const auto& e : r.value("per_episode", nlohmann::json::array()))
+        for (const auto& ms : e.at("call_ms")) st.call_ms.push_back(ms.get<double>());
+      if (st.call_ms.empty()) st.call_ms.push_back(r.at("plan_call_ms_p50").get<double>());
+      names.emplace_back(m);
+      stats[m] = std::move(st);
+    }
+    if (names.empty()) throw UsageError("--chart-from: " + a.chart_from + " has none of the four methods");
+    const auto d = j.value("dinowm_options", nlohmann::json::object());
+    write_rgb(a.out, chart(chart_title(j.at("env").get<std::string>(), j.at("episodes").get<int>(),
+                                       j.value("stamo_path", std::string("rrtconnect")),
+                                       d.value("method", std::string("cem")), d.value("objective", std::string("last"))),
+                           names, stats));
+  } catch (const nlohmann::json::exception& e) {
+    throw UsageError("--chart-from: " + a.chart_from + ": " + e.what());
+  }
+  std::cout << "compare: chart of " << a.chart_from << " -> " << a.out << "\n";
+}
+
 void run(const CompareArgs& a, const GlobalOptions& g) {
   namespace fs = std::filesystem;
+  if (!a.chart_from.empty()) return chart_from_report(a);
+  if (a.env.empty()) throw UsageError("--env is required (or --chart-from REPORT.json)");
   const std::string model = a.model.empty() ? "models/" + a.env : a.model;
   if (a.episodes < 1) throw UsageError("--episodes must be >= 1, got " + std::to_string(a.episodes));
   if (a.first_episode < 0) throw UsageError("--first-episode must be >= 0, got " + std::to_string(a.first_episode));
@@ -404,9 +455,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
 
   if (!a.out.empty()) {
     std::vector<std::string> names = methods;
-    write_rgb(a.out, chart("stamo compare --env " + a.env + ", " + std::to_string(a.episodes) + " episodes, StaMo path " +
-                               a.stamo_path + ", DINO-WM " + dopt.method + " \"" + dopt.objective + "\" objective",
-                           names, stats));
+    write_rgb(a.out, chart(chart_title(a.env, a.episodes, a.stamo_path, dopt.method, dopt.objective), names, stats));
   }
   if (!a.md.empty()) write_text_atomic(a.md, md.str());
   if (!a.json_out.empty()) write_text_atomic(a.json_out, j.dump(2) + "\n");
@@ -422,7 +471,7 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
   auto a = std::make_shared<CompareArgs>();
   auto* c = app.add_subcommand("compare",
                                "StaMo vs the DINO-WM baseline on identical start/goal pairs (success, latency, steps)");
-  c->add_option("--env", a->env, "Built-in environment")->required();
+  c->add_option("--env", a->env, "Built-in environment (required unless --chart-from)");
   c->add_option("--model", a->model, "Bundle with encoder, heads and predictor (default models/<env>)");
   c->add_option("--episodes", a->episodes, "Episodes (each method runs the same start/goal pairs)");
   c->add_option("--seed", a->seed, "Episode seeds: seed * 1000003 + i");
@@ -446,6 +495,8 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
       ->check(CLI::IsMember(path_planner_names()));
   c->add_option("--data", a->data, "Dataset: recompute the predictor's held-out errors and the NN picture");
   c->add_option("--nn-out", a->nn_out, "With --data: write the nearest-neighbour picture (PNG)");
+  c->add_option("--chart-from", a->chart_from,
+                "Run nothing: draw the chart (--out) of a report JSON (--json-out, or merged by scripts/merge-compare.py)");
   c->callback([a, &g] { run(*a, g); });
 }
 

@@ -8,6 +8,9 @@
 #include <fstream>
 #include <string>
 
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 #include "stamo/latent/bundle.h"
 #include "stamo/latent/stamo_encoder.h"
 #include "stamo/planner/dinowm_planner.h"
@@ -151,6 +154,51 @@ TEST(DinoWmBadInput, CompareRefusesHorizonsAndBudgetsOutOfRangeWithExit2NamingTh
   EXPECT_NE(err.find("--first-episode must be >= 0, got -1"), std::string::npos) << err;
   EXPECT_EQ(run_cli("compare --env reach --model /nonexistent/bundle", &err), 2);
   EXPECT_NE(err.find("/nonexistent/bundle"), std::string::npos) << err;
+}
+
+// --chart-from draws a report's chart without running anything: the bars follow the report (stamo-open
+// 4/4, dinowm-open 1/4), and a missing file, a JSON that is not a report or a missing --out are refused.
+TEST(DinoWmBadInput, CompareChartFromAReportDrawsItsBarsAndRefusesBadReports) {
+  const fs::path dir = fs::temp_directory_path() / ("stamo_chart_from_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  auto method = [](int successes, double call_ms) {
+    nlohmann::json eps = nlohmann::json::array();
+    for (int i = 0; i < 4; ++i)
+      eps.push_back({{"episode", i}, {"success", i < successes}, {"call_ms", {call_ms, call_ms}}});
+    return nlohmann::json{{"successes", successes}, {"episodes", 4}, {"plan_call_ms_p50", call_ms},
+                          {"per_episode", eps}};
+  };
+  const nlohmann::json report = {{"env", "reach"},
+                                 {"episodes", 4},
+                                 {"stamo_path", "roadmap"},
+                                 {"dinowm_options", {{"method", "cem"}, {"objective", "all"}}},
+                                 {"methods", {{"stamo-open", method(4, 2.0)}, {"dinowm-open", method(1, 20000.0)}}}};
+  std::ofstream(dir / "r.json") << report.dump();
+  std::ofstream(dir / "not_a_report.json") << R"({"env": "reach"})";
+  std::string err;
+  ASSERT_EQ(run_cli("compare --chart-from " + (dir / "r.json").string() + " --out " + (dir / "c.png").string(), &err), 0)
+      << err;
+  const cv::Mat img = cv::imread((dir / "c.png").string(), cv::IMREAD_COLOR);  // BGR
+  ASSERT_EQ(img.cols, 760);
+  ASSERT_EQ(img.rows, 360);
+  const cv::Vec3b blue(180, 119, 31), white(255, 255, 255), light(230, 180, 120);
+  EXPECT_EQ(img.at<cv::Vec3b>(80, 134), blue);    // stamo-open's success bar reaches the top (4/4)
+  EXPECT_EQ(img.at<cv::Vec3b>(80, 284), white);   // dinowm-open's (1/4) does not
+  EXPECT_EQ(img.at<cv::Vec3b>(280, 284), light);  // but it is there near the axis
+  EXPECT_EQ(run_cli("compare --chart-from " + (dir / "missing.json").string() + " --out " + (dir / "c.png").string(),
+                    &err),
+            2);
+  EXPECT_NE(err.find("cannot read"), std::string::npos) << err;
+  EXPECT_EQ(run_cli("compare --chart-from " + (dir / "not_a_report.json").string() + " --out " +
+                        (dir / "c.png").string(),
+                    &err),
+            2);
+  EXPECT_NE(err.find("not a stamo compare report"), std::string::npos) << err;
+  EXPECT_EQ(run_cli("compare --chart-from " + (dir / "r.json").string(), &err), 2);
+  EXPECT_NE(err.find("--chart-from needs --out"), std::string::npos) << err;
+  EXPECT_EQ(run_cli("compare --episodes 2", &err), 2);
+  EXPECT_NE(err.find("--env is required"), std::string::npos) << err;
+  fs::remove_all(dir);
 }
 
 TEST(DinoWmBadInput, TrainPredictorRefusesAMissingBundleOrDataset) {
