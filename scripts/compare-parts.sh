@@ -3,12 +3,13 @@
 # 0..EPISODES-1 in parts of at most PART, each part one process writing $OUT/<env>.e<first>-<last>.{json,md,log}.
 # Any part JSON already in $OUT is reused whatever its size (earlier runs with another PART included), so a
 # stopped run (or the next session) picks up where it left off; PART=1 loses at most one episode when stopped.
-# When every episode of 0..EPISODES-1 is there, scripts/merge-compare.py joins the parts into $OUT/<env>.json/.md.
+# When every episode of 0..EPISODES-1 is there, scripts/merge-compare.py joins the parts into $OUT/<env>.json/.md
+# and `stamo compare --chart-from` draws $OUT/<env>.png.
 # Usage: [STAMO_BIN=...] [DINOWM_OBJECTIVE=all] [COMPARE_OUT=out/compare50] [PART=10] \
 #        scripts/compare-parts.sh ENV EPISODES [SEED] [METHODS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-[ $# -ge 2 ] || { sed -n 2,8p "$0" | sed 's/^# \{0,1\}//'; exit 2; }
+[ $# -ge 2 ] || { sed -n 2,9p "$0" | sed 's/^# \{0,1\}//'; exit 2; }
 e=$1; N=$2; S=${3:-1000}; M=${4:-stamo-open,stamo-mpc,dinowm-open,dinowm-mpc}
 B=${STAMO_BIN:-build/src/cli/stamo}; O=${DINOWM_OBJECTIVE:-all}; OUT=${COMPARE_OUT:-out/compare50}
 P=${PART:-10}
@@ -46,3 +47,4 @@ while (( k < N )); do
   parts+=("$base.json"); k=$(( k + n ))
 done
 python3 scripts/merge-compare.py "$OUT/$e.json" "${parts[@]}" | tee "$OUT/$e.md"
+"$B" compare --chart-from "$OUT/$e.json" --out "$OUT/$e.png"
