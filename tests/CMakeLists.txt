@@ -7,3 +7,8 @@ endforeach()
 if(STAMO_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
 endif()
+
+# scripts/compare-parts.sh (the resumable long comparison) with a stand-in stamo: no bundles needed.
+add_test(NAME CompareParts.ReusesExistingPartsAndRunsOnlyTheMissingEpisodes
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/compare_parts_test.sh)
+set_tests_properties(CompareParts.ReusesExistingPartsAndRunsOnlyTheMissingEpisodes PROPERTIES LABELS unit TIMEOUT 120)

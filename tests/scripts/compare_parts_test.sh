@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# scripts/compare-parts.sh with a stand-in `stamo` that writes a valid per-episode report instantly: existing
+# parts of any size are reused, only the missing episodes run (in parts of at most PART, stopping before the
+# next existing part), the merge covers every episode once, and a second run runs nothing.
+set -euo pipefail
+src=$(cd "$(dirname "$0")/../.." && pwd)
+t=$(mktemp -d); trap 'rm -rf "$t"' EXIT
+cat > "$t/stamo" <<'FAKE'
+#!/usr/bin/env bash
+# Stand-in for `stamo -v compare ...`: episode k succeeds when k is even; `compare --chart-from` touches --out.
+first=0; n=1; md=; js=; out=
+while [ $# -gt 0 ]; do
+  case $1 in --first-episode) first=$2; shift;; --episodes) n=$2; shift;; --md) md=$2; shift;;
+    --json-out) js=$2; shift;; --out) out=$2; shift;; esac; shift
+done
+if [ -n "$out" ]; then echo png > "$out"; exit 0; fi
+echo "$first $n" >> "$(dirname "$js")/runs.txt"
+python3 - "$first" "$n" "$js" <<'PY'
+import json, sys
+k, n, path = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+eps = [{"episode": e, "success": e % 2 == 0, "steps": 10, "plan_ms": 1.0, "final_distance": 0.1, "call_ms": [1.0]}
+       for e in range(k, k + n)]
+json.dump({"env": "wall", "model": "m", "seed": 1000, "goals": "dset", "step_budget": 100, "replan_every_chunks": 1,
+           "dinowm_options": {}, "stamo_path": "roadmap", "stamo_refiner": "mma", "first_episode": k, "episodes": n,
+           "methods": {"stamo-mpc": {"per_episode": eps}}}, open(path, "w"))
+PY
+echo md > "$md"
+FAKE
+chmod +x "$t/stamo"
+o="$t/out"; mkdir -p "$o"
+run() { (cd "$src" && STAMO_BIN="$t/stamo" COMPARE_OUT="$o" PART=$1 bash scripts/compare-parts.sh wall "$2") > "$t/log" 2>&1 \
+        || { cat "$t/log"; echo "FAIL: compare-parts.sh exited non-zero"; exit 1; }; }
+fail() { echo "FAIL: $*"; cat "$t/log"; exit 1; }
+
+run 3 2                                  # episodes 0-1 in one part
+STAMO_BIN="$t/stamo" "$t/stamo" compare --first-episode 5 --episodes 1 --json-out "$o/wall.e5-5.json" --md "$o/wall.e5-5.md"
+: > "$o/wall.e7-8.json"                   # an empty part file (a killed run) is not reused
+rm -f "$o/runs.txt"
+run 3 9                                   # episodes 0..8 with PART=3
+[ "$(cat "$o/runs.txt")" = "$(printf '2 3\n6 3')" ] || fail "ran $(tr '\n' ';' < "$o/runs.txt"), expected 2..4 and 6..8"
+grep -q "wall.e0-1.json exists, reused" "$t/log" || fail "e0-1 not reused"
+grep -q "wall.e5-5.json exists, reused" "$t/log" || fail "e5-5 not reused"
+python3 - "$o/wall.json" <<'PY' || fail "merged report wrong"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert j["episode_indices"] == list(range(9)), j["episode_indices"]
+assert j["methods"]["stamo-mpc"]["successes"] == 5, j["methods"]["stamo-mpc"]["successes"]
+PY
+[ -s "$o/wall.png" ] || fail "no chart"
+rm -f "$o/runs.txt"
+run 1 9                                   # everything there: nothing runs, whatever PART is
+[ ! -e "$o/runs.txt" ] || fail "a second run ran $(tr '\n' ';' < "$o/runs.txt")"
+echo "compare-parts: ok"
