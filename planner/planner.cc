@@ -1,6 +1,7 @@
 #include "stamo/planner/planner.h"
 
 #include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <chrono>
@@ -233,6 +234,13 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
   }
   out->impl_->manifest = std::make_unique<Manifest>(std::move(m));
   out->impl_->dir = dir;
+  // The manifold's roadmap (the default path planner's graph) is part of the loaded model: built here,
+  // once, not inside the first call that detours. Otherwise that call carried a one-time cost no other
+  // call has (~0.5 s on the shipped bundles): the first plan of every `stamo plan`, and the first StaMo
+  // call of every `stamo compare` process, i.e. every StaMo open-loop call of a one-episode part.
+  if (const LatentRoadmap* rm = out->impl_->path->roadmap())
+    spdlog::debug("{}: roadmap of {} nodes, {} edges built in {:.0f} ms", src, rm->nodes(), rm->edges(),
+                  out->impl_->path->roadmap_build_ms());
   return out;
 }
 
