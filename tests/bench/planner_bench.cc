@@ -192,7 +192,7 @@ void BM_BundlePlan(benchmark::State& st, const std::string& env, const std::stri
   PlanOptions o;
   o.refine = st.range(0) != 0;
   o.path_planner = path;
-  (void)planner->plan(a, b, o);  // untimed: the roadmap is built on its first query
+  (void)planner->plan(a, b, o);  // untimed: the first call warms libtorch (Planner::load built the roadmap)
   PlanTimings sum;
   int n = 0, detours = 0;
   for (auto _ : st) {
