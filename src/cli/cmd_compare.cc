@@ -294,6 +294,29 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   std::unique_ptr<DinoWmPlanner> dwm;
   if (need_dwm) dwm = std::make_unique<DinoWmPlanner>(load_dinowm_planner(model));
 
+  // Untimed warm-up of both planners on a grey image planned to itself (a straight zero-length path, no
+  // OMPL and so no random numbers drawn; DINO-WM with one CEM iteration and its own generator): the first
+  // libtorch call at each shape builds kernels and buffers (~10-50 ms for StaMo, several times a warm call),
+  // a one-time cost of the process, not of a planning call. Without it a one-episode part's StaMo calls
+  // were all cold.
+  {
+    const auto t0 = Clock::now();
+    const cv::Mat grey(manifest.image.height, manifest.image.width, CV_8UC3, cv::Scalar(128, 128, 128));
+    if (stamo) {
+      PlanOptions po;
+      po.path_planner = a.stamo_path;
+      (void)stamo->plan(grey, grey, po);
+    }
+    if (dwm) {
+      DinoWmPlanOptions once = dopt;
+      once.iterations = 1;
+      std::mt19937_64 rng(0);
+      const MatrixRowF f = dwm->encoder().dense_features(grey);
+      (void)dwm->plan_features({f}, f, once, rng);
+    }
+    spdlog::debug("compare: warm-up (untimed) {:.0f} ms", ms_since(t0));
+  }
+
   GoalOptions goals;
   goals.kind = a.goals;
   std::map<std::string, MethodStats> stats;
