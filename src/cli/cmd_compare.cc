@@ -6,6 +6,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -34,6 +35,9 @@ namespace stamo::cli {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+/// The four compared methods, in report and chart order.
+constexpr std::array<const char*, 4> kMethods = {"stamo-open", "stamo-mpc", "dinowm-open", "dinowm-mpc"};
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 struct CompareArgs {
@@ -229,7 +233,7 @@ void chart_from_report(const CompareArgs& a) {
   std::vector<std::string> names;
   std::map<std::string, MethodStats> stats;
   try {
-    for (const char* m : {"stamo-open", "stamo-mpc", "dinowm-open", "dinowm-mpc"}) {
+    for (const char* m : kMethods) {
       if (!j["methods"].contains(m)) continue;
       const auto& r = j["methods"][m];
       MethodStats st;
@@ -264,7 +268,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   if (a.budget < 0) throw UsageError("--budget must be >= 0, got " + std::to_string(a.budget));
   const auto methods = split(a.methods);
   for (const auto& m : methods)
-    if (m != "stamo-open" && m != "stamo-mpc" && m != "dinowm-open" && m != "dinowm-mpc")
+    if (std::find(kMethods.begin(), kMethods.end(), m) == kMethods.end())
       throw UsageError("unknown method '" + m + "' (known: stamo-open, stamo-mpc, dinowm-open, dinowm-mpc)");
   if (methods.empty()) throw UsageError("--methods is empty");
 
