@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # scripts/compare-parts.sh with a stand-in `stamo` that writes a valid per-episode report instantly: existing
 # parts of any size are reused, only the missing episodes run (in parts of at most PART, stopping before the
-# next existing part), the merge covers every episode once, and a second run runs nothing.
+# next existing part), the merge covers every episode once, and a second run runs nothing; two drivers at once
+# run each episode once, a live driver's claim is skipped (the contiguous prefix is merged meanwhile) and a dead
+# driver's claim is taken over.
 set -euo pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
 t=$(mktemp -d); trap 'rm -rf "$t"' EXIT
@@ -15,6 +17,7 @@ while [ $# -gt 0 ]; do
 done
 if [ -n "$out" ]; then echo png > "$out"; exit 0; fi
 echo "$first $n" >> "$(dirname "$js")/runs.txt"
+sleep "${FAKE_SLEEP:-0}"
 python3 - "$first" "$n" "$js" <<'PY'
 import json, sys
 k, n, path = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
@@ -50,4 +53,37 @@ PY
 rm -f "$o/runs.txt"
 run 1 9                                   # everything there: nothing runs, whatever PART is
 [ ! -e "$o/runs.txt" ] || fail "a second run ran $(tr '\n' ';' < "$o/runs.txt")"
+
+# Two drivers at once (each episode takes a while): every episode runs once, the last to finish merges all.
+o="$t/two"; mkdir -p "$o"
+for w in 1 2; do
+  (cd "$src" && FAKE_SLEEP=0.3 STAMO_BIN="$t/stamo" COMPARE_OUT="$o" PART=1 bash scripts/compare-parts.sh wall 6) \
+    > "$t/log$w" 2>&1 &
+done
+wait || { cat "$t/log1" "$t/log2"; fail "a driver exited non-zero"; }
+[ "$(sort -n "$o/runs.txt" | cut -d' ' -f1 | tr '\n' ' ')" = "0 1 2 3 4 5 " ] \
+  || fail "two drivers ran $(tr '\n' ';' < "$o/runs.txt"), expected each of 0..5 once"
+grep -q "skipped" "$t/log1" "$t/log2" || fail "neither driver skipped an episode the other was running"
+[ -s "$o/wall.json" ] && [ -z "$(ls "$o" | grep first)" ] || fail "no full merge, or a first<N> merge left: $(ls "$o")"
+
+# A live driver's claim (a sleeping stand-in pid) on episode 2 of 4: 0, 1, 3 run, the first 2 are merged.
+o="$t/claims"; mkdir -p "$o/.claims"
+sleep 60 & live=$!
+echo "$live" > "$o/.claims/wall.2"
+run 1 4
+(cd "$src" && MERGE_ONLY=1 STAMO_BIN="$t/stamo" COMPARE_OUT="$o" bash scripts/compare-parts.sh wall 5) > "$t/log5" 2>&1 \
+  || fail "MERGE_ONLY exited non-zero"
+[ "$(cat "$o/runs.txt")" = "$(printf '0 1\n1 1\n3 1')" ] || fail "MERGE_ONLY ran an episode"
+kill "$live"; wait "$live" 2> /dev/null || true
+[ "$(cat "$o/runs.txt")" = "$(printf '0 1\n1 1\n3 1')" ] || fail "ran $(tr '\n' ';' < "$o/runs.txt"), expected 0, 1, 3"
+grep -q "episode 2 is being run by driver $live, skipped" "$t/log" || fail "claimed episode 2 not skipped"
+[ -s "$o/wall.first2.json" ] && [ ! -e "$o/wall.json" ] || fail "expected wall.first2.json only: $(ls "$o")"
+python3 -c "import json,sys; assert json.load(open(sys.argv[1]))['episode_indices'] == [0, 1]" "$o/wall.first2.json" \
+  || fail "first2 merge wrong"
+# That driver is gone now: its claim is taken over, only episode 2 runs, the full merge replaces first2.
+rm -f "$o/runs.txt"
+run 1 4
+[ "$(cat "$o/runs.txt")" = "2 1" ] || fail "ran $(tr '\n' ';' < "$o/runs.txt"), expected only 2 (a dead claim)"
+[ -s "$o/wall.json" ] && [ ! -e "$o/wall.first2.json" ] || fail "expected wall.json without first2: $(ls "$o")"
+[ -z "$(ls "$o/.claims" | grep -v lock)" ] || fail "claims left behind: $(ls "$o/.claims")"
 echo "compare-parts: ok"
