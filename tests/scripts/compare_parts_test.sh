@@ -57,7 +57,7 @@ run 1 9                                   # everything there: nothing runs, what
 # Two drivers at once (each episode takes a while): every episode runs once, the last to finish merges all.
 o="$t/two"; mkdir -p "$o"
 for w in 1 2; do
-  (cd "$src" && FAKE_SLEEP=0.3 STAMO_BIN="$t/stamo" COMPARE_OUT="$o" PART=1 bash scripts/compare-parts.sh wall 6) \
+  (cd "$src" && FAKE_SLEEP=1 STAMO_BIN="$t/stamo" COMPARE_OUT="$o" PART=1 bash scripts/compare-parts.sh wall 6) \
     > "$t/log$w" 2>&1 &
 done
 wait || { cat "$t/log1" "$t/log2"; fail "a driver exited non-zero"; }
