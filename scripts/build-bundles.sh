@@ -18,8 +18,9 @@ envs=("$@")
 scale_of() { case "$1" in wall) echo 1.0 ;; reach) echo 2.0 ;; *) echo 1.5 ;; esac; }   # manifold radius multiplier
 w_goal_of() { case "$1" in wall|point_maze) echo 0 ;; *) echo 1 ;; esac; }  # refiner latent-goal weight
 time_of() { case "$1" in wall) echo 5 ;; *) echo 1 ;; esac; }  # OMPL budget (s): sparse corners of wall need more
-# RRTConnect's budget after a roadmap miss (s): on wall (tuning seed 1) it rescued none of 97 misses in 5 s.
-fallback_of() { echo 1; }
+# RRTConnect's budget after a roadmap miss (s): on wall (tuning seed 1) it rescued none of 97 misses in 5 s,
+# nor in 1 s or 0.2 s (the same 99/100 episodes, step for step; mean plan 109 -> 32 ms with 0.2 s).
+fallback_of() { case "$1" in wall) echo 0.2 ;; *) echo 1 ;; esac; }
 
 for e in "${envs[@]}"; do
   [ -f "data/$e.hdf5" ] || { echo "build-bundles: error: data/$e.hdf5 missing" >&2; exit 2; }
