@@ -9,11 +9,12 @@
 # and `stamo compare --chart-from` draws $OUT/<env>.png; until then the contiguous episodes from 0 are merged
 # into $OUT/<env>.first<N>.{json,md,png} (other first<M> files of the environment are removed).
 # MERGE_ONLY=1 runs nothing and only merges what is there.
+# COMPARE_ARGS: extra `stamo compare` flags for every part (e.g. "--cem-iters 10").
 # Usage: [STAMO_BIN=...] [DINOWM_OBJECTIVE=all] [COMPARE_OUT=out/compare50] [PART=10] [MERGE_ONLY=1] \
-#        scripts/compare-parts.sh ENV EPISODES [SEED] [METHODS]
+#        [COMPARE_ARGS=...] scripts/compare-parts.sh ENV EPISODES [SEED] [METHODS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-[ $# -ge 2 ] || { sed -n 2,13p "$0" | sed 's/^# \{0,1\}//'; exit 2; }
+[ $# -ge 2 ] || { sed -n 2,14p "$0" | sed 's/^# \{0,1\}//'; exit 2; }
 e=$1; N=$2; S=${3:-1000}; M=${4:-stamo-open,stamo-mpc,dinowm-open,dinowm-mpc}
 B=${STAMO_BIN:-build/src/cli/stamo}; O=${DINOWM_OBJECTIVE:-all}; OUT=${COMPARE_OUT:-out/compare50}
 P=${PART:-10}
@@ -69,7 +70,7 @@ while (( k < N )); do
   base="$OUT/$e.e$k-$((k + n - 1))"
   echo "compare-parts: $e episodes $k..$((k + n - 1)) -> $base.json ($(date +%T))"
   "$B" -v compare --env "$e" --episodes "$n" --first-episode "$k" --seed "$S" --methods "$M" \
-    --dinowm-objective "$O" --data "data/$e.hdf5" --md "$base.md.tmp" --json-out "$base.json.tmp" \
+    --dinowm-objective "$O" --data "data/$e.hdf5" ${COMPARE_ARGS:-} --md "$base.md.tmp" --json-out "$base.json.tmp" \
     > "$base.log" 2>&1
   mv "$base.md.tmp" "$base.md"; mv "$base.json.tmp" "$base.json"   # a part is there whole or not at all
   release; k=$(( k + n ))
