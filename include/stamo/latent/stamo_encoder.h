@@ -82,17 +82,16 @@ std::unique_ptr<Encoder> load_stamo_encoder(const std::filesystem::path& dir_or_
 void save_stamo_encoder(const StamoEncoder& encoder, const std::filesystem::path& dir_or_file);
 
 /// Sets libtorch's intra-op thread count for the whole process
-/// (at::set_num_threads): 1 for lowest per-image latency next to other work,
-/// 2 for training on this machine.
+/// (at::set_num_threads). 1 gives the lowest per-image latency beside other
+/// work; training sets its own (EncoderTrainingOptions::threads).
 void set_torch_threads(int threads);
 
 /// Keeps the large, short-lived tensors of batched inference in the heap
-/// instead of fresh mmap pages (glibc mallopt: mmap threshold 256 MB, no trim).
-/// With glibc's defaults every tensor above its dynamic mmap threshold is
-/// mapped and unmapped per op and each use page-faults it in: one batched
-/// DINO-WM predictor step (300 x 64 patches) took 432 ms on one core, 168 ms
-/// with this (tests/bench/dinowm_bench). Process-wide; freed memory stays
-/// with the process. Call once from main(); idempotent.
+/// instead of fresh mmap pages (glibc mallopt: mmap threshold 256 MB, no trim),
+/// so that a tensor freed and reallocated op after op is not unmapped and
+/// page-faulted in again each time (tests/bench/dinowm_bench measures it).
+/// Process-wide; freed memory stays with the process. Call once from main();
+/// idempotent.
 void configure_tensor_allocator();
 
 /// File name of the built-in encoder inside a bundle folder ("encoder.pt").
