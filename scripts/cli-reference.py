@@ -21,12 +21,18 @@ plan found). The global flags (`-v`, `--json`) go before the subcommand: `stamo 
 """
 
 
+def fail(message, code=2):
+    """One-line error on stderr; exit 2 for bad usage or input, 1 when the program itself fails."""
+    print(f"cli-reference: error: {message}", file=sys.stderr)
+    sys.exit(code)
+
+
 def run_help(stamo, args):
     # argv[0] "stamo", so that the usage lines name the program, not where it was built.
     p = subprocess.run(["stamo", *args, "--help"], executable=stamo, capture_output=True, text=True, timeout=60)
     if p.returncode != 0:
-        sys.exit(f"cli-reference: error: `{' '.join([stamo, *args, '--help'])}` exited {p.returncode}: "
-                 f"{(p.stderr or p.stdout).strip()[:200]}")
+        fail(f"`stamo {' '.join([*args, '--help'])}` exited {p.returncode}: "
+             f"{(p.stderr or p.stdout).strip()[:200]!r}", 1)
     return p.stdout.rstrip() + "\n"
 
 
@@ -92,28 +98,28 @@ def main(argv):
             return 0
         if a == "--out":
             if i + 1 >= len(argv):
-                sys.exit("cli-reference: error: --out needs a file")
+                fail("--out needs a file")
             out = argv[i + 1]
             i += 2
             continue
         if a == "--check":
             check = True
         elif a.startswith("-"):
-            sys.exit(f"cli-reference: error: unknown option {a!r} (see --help)")
+            fail(f"unknown option {a!r} (see --help)")
         else:
             args.append(a)
         i += 1
     if len(args) > 1:
-        sys.exit("cli-reference: error: at most one STAMO binary (see --help)")
+        fail("at most one STAMO binary (see --help)")
     stamo = args[0] if args else "build/src/cli/stamo"
     if not (os.path.isfile(stamo) and os.access(stamo, os.X_OK)):
-        sys.exit(f"cli-reference: error: {stamo} is not an executable (build the `stamo` target first)")
+        fail(f"{stamo!r} is not an executable (build the `stamo` target first)")
     text = render(stamo)
     if check:
         try:
             current = open(out).read()
         except OSError as e:
-            sys.exit(f"cli-reference: error: {e}")
+            fail(str(e))
         if current != text:
             print(f"cli-reference: {out} is out of date: rerun scripts/cli-reference.py", file=sys.stderr)
             return 1
