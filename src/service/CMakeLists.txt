@@ -4,6 +4,7 @@
 add_library(stamo_service STATIC
   dds.cc
   codec.cc
+  image_header.cc
   plan_backend.cc
   test_backend.cc
   plan_server.cc
