@@ -5,6 +5,7 @@ add_library(stamo_service STATIC
   dds.cc
   codec.cc
   image_header.cc
+  request_limits.cc
   plan_backend.cc
   test_backend.cc
   plan_server.cc

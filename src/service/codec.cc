@@ -1,5 +1,6 @@
 #include "codec.h"
 
+#include <cstdio>
 #include <fstream>
 #include <iterator>
 #include <opencv2/imgcodecs.hpp>
@@ -19,6 +20,25 @@ const char* to_string(ReplyStatus s) {
     case ReplyStatus::kTimeout: return "timeout";
   }
   return "unknown";
+}
+
+std::string reply_partition(uint64_t guid) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%s%016llx", kReplyPartitionPrefix, static_cast<unsigned long long>(guid));
+  return buf;
+}
+
+uint64_t guid_of_reply_partition(const std::string& p) {
+  const std::string prefix = kReplyPartitionPrefix;
+  if (p.size() != prefix.size() + 16 || p.compare(0, prefix.size(), prefix) != 0) return 0;
+  uint64_t g = 0;
+  for (size_t i = prefix.size(); i < p.size(); ++i) {
+    const char c = p[i];
+    const int v = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
+    if (v < 0) return 0;
+    g = (g << 4) | static_cast<uint64_t>(v);
+  }
+  return g;
 }
 
 ImageData ImageData::encoded(std::vector<uint8_t> file_bytes) {
@@ -153,7 +173,8 @@ IncomingRequest request_from_msg(const stamo_msg_PlanRequest& m) {
   d.goal_latent = latent_from_msg(m.goal_latent, "goal", in.wire_error);
   d.options.refine = m.options.refine;
   d.options.head = m.options.head ? m.options.head : "";
-  d.options.path_planner = m.options.planner ? m.options.planner : "";
+  // "" = the default path planner (the IDL's promise; the planner itself refuses "").
+  d.options.path_planner = m.options.planner && *m.options.planner ? m.options.planner : PlanOptions{}.path_planner;
   d.options.search = m.options.search ? m.options.search : "";
   d.options.max_waypoints = m.options.max_waypoints;
   d.options.min_waypoints = m.options.min_waypoints;

@@ -15,12 +15,25 @@
 namespace stamo::service {
 
 /// DDS topic names (ROS 2 service naming) and their QoS: reliable, volatile,
-/// keep-last kHistoryDepth on both ends of both topics.
+/// keep-last kHistoryDepth on both ends of both topics (per client on the
+/// reply topic, whose type is keyed by header.guid).
 inline constexpr const char* kRequestTopic = "rq/stamo/planRequest";
 inline constexpr const char* kReplyTopic = "rr/stamo/planReply";
 /// Reliable, transient-local, keep-last 1 per service (keyed by service_id).
 inline constexpr const char* kStatusTopic = "stamo/serviceStatus";
 inline constexpr int kHistoryDepth = 64;
+
+/// Replies to the client whose request headers carry `guid` are written only
+/// in the DDS partition kReplyPartitionPrefix + 16 lowercase hex digits of the
+/// guid; a client's reply reader must be in that partition (its subscriber's
+/// partition QoS) to receive them, and receives no other client's replies.
+/// Requests are written in the default partition.
+inline constexpr const char* kReplyPartitionPrefix = "stamo.reply.";
+/// "stamo.reply.00000000000002a7" for guid 0x2a7.
+std::string reply_partition(uint64_t guid);
+/// The guid named by a reply partition, or 0 if `partition` is not one
+/// (exactly the prefix and 16 lowercase hex digits, guid not 0).
+uint64_t guid_of_reply_partition(const std::string& partition);
 
 /// Status of a reply (the IDL's Status enum), plus kTimeout, which only the
 /// client produces when no reply arrived in time.

@@ -8,3 +8,6 @@ stamo_test(service_plan_server_test SOURCES plan_server_test.cc SERIAL
 target_include_directories(service_plan_server_test PRIVATE ${PROJECT_SOURCE_DIR}/src/service)
 stamo_test(service_image_header_test SOURCES image_header_test.cc
   LIBS stamo_service opencv_imgcodecs LABELS service TIMEOUT 60)
+stamo_test(service_request_limits_test SOURCES request_limits_test.cc
+  LIBS stamo_service opencv_imgcodecs LABELS service TIMEOUT 60)
+target_include_directories(service_request_limits_test PRIVATE ${PROJECT_SOURCE_DIR}/src/service)

@@ -104,6 +104,22 @@ TEST(ServiceCodec, RequestRoundTripKeepsEveryField) {
   EXPECT_EQ(in.wire_bytes, q.start.bytes.size() + 3 + 4 + 3 + 3 + 3);
 }
 
+TEST(ServiceCodec, AnEmptyPlannerNameMeansTheDefaultPlannerAndEmptyHeadAndSearchStayBundleDefaults) {
+  PlanRequestData q;
+  q.model = "m";
+  q.start_latent = LatentState(1, 2);
+  q.goal_latent = LatentState(1, 2);
+  q.options.path_planner = "";
+  stamo_msg_PlanRequest msg;
+  detail::request_to_msg(q, 1, 1, msg);
+  const detail::IncomingRequest in = detail::request_from_msg(msg);
+  EXPECT_EQ(in.data.options.path_planner, PlanOptions{}.path_planner);
+  EXPECT_EQ(in.data.options.head, "");    // the planner resolves "" to the bundle's default head
+  EXPECT_EQ(in.data.options.search, "");  // ... and search
+  msg.options.planner = nullptr;          // a hand-made sample
+  EXPECT_EQ(detail::request_from_msg(msg).data.options.path_planner, PlanOptions{}.path_planner);
+}
+
 TEST(ServiceCodec, LatentWhoseValueCountDisagreesWithItsShapeIsFlagged) {
   PlanRequestData q;
   q.start_latent = LatentState(2, 4);
