@@ -64,8 +64,19 @@ class TestBackend final : public PlanBackend {
                   std::to_string(o_.dim) + " latents";
       return r;
     }
+    if (!o_.throw_message.empty()) throw std::runtime_error(o_.throw_message);
     if (o_.delay_ms > 0) {
-      std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(o_.delay_ms));
+      double sleep_ms = o_.delay_ms;
+      const double left = in.options.deadline_ms - ms_since(t0);
+      if (o_.honour_deadline && in.options.deadline_ms > 0 && left < sleep_ms) sleep_ms = std::max(0.0, left);
+      std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(sleep_ms));
+      if (sleep_ms < o_.delay_ms) {
+        r.status = PlanStatus::kDeadlineExceeded;
+        r.message = "test backend: deadline of " + std::to_string(in.options.deadline_ms) + " ms reached after " +
+                    std::to_string(ms_since(t0)) + " ms of a " + std::to_string(o_.delay_ms) + " ms plan";
+        r.timings.total_ms = ms_since(t0);
+        return r;
+      }
     }
     const auto t1 = Clock::now();
     const int segments = std::clamp(in.options.max_waypoints, std::max(1, in.options.min_waypoints), 8);
@@ -135,12 +146,21 @@ TestBackendOptions parse_test_backend_spec(const std::string& spec) {
   o.name = spec.substr(0, colon);
   if (o.name.empty()) throw std::invalid_argument("test backend spec '" + spec + "': empty name");
   if (colon != std::string::npos) {
+    std::string rest = spec.substr(colon + 1);
+    const auto colon2 = rest.find(':');
+    if (colon2 != std::string::npos) {
+      if (rest.substr(colon2 + 1) != "stubborn") {
+        throw std::invalid_argument("test backend spec '" + spec + "': expected NAME[:DELAY_MS[:stubborn]]");
+      }
+      o.honour_deadline = false;
+      rest = rest.substr(0, colon2);
+    }
     try {
       size_t used = 0;
-      o.delay_ms = std::stod(spec.substr(colon + 1), &used);
-      if (used != spec.size() - colon - 1 || o.delay_ms < 0) throw std::invalid_argument("");
+      o.delay_ms = std::stod(rest, &used);
+      if (used != rest.size() || !(o.delay_ms >= 0) || o.delay_ms > 3.6e6) throw std::invalid_argument("");
     } catch (const std::exception&) {
-      throw std::invalid_argument("test backend spec '" + spec + "': expected NAME[:DELAY_MS]");
+      throw std::invalid_argument("test backend spec '" + spec + "': expected NAME[:DELAY_MS[:stubborn]]");
     }
   }
   return o;

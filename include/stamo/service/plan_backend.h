@@ -63,15 +63,23 @@ struct TestBackendOptions {
   int action_dim = 2;
   int chunk = 4;
   double delay_ms = 0;  ///< sleep this long in every plan() (deadline / queue tests)
+  /// Wake early at options.deadline_ms and answer kDeadlineExceeded (as a
+  /// planner that honours deadlines does); false: sleep the whole delay.
+  bool honour_deadline = true;
+  /// Non-empty: plan() throws std::runtime_error with this message (tests of
+  /// the service's handling of a failing backend).
+  std::string throw_message = "";
 };
 
 /// A deterministic backend for testing the service without a trained model:
 /// "encodes" an image as block means of its pixels (tokens x dim), interpolates
 /// min(max_waypoints, 8) segments and derives actions from the latent motion.
-/// Same input, same output, bit for bit; honours options.deadline_ms.
+/// Same input, same output, bit for bit; honours options.deadline_ms (the
+/// delay ends early at the deadline unless honour_deadline is false).
 std::shared_ptr<const PlanBackend> make_test_backend(const TestBackendOptions& options = {});
 
-/// Parses "NAME[:DELAY_MS]" (the --test-backend flag) into options; throws
+/// Parses "NAME[:DELAY_MS[:stubborn]]" (the --test-backend flag) into
+/// options; "stubborn" sets honour_deadline = false. Throws
 /// std::invalid_argument naming the text.
 TestBackendOptions parse_test_backend_spec(const std::string& spec);
 

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 #include "stamo/service/plan_backend.h"
 
 namespace stamo::service {
@@ -43,9 +45,45 @@ TEST(TestBackend, SpecParsesNameAndDelayAndRejectsGarbage) {
   const auto o = parse_test_backend_spec("slow:250");
   EXPECT_EQ(o.name, "slow");
   EXPECT_EQ(o.delay_ms, 250);
+  EXPECT_TRUE(o.honour_deadline);
   EXPECT_EQ(parse_test_backend_spec("fast").delay_ms, 0);
+  const auto s = parse_test_backend_spec("late:40:stubborn");
+  EXPECT_EQ(s.delay_ms, 40);
+  EXPECT_FALSE(s.honour_deadline);
   EXPECT_THROW(parse_test_backend_spec("x:abc"), std::invalid_argument);
   EXPECT_THROW(parse_test_backend_spec(":5"), std::invalid_argument);
+  EXPECT_THROW(parse_test_backend_spec("x:5:other"), std::invalid_argument);
+  EXPECT_THROW(parse_test_backend_spec("x:-5"), std::invalid_argument);
+}
+
+TEST(TestBackend, WakesAtTheDeadlineAndAnswersDeadlineExceeded) {
+  auto b = make_test_backend({.name = "slow", .delay_ms = 2000});
+  PlanInput in;
+  in.start_image = gradient(0);
+  in.goal_image = gradient(5);
+  in.options.deadline_ms = 50;
+  const auto t0 = std::chrono::steady_clock::now();
+  const PlanResult r = b->plan(in);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r.status, PlanStatus::kDeadlineExceeded) << r.message;
+  EXPECT_LT(ms, 1000.0);  // woke at the deadline, not after the 2 s plan
+  in.options.deadline_ms = 0;
+  auto fast = make_test_backend({.name = "fast", .delay_ms = 20});
+  EXPECT_TRUE(fast->plan(in));
+}
+
+TEST(TestBackend, AStubbornBackendSleepsPastTheDeadlineAndAThrowingOneThrows) {
+  auto b = make_test_backend({.name = "late", .delay_ms = 120, .honour_deadline = false});
+  PlanInput in;
+  in.start_image = gradient(0);
+  in.goal_image = gradient(5);
+  in.options.deadline_ms = 10;
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(b->plan(in).status, PlanStatus::kDeadlineExceeded);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(ms, 110.0);
+  auto t = make_test_backend({.name = "boom", .throw_message = "boom"});
+  EXPECT_THROW(t->plan(in), std::runtime_error);
 }
 
 TEST(BackendRegistry, RejectsDuplicateNamesAndFindsByName) {
