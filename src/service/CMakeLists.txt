@@ -6,6 +6,7 @@ add_library(stamo_service STATIC
   codec.cc
   image_header.cc
   request_limits.cc
+  reply_router.cc
   plan_backend.cc
   test_backend.cc
   plan_server.cc

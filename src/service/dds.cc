@@ -1,5 +1,9 @@
 #include "stamo/service/dds.h"
 
+#include <algorithm>
+#include <cstdlib>
+#include <fstream>
+#include <regex>
 #include <stdexcept>
 
 namespace stamo::service::dds {
@@ -113,5 +117,58 @@ int WaitSet::wait(std::chrono::nanoseconds timeout) {
 
 void WaitSet::wake() { dds_set_guardcondition(guard_.get(), true); }
 void WaitSet::clear_wake() { dds_set_guardcondition(guard_.get(), false); }
+
+// Partitions, publishers and subscribers, domains with extra configuration.
+
+Qos& Qos::partition(const std::string& name) {
+  dds_qset_partition1(q_, name.c_str());
+  return *this;
+}
+
+int default_domain_id() {
+  const char* env = std::getenv("CYCLONEDDS_URI");
+  if (!env || !*env) return 0;
+  std::string cfg = env;
+  if (cfg.find('<') == std::string::npos) {
+    // A file name (file://PATH or PATH; the first of a comma-separated list).
+    std::string path = cfg.substr(0, cfg.find(','));
+    if (path.rfind("file://", 0) == 0) path = path.substr(7);
+    std::ifstream f(path);
+    cfg.assign(1 << 20, '\0');
+    f.read(cfg.data(), static_cast<std::streamsize>(cfg.size()));
+    cfg.resize(static_cast<size_t>(std::max<std::streamsize>(0, f.gcount())));
+  }
+  static const std::regex attr(R"re(<Domain\s[^>]*id\s*=\s*"(\d+)")re");
+  static const std::regex elem(R"re(<Id>\s*(\d+)\s*</Id>)re");
+  std::smatch m;
+  if (std::regex_search(cfg, m, attr) || std::regex_search(cfg, m, elem)) {
+    try {
+      return std::stoi(m[1].str());
+    } catch (const std::exception&) {
+    }
+  }
+  return 0;
+}
+
+Entity make_domain(int domain, const std::string& xml_fragment) {
+  const int id = domain < 0 ? default_domain_id() : domain;
+  const char* env = std::getenv("CYCLONEDDS_URI");
+  std::string cfg = env && *env ? std::string(env) + "," + xml_fragment : xml_fragment;
+  const dds_entity_t d = dds_create_domain(static_cast<dds_domainid_t>(id), cfg.c_str());
+  if (d == DDS_RETCODE_PRECONDITION_NOT_MET) return Entity();
+  if (d < 0) {
+    throw std::runtime_error("dds_create_domain(" + std::to_string(id) + "): " + dds_strretcode(d) +
+                             " (check CYCLONEDDS_URI)");
+  }
+  return Entity(d, "dds_create_domain");
+}
+
+Entity make_publisher(const Entity& participant, const Qos& qos) {
+  return Entity(dds_create_publisher(participant.get(), qos.get(), nullptr), "dds_create_publisher");
+}
+
+Entity make_subscriber(const Entity& participant, const Qos& qos) {
+  return Entity(dds_create_subscriber(participant.get(), qos.get(), nullptr), "dds_create_subscriber");
+}
 
 }  // namespace stamo::service::dds

@@ -34,14 +34,14 @@ struct Pending {
 struct PlanClient::Impl {
   ClientOptions opt;
   uint64_t guid = 0;
-  dds::Entity participant, req_topic, rep_topic, writer, reader, readcond;
+  dds::Entity participant, req_topic, rep_topic, writer, subscriber, reader, readcond;
   std::unique_ptr<dds::WaitSet> waitset;
 
   std::mutex mu;
   std::condition_variable cv;
   std::map<int64_t, std::shared_ptr<Pending>> pending;
   std::atomic<int64_t> next_seq{0};
-  std::atomic<uint64_t> resends{0}, unmatched{0};
+  std::atomic<uint64_t> resends{0}, unmatched{0}, foreign{0};
   std::atomic<bool> stop{false};
   std::thread receiver;
 
@@ -61,7 +61,10 @@ struct PlanClient::Impl {
         for (int i = 0; i < n; ++i) {
           if (!infos[i].valid_data) continue;
           const auto& m = *static_cast<const stamo_msg_PlanReply*>(samples[i]);
-          if (m.header.guid != guid) continue;  // another client's reply
+          if (m.header.guid != guid) {  // another client's reply: the routing failed
+            ++foreign;
+            continue;
+          }
           std::shared_ptr<Pending> p;
           {
             std::lock_guard lk(mu);
@@ -97,7 +100,11 @@ PlanClient::PlanClient(ClientOptions options) : impl_(std::make_unique<Impl>()) 
   dds::Qos q;
   q.reliable().keep_last(kHistoryDepth).volatile_durability();
   c.writer = dds::make_writer(c.participant, c.req_topic, q);
-  c.reader = dds::make_reader(c.participant, c.rep_topic, q);
+  // Replies to this client are written only in its own partition (messages.h).
+  dds::Qos sq;
+  sq.partition(reply_partition(c.guid));
+  c.subscriber = dds::make_subscriber(c.participant, sq);
+  c.reader = dds::make_reader(c.subscriber, c.rep_topic, q);
   c.readcond = dds::Entity(dds_create_readcondition(c.reader.get(), DDS_ANY_STATE), "dds_create_readcondition");
   c.waitset = std::make_unique<dds::WaitSet>(c.participant);
   c.waitset->attach(c.readcond, 1);
@@ -117,6 +124,7 @@ PlanClient::~PlanClient() {
   c.waitset.reset();
   c.readcond.reset();
   c.reader.reset();
+  c.subscriber.reset();
   c.writer.reset();
   c.participant.reset();
 }
@@ -200,5 +208,6 @@ PlanReplyData PlanClient::plan(const PlanRequestData& request, std::optional<std
 uint64_t PlanClient::guid() const { return impl_->guid; }
 uint64_t PlanClient::resends() const { return impl_->resends; }
 uint64_t PlanClient::unmatched_replies() const { return impl_->unmatched; }
+uint64_t PlanClient::foreign_replies() const { return impl_->foreign; }
 
 }  // namespace stamo::service

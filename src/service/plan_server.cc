@@ -7,18 +7,21 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstring>
 #include <deque>
 #include <map>
 #include <mutex>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <queue>
 #include <random>
-#include <set>
 #include <stdexcept>
 #include <thread>
 #include <vector>
 
 #include "codec.h"
+#include "reply_router.h"
+#include "request_limits.h"
 #include "stamo/service/dds.h"
 
 namespace stamo::service {
@@ -28,6 +31,11 @@ using Clock = std::chrono::steady_clock;
 using detail::IncomingRequest;
 using detail::WireReply;
 using Key = std::pair<uint64_t, int64_t>;
+
+/// Longest reply message (after escaping); longer ones are cut.
+constexpr size_t kMaxMessageBytes = 1024;
+/// Wire bounds of PlanReply's sequences (idl/plan.idl).
+constexpr size_t kMaxWireActions = 4194304, kMaxWireWaypointValues = 16777216;
 
 double ms_between(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
@@ -48,19 +56,49 @@ std::string hostname() {
   return host;
 }
 
-struct Job {
-  IncomingRequest req;
-  std::shared_ptr<const PlanBackend> backend;
+/// One distinct request from arrival to its (single) reply.
+struct Flight {
+  uint64_t guid = 0;
+  int64_t seq = 0;
+  uint64_t digest = 0;
   Clock::time_point arrived;
+  double budget_ms = 0;         ///< effective deadline, from arrival
+  Clock::time_point deadline;   ///< arrived + budget_ms
+  std::string model;            ///< printable, for the log line
+  std::shared_ptr<const PlanBackend> backend;
+  std::atomic<bool> answered{false};  ///< the first finish() wins
 };
+
+struct Job {
+  std::shared_ptr<Flight> flight;
+  IncomingRequest req;
+};
+
+/// What the writer thread does next.
+struct OutEvent {
+  enum Kind { kReply, kReaderSeen, kReaderGone } kind = kReply;
+  std::shared_ptr<const WireReply> reply;
+  detail::ReplyRouter::EndpointKey key{};
+  uint64_t guid = 0;
+};
+
+struct CacheEntry {
+  uint64_t digest = 0;
+  std::shared_ptr<const WireReply> reply;
+  size_t bytes = 0;
+};
+
+size_t reply_bytes(const WireReply& r) {
+  return sizeof(WireReply) + r.message.size() + r.model_hash.size() + r.service_id.size() +
+         sizeof(double) * r.actions.size() + sizeof(float) * r.waypoints.size();
+}
 
 std::string size_str(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 
-/// Decodes one wire image into RGB CV_8UC3; returns an error message or "".
-std::string decode_image(const ImageData& img, const char* which, int max_side, cv::Mat& out) {
+/// Decodes one wire image (its header already checked) into RGB CV_8UC3; returns an error message or "".
+std::string decode_image(const ImageData& img, const char* which, cv::Mat& out) {
   const std::string w = which;
   if (img.format == ImageData::Format::kEncoded) {
-    if (img.bytes.empty()) return w + " image: no bytes";
     cv::Mat bgr;
     try {
       bgr = cv::imdecode(cv::Mat(1, static_cast<int>(img.bytes.size()), CV_8UC1, const_cast<uint8_t*>(img.bytes.data())),
@@ -69,21 +107,10 @@ std::string decode_image(const ImageData& img, const char* which, int max_side, 
       bgr.release();
     }
     if (bgr.empty()) return w + " image: cannot decode " + std::to_string(img.bytes.size()) + " bytes as PNG or JPEG";
-    if (bgr.cols > max_side || bgr.rows > max_side) {
-      return w + " image is " + size_str(bgr.cols, bgr.rows) + ", larger than the limit " + std::to_string(max_side);
-    }
     cv::cvtColor(bgr, out, cv::COLOR_BGR2RGB);
     return "";
   }
   if (img.format == ImageData::Format::kRawRgb8) {
-    if (img.width <= 0 || img.height <= 0 || img.width > max_side || img.height > max_side) {
-      return w + " image: raw size " + size_str(img.width, img.height) + " is not within 1.." + std::to_string(max_side);
-    }
-    const size_t need = static_cast<size_t>(img.width) * img.height * 3;
-    if (img.bytes.size() != need) {
-      return w + " image: raw RGB8 " + size_str(img.width, img.height) + " needs " + std::to_string(need) +
-             " bytes, got " + std::to_string(img.bytes.size());
-    }
     out = cv::Mat(img.height, img.width, CV_8UC3);
     std::copy(img.bytes.begin(), img.bytes.end(), out.data);
     return "";
@@ -91,43 +118,34 @@ std::string decode_image(const ImageData& img, const char* which, int max_side, 
   return w + " image is missing";
 }
 
-/// Builds the planner input from a request; returns an error message or "".
-std::string make_input(const PlanRequestData& d, const ModelDescription& model, int max_side, PlanInput& in) {
-  const bool imgs = d.start.format != ImageData::Format::kNone || d.goal.format != ImageData::Format::kNone;
-  const bool lats = !d.start_latent.empty() || !d.goal_latent.empty();
-  if (imgs && lats) return "request carries both images and latents; send one kind";
-  if (!imgs && !lats) return "request carries neither images nor latents";
-  const PlanOptions& o = d.options;
-  if (o.max_waypoints < 1 || o.min_waypoints < 1 || o.min_waypoints > o.max_waypoints) {
-    return "options: waypoints must satisfy 1 <= min (" + std::to_string(o.min_waypoints) + ") <= max (" +
-           std::to_string(o.max_waypoints) + ")";
-  }
-  if (!std::isfinite(o.deadline_ms) || o.deadline_ms < 0) {
-    return "options: deadline_ms must be finite and >= 0, got " + std::to_string(o.deadline_ms);
-  }
-  in.options = o;
-  if (imgs) {
+/// Builds the planner input from a request whose shape check_request() passed;
+/// returns an error message or "".
+std::string make_input(const PlanRequestData& d, const ModelDescription& model, PlanInput& in) {
+  in.options = d.options;
+  if (d.start.format != ImageData::Format::kNone) {
     for (auto [img, which, mat] : {std::tuple{&d.start, "start", &in.start_image}, std::tuple{&d.goal, "goal", &in.goal_image}}) {
-      std::string err = decode_image(*img, which, max_side, *mat);
+      std::string err = decode_image(*img, which, *mat);
       if (!err.empty()) return err;
-      if (mat->cols != model.width || mat->rows != model.height) {
-        return std::string(which) + " image is " + size_str(mat->cols, mat->rows) + " but model '" + model.name +
-               "' expects " + size_str(model.width, model.height);
+      if (mat->cols != model.width || mat->rows != model.height) {  // the header said otherwise
+        return std::string(which) + " image decodes to " + size_str(mat->cols, mat->rows) + " but model '" +
+               printable(model.name) + "' expects " + size_str(model.width, model.height);
       }
     }
     return "";
   }
-  for (auto [z, which] : {std::pair{&d.start_latent, "start"}, std::pair{&d.goal_latent, "goal"}}) {
-    if (z->empty()) return std::string(which) + " latent is missing";
-    if (z->tokens() != model.tokens || z->dim() != model.dim) {
-      return std::string(which) + " latent is " + size_str(z->tokens(), z->dim()) + " but model '" + model.name +
-             "' expects " + size_str(model.tokens, model.dim);
-    }
-    if (!z->all_finite()) return std::string(which) + " latent contains NaN or Inf";
-  }
   in.start_latent = d.start_latent;
   in.goal_latent = d.goal_latent;
   return "";
+}
+
+ReplyStatus reply_status(PlanStatus s) {
+  switch (s) {
+    case PlanStatus::kOk: return ReplyStatus::kOk;
+    case PlanStatus::kInvalidInput: return ReplyStatus::kInvalidRequest;
+    case PlanStatus::kNoPath: return ReplyStatus::kNoPath;
+    case PlanStatus::kDeadlineExceeded: return ReplyStatus::kDeadlineExceeded;
+  }
+  return ReplyStatus::kInternalError;
 }
 
 }  // namespace
@@ -137,53 +155,197 @@ struct PlanServer::Impl {
   ServerOptions opt;
   std::string id;
 
-  dds::Entity participant, req_topic, rep_topic, status_topic, reader, writer, status_writer, readcond;
+  dds::Entity domain;  // only if this server created the domain (then MaxSampleSize applies)
+  dds::Entity participant, req_topic, rep_topic, status_topic, reader, status_writer, readcond;
+  dds::Entity sub_reader, sub_readcond;  // built-in DCPSSubscription: clients' reply readers
   std::unique_ptr<dds::WaitSet> waitset;
+  std::unique_ptr<detail::ReplyRouter> router;  // the writer thread's (and stop()'s after it ended)
+  std::atomic<uint32_t> clients{0};
 
   // Queue of accepted jobs.
   std::mutex qmu;
   std::condition_variable qcv;
   std::deque<Job> queue;
+  bool accepting = true;  // false once draining starts (under qmu)
   bool workers_stop = false;
 
-  // Duplicate detection: in flight, and recently answered (FIFO eviction).
+  // Duplicate detection: in flight, and recently answered (FIFO eviction by count and bytes).
   std::mutex dmu;
-  std::set<Key> in_flight;
-  std::map<Key, std::shared_ptr<const WireReply>> done;
+  std::map<Key, std::shared_ptr<Flight>> in_flight;
+  std::map<Key, CacheEntry> done;
   std::deque<Key> done_order;
+  size_t done_bytes = 0;
+
+  // The writer thread's input: replies and discovery events, and the deadline watch.
+  std::mutex omu;
+  std::condition_variable ocv;
+  std::deque<OutEvent> out;
+  using Watch = std::pair<Clock::time_point, std::shared_ptr<Flight>>;
+  struct Later {
+    bool operator()(const Watch& a, const Watch& b) const { return a.first > b.first; }
+  };
+  std::priority_queue<Watch, std::vector<Watch>, Later> watch;
+  bool out_stop = false;
 
   mutable std::mutex smu;
   ServerStats stats;
 
-  std::atomic<bool> draining{false};
   std::atomic<bool> recv_stop{false};
-  std::thread receiver;
+  std::thread receiver, writer_thread;
   std::vector<std::thread> workers;
   std::once_flag stopped;
 
-  void write_reply(const WireReply& r) {
+  void count(uint64_t ServerStats::*field) {
+    std::lock_guard lk(smu);
+    ++(stats.*field);
+  }
+
+  // ---- writer thread ----------------------------------------------------
+
+  /// Hands an event to the writer thread without blocking. A reply beyond
+  /// reply_queue_capacity is not written now (it is cached; the client's
+  /// re-send fetches it).
+  void post(OutEvent e) {
+    {
+      std::lock_guard lk(omu);
+      if (static_cast<int>(out.size()) >= opt.reply_queue_capacity) {
+        if (e.kind == OutEvent::kReply) {
+          std::lock_guard sl(smu);
+          ++stats.unsent;
+        }
+        return;
+      }
+      out.push_back(std::move(e));
+    }
+    ocv.notify_one();
+  }
+  void post_reply(std::shared_ptr<const WireReply> r) { post(OutEvent{OutEvent::kReply, std::move(r), {}, 0}); }
+
+  void watch_deadline(const std::shared_ptr<Flight>& f) {
+    // Fire a little after the deadline, so that a backend that honours it answers itself.
+    const double grace_ms = std::min(50.0, 0.05 * f->budget_ms) + 1.0;
+    const auto at = f->deadline + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(grace_ms));
+    {
+      std::lock_guard lk(omu);
+      watch.emplace(at, f);
+    }
+    ocv.notify_one();
+  }
+
+  void write_now(const WireReply& r) {
     stamo_msg_PlanReply msg;
     r.to_msg(msg);
-    dds_return_t rc = dds_write(writer.get(), &msg);
-    for (int attempt = 0; rc == DDS_RETCODE_TIMEOUT && attempt < 3; ++attempt) rc = dds_write(writer.get(), &msg);
+    const dds_return_t rc = router->write(msg);
+    clients = static_cast<uint32_t>(router->size());
     if (rc < 0) {
+      count(&ServerStats::unsent);
       spdlog::warn("reply guid={:016x} seq={} not written: {} (the client's re-send will fetch it)", r.guid, r.seq,
                    dds_strretcode(rc));
     }
   }
 
-  /// Records, writes and logs the one reply of a distinct request.
-  void finish(std::shared_ptr<WireReply> r, const std::string& model, Clock::time_point arrived) {
+  void writer_loop() {
+    for (;;) {
+      std::deque<OutEvent> batch;
+      std::vector<std::shared_ptr<Flight>> expired;
+      bool stop = false;
+      {
+        std::unique_lock lk(omu);
+        for (;;) {
+          const auto now = Clock::now();
+          while (!watch.empty() && (watch.top().second->answered || watch.top().first <= now)) {
+            if (!watch.top().second->answered) expired.push_back(watch.top().second);
+            watch.pop();
+          }
+          if (!out.empty() || !expired.empty()) break;
+          if (out_stop) {
+            stop = true;
+            break;
+          }
+          if (watch.empty()) ocv.wait(lk);
+          else ocv.wait_until(lk, watch.top().first);
+        }
+        batch.swap(out);
+      }
+      for (auto& f : expired) {
+        try {
+          auto r = error_reply(f->guid, f->seq, ReplyStatus::kDeadlineExceeded,
+                               fmt::format("no result within the deadline of {:.1f} ms (the backend overran it; its "
+                                           "result will be discarded)",
+                                           f->budget_ms),
+                               f->backend.get());
+          if (finish(f, r)) count(&ServerStats::overruns);
+        } catch (const std::exception& e) {
+          spdlog::error("deadline reply failed: {}", e.what());
+        }
+      }
+      for (auto& e : batch) {
+        try {
+          switch (e.kind) {
+            case OutEvent::kReply: write_now(*e.reply); break;
+            case OutEvent::kReaderSeen: router->reader_seen(e.key, e.guid); break;
+            case OutEvent::kReaderGone: router->reader_gone(e.key); break;
+          }
+          clients = static_cast<uint32_t>(router->size());
+        } catch (const std::exception& e2) {
+          if (e.kind == OutEvent::kReply) count(&ServerStats::unsent);
+          spdlog::error("writer thread: {}", e2.what());
+        }
+      }
+      if (stop) return;
+    }
+  }
+
+  // ---- replies ------------------------------------------------------------
+
+  std::shared_ptr<WireReply> error_reply(uint64_t guid, int64_t seq, ReplyStatus st, std::string msg,
+                                         const PlanBackend* backend) {
+    auto r = std::make_shared<WireReply>();
+    r->guid = guid;
+    r->seq = seq;
+    r->status = st;
+    r->message = std::move(msg);
+    if (backend) r->model_hash = backend->description().hash;
+    return r;
+  }
+
+  void log_reply(const WireReply& r, const std::string& model) {
+    if (!opt.log_requests) return;
+    const auto& t = r.timings;
+    auto line = fmt::format(
+        "request guid={:016x} seq={} model={} status={} queue={:.2f}ms decode={:.2f}ms encode={:.2f}ms "
+        "path={:.2f}ms head={:.2f}ms refine={:.2f}ms plan={:.2f}ms total={:.2f}ms",
+        r.guid, r.seq, model.empty() ? "-" : model, to_string(r.status), t.queue_ms, t.decode_ms, t.encode_ms,
+        t.path_ms, t.head_ms, t.refine_ms, t.plan_ms, t.service_ms);
+    if (!r.message.empty()) line += " message=\"" + r.message + "\"";  // printable() already
+    if (r.status == ReplyStatus::kOk) spdlog::info("{}", line);
+    else spdlog::warn("{}", line);
+  }
+
+  /// The one reply of flight `f`: records it (the re-send cache), counts,
+  /// logs and hands it to the writer thread. False (and nothing done) if `f`
+  /// was answered already (by the deadline watch or a worker).
+  bool finish(const std::shared_ptr<Flight>& f, std::shared_ptr<WireReply> r) {
+    if (f->answered.exchange(true)) return false;
     r->service_id = id;
-    r->timings.service_ms = ms_between(arrived, Clock::now());
-    write_reply(*r);
+    r->timings.service_ms = ms_between(f->arrived, Clock::now());
+    r->message = printable(r->message, kMaxMessageBytes);
+    const Key k{f->guid, f->seq};
     {
       std::lock_guard lk(dmu);
-      const Key k{r->guid, r->seq};
       in_flight.erase(k);
-      if (done.emplace(k, r).second) done_order.push_back(k);
-      while (static_cast<int>(done_order.size()) > opt.dedup_capacity) {
-        done.erase(done_order.front());
+      CacheEntry e{f->digest, r, reply_bytes(*r)};
+      if (done.emplace(k, e).second) {
+        done_order.push_back(k);
+        done_bytes += e.bytes;
+      }
+      while (!done_order.empty() &&
+             (static_cast<int>(done_order.size()) > opt.dedup_capacity || done_bytes > opt.dedup_bytes)) {
+        auto it = done.find(done_order.front());
+        if (it != done.end()) {
+          done_bytes -= it->second.bytes;
+          done.erase(it);
+        }
         done_order.pop_front();
       }
     }
@@ -198,104 +360,173 @@ struct PlanServer::Impl {
         default: ++stats.internal; break;
       }
     }
-    if (opt.log_requests) {
-      const auto& t = r->timings;
-      auto line = fmt::format(
-          "request guid={:016x} seq={} model={} status={} queue={:.2f}ms decode={:.2f}ms encode={:.2f}ms "
-          "path={:.2f}ms head={:.2f}ms refine={:.2f}ms plan={:.2f}ms total={:.2f}ms",
-          r->guid, r->seq, model.empty() ? "-" : model, to_string(r->status), t.queue_ms, t.decode_ms, t.encode_ms,
-          t.path_ms, t.head_ms, t.refine_ms, t.plan_ms, t.service_ms);
-      if (!r->message.empty()) line += " message=\"" + r->message + "\"";
-      if (r->status == ReplyStatus::kOk) spdlog::info("{}", line);
-      else spdlog::warn("{}", line);
+    log_reply(*r, f->model);
+    post_reply(std::move(r));
+    return true;
+  }
+
+  /// If `f` is still in flight (an exception escaped before its reply), answer it INTERNAL_ERROR.
+  void finish_internal(const std::shared_ptr<Flight>& f, const char* what) noexcept {
+    try {
+      finish(f, error_reply(f->guid, f->seq, ReplyStatus::kInternalError, what, f->backend.get()));
+    } catch (...) {
+      // Out of memory: at least do not leave the header stuck "in flight".
+      try {
+        std::lock_guard lk(dmu);
+        in_flight.erase(Key{f->guid, f->seq});
+      } catch (...) {
+      }
     }
   }
 
-  std::shared_ptr<WireReply> error_reply(uint64_t guid, int64_t seq, ReplyStatus st, std::string msg,
-                                         const PlanBackend* backend) {
-    auto r = std::make_shared<WireReply>();
-    r->guid = guid;
-    r->seq = seq;
-    r->status = st;
-    r->message = std::move(msg);
-    if (backend) r->model_hash = backend->description().hash;
-    return r;
-  }
+  // ---- receive thread -------------------------------------------------------
 
-  /// Receive thread: one loaned take at a time; cheap checks here, planning in workers.
+  /// One request sample: duplicate/conflict detection, the limits, then a job.
   void on_sample(const stamo_msg_PlanRequest& m) {
     const auto arrived = Clock::now();
     const Key k{m.header.guid, m.header.seq};
+    const uint64_t digest = detail::request_digest(m);
     std::shared_ptr<const WireReply> again;
+    bool conflict = false;
+    auto f = std::make_shared<Flight>();
     {
       std::lock_guard lk(dmu);
       if (auto it = done.find(k); it != done.end()) {
-        again = it->second;
-      } else if (in_flight.count(k)) {
-        std::lock_guard sl(smu);
-        ++stats.duplicates;
-        return;
+        if (it->second.digest == digest) again = it->second.reply;
+        else conflict = true;
+      } else if (auto fl = in_flight.find(k); fl != in_flight.end()) {
+        if (fl->second->digest != digest) {
+          conflict = true;
+        } else {
+          std::lock_guard sl(smu);
+          ++stats.duplicates;
+          return;
+        }
       } else {
-        in_flight.insert(k);
+        f->guid = k.first;
+        f->seq = k.second;
+        f->digest = digest;
+        f->arrived = arrived;
+        in_flight.emplace(k, f);
       }
     }
     if (again) {
-      {
-        std::lock_guard sl(smu);
-        ++stats.duplicates;
-      }
+      count(&ServerStats::duplicates);
       spdlog::debug("request guid={:016x} seq={} repeated: reply re-sent", k.first, k.second);
-      write_reply(*again);
+      post_reply(std::move(again));
       return;
     }
-    {
-      std::lock_guard sl(smu);
-      ++stats.received;
-    }
-    const std::string model = m.model ? m.model : "";
-    const size_t bytes = detail::request_payload_bytes(m);
-    if (bytes > opt.max_request_bytes) {
-      finish(error_reply(k.first, k.second, ReplyStatus::kInvalidRequest,
-                         "request payload is " + std::to_string(bytes) + " bytes, over the limit of " +
-                             std::to_string(opt.max_request_bytes),
-                         nullptr),
-             model, arrived);
+    if (conflict) {
+      count(&ServerStats::conflicts);
+      auto r = error_reply(k.first, k.second, ReplyStatus::kInvalidRequest,
+                           fmt::format("header guid={:016x} seq={} was already used for a request with other "
+                                       "content; use a new seq for a new request",
+                                       k.first, k.second),
+                           nullptr);
+      r->service_id = id;
+      if (opt.log_requests) spdlog::warn("request guid={:016x} seq={} status=invalid_request message=\"{}\"", k.first,
+                                         k.second, r->message);
+      post_reply(std::move(r));  // not cached: the first request keeps its reply
       return;
     }
-    auto backend = registry.find(model);
-    if (!backend) {
+    count(&ServerStats::received);
+    try {
+      accept(m, f);
+    } catch (const std::exception& e) {
+      spdlog::error("request guid={:016x} seq={}: handling failed: {}", k.first, k.second, e.what());
+      finish_internal(f, "request handling failed");
+    } catch (...) {
+      finish_internal(f, "request handling failed");
+    }
+  }
+
+  void accept(const stamo_msg_PlanRequest& m, const std::shared_ptr<Flight>& f) {
+    const ServiceLimits& lim = opt.limits;
+    const char* model_c = m.model ? m.model : "";
+    const size_t model_len = std::strlen(model_c);
+    f->model = printable(std::string_view(model_c, model_len), 64);
+    auto backend = model_len <= lim.max_string_bytes ? registry.find(model_c) : nullptr;
+    f->backend = backend;
+    std::string err = detail::check_request(m, lim, backend ? &backend->description() : nullptr);
+    if (err.empty() && !backend) {
       std::string names;
-      for (const auto& n : registry.names()) names += (names.empty() ? "" : ", ") + n;
-      finish(error_reply(k.first, k.second, ReplyStatus::kInvalidRequest,
-                         "unknown model '" + model + "' (served: " + names + ")", nullptr),
-             model, arrived);
+      for (const auto& n : registry.names()) names += (names.empty() ? "" : ", ") + printable(n);
+      err = "unknown model '" + f->model + "' (served: " + names + ")";
+    }
+    if (!err.empty()) {
+      finish(f, error_reply(f->guid, f->seq, ReplyStatus::kInvalidRequest, std::move(err), backend.get()));
       return;
     }
-    Job job{detail::request_from_msg(m), backend, arrived};
+    const double asked = m.options.deadline_ms;
+    f->budget_ms = asked > 0 ? std::min(asked, lim.max_plan_ms) : lim.max_plan_ms;
+    f->deadline = f->arrived + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(f->budget_ms));
+    Job job{f, detail::request_from_msg(m)};
     if (!job.req.wire_error.empty()) {
-      finish(error_reply(k.first, k.second, ReplyStatus::kInvalidRequest, job.req.wire_error, backend.get()), model,
-             arrived);
+      finish(f, error_reply(f->guid, f->seq, ReplyStatus::kInvalidRequest, job.req.wire_error, backend.get()));
       return;
     }
-    if (draining) {
-      finish(error_reply(k.first, k.second, ReplyStatus::kBusy, "service is shutting down", backend.get()), model,
-             arrived);
-      return;
-    }
-    bool queued = false;
+    enum { kQueued, kFull, kDraining } outcome;
     {
       std::lock_guard lk(qmu);
-      if (static_cast<int>(queue.size()) < opt.queue_capacity) {
+      if (!accepting) {
+        outcome = kDraining;
+      } else if (static_cast<int>(queue.size()) >= opt.queue_capacity) {
+        outcome = kFull;
+      } else {
         queue.push_back(std::move(job));
-        queued = true;
+        outcome = kQueued;
       }
     }
-    if (queued) {
-      qcv.notify_one();
-    } else {
-      finish(error_reply(k.first, k.second, ReplyStatus::kBusy,
-                         "queue full (" + std::to_string(opt.queue_capacity) + " waiting)", backend.get()),
-             model, arrived);
+    switch (outcome) {
+      case kQueued:
+        watch_deadline(f);
+        qcv.notify_one();
+        break;
+      case kDraining:
+        finish(f, error_reply(f->guid, f->seq, ReplyStatus::kBusy, "service is shutting down", backend.get()));
+        break;
+      case kFull:
+        finish(f, error_reply(f->guid, f->seq, ReplyStatus::kBusy,
+                              "queue full (" + std::to_string(opt.queue_capacity) + " waiting)", backend.get()));
+        break;
+    }
+  }
+
+  /// Clients' reply readers appearing and leaving (built-in DCPSSubscription).
+  void on_subscriptions() {
+    constexpr int kMax = 32;
+    void* samples[kMax];
+    dds_sample_info_t infos[kMax];
+    for (;;) {
+      std::fill(std::begin(samples), std::end(samples), nullptr);
+      const int n = dds_take(sub_reader.get(), samples, infos, kMax, kMax);
+      if (n <= 0) return;
+      for (int i = 0; i < n; ++i) {
+        const auto& ep = *static_cast<const dds_builtintopic_endpoint_t*>(samples[i]);
+        OutEvent e;
+        std::memcpy(e.key.data(), ep.key.v, e.key.size());
+        if (infos[i].instance_state != DDS_IST_ALIVE) {
+          e.kind = OutEvent::kReaderGone;
+          post(e);
+          continue;
+        }
+        if (!infos[i].valid_data || !ep.topic_name || std::strcmp(ep.topic_name, kReplyTopic) != 0 || !ep.qos) continue;
+        uint32_t np = 0;
+        char** ps = nullptr;
+        if (!dds_qget_partition(ep.qos, &np, &ps)) continue;
+        for (uint32_t p = 0; p < np; ++p) {
+          const uint64_t g = ps[p] ? guid_of_reply_partition(ps[p]) : 0;
+          if (g != 0) {
+            e.kind = OutEvent::kReaderSeen;
+            e.guid = g;
+            post(e);
+          }
+          dds_free(ps[p]);
+        }
+        dds_free(ps);
+      }
+      dds_return_loan(sub_reader.get(), samples, n);
+      if (n < kMax) return;
     }
   }
 
@@ -310,6 +541,11 @@ struct PlanServer::Impl {
         spdlog::error("waitset: {}", e.what());
       }
       if (recv_stop) break;
+      try {
+        on_subscriptions();
+      } catch (const std::exception& e) {
+        spdlog::error("client discovery: {}", e.what());
+      }
       for (;;) {
         std::fill(std::begin(samples), std::end(samples), nullptr);
         const int n = dds_take(reader.get(), samples, infos, kMax, kMax);
@@ -328,6 +564,8 @@ struct PlanServer::Impl {
     }
   }
 
+  // ---- workers ----------------------------------------------------------------
+
   void worker_loop() {
     for (;;) {
       Job job;
@@ -338,63 +576,71 @@ struct PlanServer::Impl {
         job = std::move(queue.front());
         queue.pop_front();
       }
+      const std::shared_ptr<Flight> f = job.flight;
+      if (f->answered) continue;  // the deadline watch answered it while it waited
       try {
         process(job);
       } catch (const std::exception& e) {
-        finish(error_reply(job.req.guid, job.req.seq, ReplyStatus::kInternalError, e.what(), job.backend.get()),
-               job.req.data.model, job.arrived);
+        finish(f, error_reply(f->guid, f->seq, ReplyStatus::kInternalError, e.what(), f->backend.get()));
+      } catch (...) {
+        finish_internal(f, "planning failed with an unknown exception");
       }
     }
   }
 
   void process(Job& job) {
+    const std::shared_ptr<Flight>& f = job.flight;
     const auto t0 = Clock::now();
-    const ModelDescription& model = job.backend->description();
+    const ModelDescription& model = f->backend->description();
     const PlanRequestData& d = job.req.data;
-    auto r = error_reply(job.req.guid, job.req.seq, ReplyStatus::kInternalError, "", job.backend.get());
-    r->timings.queue_ms = ms_between(job.arrived, t0);
-    const double deadline = d.options.deadline_ms;
-    if (deadline > 0 && r->timings.queue_ms >= deadline) {
+    auto r = error_reply(f->guid, f->seq, ReplyStatus::kInternalError, "", f->backend.get());
+    r->timings.queue_ms = ms_between(f->arrived, t0);
+    const double budget = f->budget_ms;
+    if (t0 >= f->deadline) {
       r->status = ReplyStatus::kDeadlineExceeded;
       r->message = fmt::format("waited {:.1f} ms in the queue, past the deadline of {:.1f} ms", r->timings.queue_ms,
-                               deadline);
-      finish(r, d.model, job.arrived);
+                               budget);
+      finish(f, r);
       return;
     }
     PlanInput in;
-    std::string err = make_input(d, model, opt.max_image_side, in);
+    std::string err = make_input(d, model, in);
     const auto t1 = Clock::now();
     r->timings.decode_ms = ms_between(t0, t1);
     if (!err.empty()) {
       r->status = ReplyStatus::kInvalidRequest;
       r->message = err;
-      finish(r, d.model, job.arrived);
+      finish(f, r);
       return;
     }
-    if (deadline > 0) in.options.deadline_ms = std::max(0.01, deadline - ms_between(job.arrived, t1));
+    // The backend gets what is left of the budget.
+    in.options.deadline_ms = std::max(0.01, budget - ms_between(f->arrived, t1));
     PlanResult res;
     try {
-      res = job.backend->plan(in);
+      res = f->backend->plan(in);
     } catch (const std::invalid_argument& e) {
       res = PlanResult{};
       res.status = PlanStatus::kInvalidInput;
       res.message = e.what();
     }
-    const double elapsed = ms_between(job.arrived, Clock::now());
-    switch (res.status) {
-      case PlanStatus::kOk: r->status = ReplyStatus::kOk; break;
-      case PlanStatus::kInvalidInput: r->status = ReplyStatus::kInvalidRequest; break;
-      case PlanStatus::kNoPath: r->status = ReplyStatus::kNoPath; break;
-      case PlanStatus::kDeadlineExceeded: r->status = ReplyStatus::kDeadlineExceeded; break;
-    }
+    const double elapsed = ms_between(f->arrived, Clock::now());
+    r->status = reply_status(res.status);
     r->message = res.message;
-    if (r->status == ReplyStatus::kOk && deadline > 0 && elapsed > deadline) {
+    if (r->status == ReplyStatus::kOk && elapsed > budget) {
       r->status = ReplyStatus::kDeadlineExceeded;
       r->message = fmt::format("planning finished {:.1f} ms after arrival, past the deadline of {:.1f} ms", elapsed,
-                               deadline);
+                               budget);
     }
     if (r->status == ReplyStatus::kOk) {
       r->set_result(res, d.return_waypoints);
+      if (r->actions.size() > kMaxWireActions || r->waypoints.size() > kMaxWireWaypointValues) {
+        auto big = error_reply(f->guid, f->seq, ReplyStatus::kInternalError,
+                               "the plan (" + std::to_string(r->actions.size()) + " action values, " +
+                                   std::to_string(r->waypoints.size()) + " waypoint values) exceeds the reply type's bounds",
+                               f->backend.get());
+        big->timings = r->timings;
+        r = big;
+      }
     } else {
       r->timings.encode_ms = res.timings.encode_ms;
       r->timings.path_ms = res.timings.path_ms;
@@ -402,8 +648,13 @@ struct PlanServer::Impl {
       r->timings.refine_ms = res.timings.refine_ms;
       r->timings.plan_ms = res.timings.total_ms;
     }
-    finish(r, d.model, job.arrived);
+    if (!finish(f, r)) {
+      spdlog::debug("request guid={:016x} seq={}: result after its deadline reply discarded ({:.1f} ms)", f->guid,
+                    f->seq, elapsed);
+    }
   }
+
+  // ---- status -----------------------------------------------------------------
 
   void publish_status() {
     std::vector<ModelDescription> models = registry.descriptions();
@@ -430,6 +681,13 @@ struct PlanServer::Impl {
     st.models._maximum = st.models._length = static_cast<uint32_t>(infos.size());
     st.models._buffer = infos.data();
     st.models._release = false;
+    const ServiceLimits& l = opt.limits;
+    st.max_request_bytes = l.max_request_bytes;
+    st.max_image_side = static_cast<uint32_t>(l.max_image_side);
+    st.max_waypoints = l.max_waypoints;
+    st.max_string_bytes = static_cast<uint32_t>(l.max_string_bytes);
+    st.max_latent_abs = l.max_latent_abs;
+    st.max_plan_ms = l.max_plan_ms;
     dds::check(dds_write(status_writer.get(), &st), "dds_write(service status)");
   }
 
@@ -448,37 +706,67 @@ PlanServer::PlanServer(BackendRegistry registry, ServerOptions options) : impl_(
   if (options.queue_capacity < 0) {
     throw std::invalid_argument("PlanServer: queue capacity must be >= 0, got " + std::to_string(options.queue_capacity));
   }
-  if (options.workers == 0) options.workers = std::max(1u, std::thread::hardware_concurrency());
+  options.limits.validate();
+  if (options.max_clients < 1) throw std::invalid_argument("PlanServer: max_clients must be >= 1, got " + std::to_string(options.max_clients));
+  if (options.reply_queue_capacity < 1) {
+    throw std::invalid_argument("PlanServer: reply_queue_capacity must be >= 1, got " +
+                                std::to_string(options.reply_queue_capacity));
+  }
+  const size_t min_sample = options.limits.max_request_bytes + (64u << 10);
+  if (options.max_sample_bytes == 0) options.max_sample_bytes = 2 * options.limits.max_request_bytes + (1u << 20);
+  if (options.max_sample_bytes < min_sample || options.max_sample_bytes > (size_t{1} << 31) - 1) {
+    throw std::invalid_argument("PlanServer: max_sample_bytes " + std::to_string(options.max_sample_bytes) +
+                                " is not within max_request_bytes + 64 KiB (" + std::to_string(min_sample) +
+                                ") .. 2147483647");
+  }
+  if (options.workers == 0) options.workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   if (options.dedup_capacity < 1) options.dedup_capacity = 1;
   s.registry = std::move(registry);
   s.opt = options;
   s.id = options.service_id.empty() ? default_service_id() : options.service_id;
 
-  s.participant = dds::make_participant(options.domain);
+  // The DDS-level sample cap: only settable when this process creates the domain.
+  const int domain_id = options.domain < 0 ? dds::default_domain_id() : options.domain;
+  s.domain = dds::make_domain(domain_id, "<CycloneDDS><Domain id=\"any\"><Internal><MaxSampleSize>" +
+                                             std::to_string(options.max_sample_bytes) +
+                                             "B</MaxSampleSize></Internal></Domain></CycloneDDS>");
+  if (!s.domain) {
+    spdlog::warn("DDS domain {} already exists in this process: its maximum sample size stays as configured there "
+                 "(max_sample_bytes {} not applied)",
+                 domain_id, options.max_sample_bytes);
+  }
+  s.participant = dds::make_participant(domain_id);
   s.req_topic = dds::make_topic(s.participant, &stamo_msg_PlanRequest_desc, kRequestTopic);
   s.rep_topic = dds::make_topic(s.participant, &stamo_msg_PlanReply_desc, kReplyTopic);
   s.status_topic = dds::make_topic(s.participant, &stamo_msg_ServiceStatus_desc, kStatusTopic);
   dds::Qos rq;
   rq.reliable().keep_last(kHistoryDepth).volatile_durability();
-  dds::Qos wq;
-  wq.reliable(std::chrono::milliseconds(500)).keep_last(kHistoryDepth).volatile_durability();
   dds::Qos sq;
   sq.reliable().keep_last(1).transient_local();
   s.reader = dds::make_reader(s.participant, s.req_topic, rq);
-  s.writer = dds::make_writer(s.participant, s.rep_topic, wq);
   s.status_writer = dds::make_writer(s.participant, s.status_topic, sq);
+  s.router = std::make_unique<detail::ReplyRouter>(s.participant, s.rep_topic, options.max_clients, kHistoryDepth,
+                                                   std::chrono::milliseconds(20));
   s.readcond = dds::Entity(dds_create_readcondition(s.reader.get(), DDS_ANY_STATE), "dds_create_readcondition");
+  s.sub_reader = dds::Entity(dds_create_reader(s.participant.get(), DDS_BUILTIN_TOPIC_DCPSSUBSCRIPTION, nullptr, nullptr),
+                             "dds_create_reader(DCPSSubscription)");
+  s.sub_readcond = dds::Entity(dds_create_readcondition(s.sub_reader.get(), DDS_ANY_STATE), "dds_create_readcondition");
   s.waitset = std::make_unique<dds::WaitSet>(s.participant);
   s.waitset->attach(s.readcond, 1);
+  s.waitset->attach(s.sub_readcond, 2);
   s.publish_status();
 
+  s.writer_thread = std::thread([&s] { s.writer_loop(); });
   for (int i = 0; i < s.opt.workers; ++i) s.workers.emplace_back([&s] { s.worker_loop(); });
   s.receiver = std::thread([&s] { s.receive_loop(); });
   std::string names;
   for (const auto& n : s.registry.names()) names += (names.empty() ? "" : ", ") + n;
-  spdlog::info("service {} on domain {}: {} workers, queue {}, models: {}", s.id,
-               options.domain < 0 ? std::string("default") : std::to_string(options.domain), s.opt.workers,
-               s.opt.queue_capacity, names);
+  const ServiceLimits& l = s.opt.limits;
+  spdlog::info("service {} on domain {}: {} workers, queue {}, models: {}; limits: request {} B (DDS sample {} B), "
+               "image side {}, waypoints {}, strings {} B, |latent| {}, plan {} ms",
+               s.id, domain_id, s.opt.workers, s.opt.queue_capacity, names, l.max_request_bytes,
+               s.opt.max_sample_bytes, l.max_image_side, l.max_waypoints, l.max_string_bytes, l.max_latent_abs,
+               l.max_plan_ms);
 }
 
 PlanServer::~PlanServer() { stop(); }
@@ -486,16 +774,23 @@ PlanServer::~PlanServer() { stop(); }
 void PlanServer::stop() {
   Impl& s = *impl_;
   std::call_once(s.stopped, [&s] {
-    s.draining = true;
     {
       std::lock_guard lk(s.qmu);
+      s.accepting = false;  // from now on: BUSY "shutting down"
       s.workers_stop = true;
     }
     s.qcv.notify_all();
-    for (auto& w : s.workers) w.join();
+    for (auto& w : s.workers) w.join();  // every accepted job answered
     s.recv_stop = true;
     if (s.waitset) s.waitset->wake();
     if (s.receiver.joinable()) s.receiver.join();
+    {
+      std::lock_guard lk(s.omu);
+      s.out_stop = true;
+    }
+    s.ocv.notify_all();
+    if (s.writer_thread.joinable()) s.writer_thread.join();  // every reply written
+    if (s.router) s.router->wait_for_acks(std::chrono::milliseconds(2000));
     s.dispose_status();
     ServerStats st;
     {
@@ -503,14 +798,23 @@ void PlanServer::stop() {
       st = s.stats;
     }
     spdlog::info("service {} stopped: {} requests ({} ok, {} busy, {} invalid, {} deadline, {} no path, {} internal), "
-                 "{} duplicates",
-                 s.id, st.received, st.ok, st.busy, st.invalid, st.deadline, st.no_path, st.internal, st.duplicates);
+                 "{} duplicates, {} conflicts, {} overruns, {} unsent",
+                 s.id, st.received, st.ok, st.busy, st.invalid, st.deadline, st.no_path, st.internal, st.duplicates,
+                 st.conflicts, st.overruns, st.unsent);
     s.waitset.reset();
+    s.sub_readcond.reset();
+    s.sub_reader.reset();
     s.readcond.reset();
     s.reader.reset();
     s.status_writer.reset();
-    s.writer.reset();  // lingers (WriterLingerDuration) until readers acknowledged
+    s.router.reset();
+    s.clients = 0;
     s.participant.reset();
+    // Delete the domain this server created unless other participants of this process still use it.
+    if (s.domain && dds_get_children(s.domain.get(), nullptr, 0) > 0) {
+      (void)s.domain.release();
+    }
+    s.domain.reset();
   });
 }
 
@@ -521,9 +825,6 @@ ServerStats PlanServer::stats() const {
 
 const std::string& PlanServer::service_id() const { return impl_->id; }
 
-uint32_t PlanServer::matched_clients() const {
-  if (!impl_->writer) return 0;
-  return dds::matched_readers(impl_->writer);
-}
+uint32_t PlanServer::matched_clients() const { return impl_->clients; }
 
 }  // namespace stamo::service

@@ -34,6 +34,12 @@ std::vector<ServiceInfo> discover_services(int domain, std::chrono::milliseconds
     si.workers = static_cast<int>(s.workers);
     si.queue_capacity = static_cast<int>(s.queue_capacity);
     si.started_unix_ms = s.started_unix_ms;
+    si.limits.max_request_bytes = static_cast<size_t>(s.max_request_bytes);
+    si.limits.max_image_side = static_cast<int>(s.max_image_side);
+    si.limits.max_waypoints = s.max_waypoints;
+    si.limits.max_string_bytes = s.max_string_bytes;
+    si.limits.max_latent_abs = s.max_latent_abs;
+    si.limits.max_plan_ms = s.max_plan_ms;
     for (uint32_t k = 0; k < s.models._length; ++k) {
       const auto& m = s.models._buffer[k];
       ModelDescription d;

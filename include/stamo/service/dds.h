@@ -33,6 +33,12 @@ class Entity {
   explicit operator bool() const { return h_ > 0; }
   /// Deletes the entity now (idempotent).
   void reset();
+  /// Gives up ownership without deleting the entity; returns its handle.
+  dds_entity_t release() {
+    const dds_entity_t h = h_;
+    h_ = 0;
+    return h;
+  }
 
  private:
   dds_entity_t h_ = 0;
@@ -53,6 +59,8 @@ class Qos {
   Qos& keep_all();
   Qos& volatile_durability();
   Qos& transient_local();
+  /// The partition QoS (of a publisher or subscriber): exactly `name`.
+  Qos& partition(const std::string& name);
 
  private:
   dds_qos_t* q_;
@@ -64,8 +72,10 @@ Entity make_participant(int domain);
 /// A topic of the generated type `desc`.
 Entity make_topic(const Entity& participant, const dds_topic_descriptor_t* desc,
                   const std::string& name, const Qos* qos = nullptr);
-Entity make_reader(const Entity& participant, const Entity& topic, const Qos& qos);
-Entity make_writer(const Entity& participant, const Entity& topic, const Qos& qos);
+/// A reader / writer of `topic` under `parent`: a participant (implicit
+/// subscriber / publisher in the default partition) or a subscriber / publisher.
+Entity make_reader(const Entity& parent, const Entity& topic, const Qos& qos);
+Entity make_writer(const Entity& parent, const Entity& topic, const Qos& qos);
 
 /// Number of currently matched remote readers of `writer`.
 uint32_t matched_readers(const Entity& writer);
@@ -91,5 +101,23 @@ class WaitSet {
   Entity guard_;
   Entity ws_;
 };
+
+/// Creates domain `domain` in this process with the CYCLONEDDS_URI
+/// configuration followed by `xml_fragment` (a `<CycloneDDS>...</CycloneDDS>`
+/// element whose settings override the environment's), so that participants
+/// made afterwards with make_participant(domain) use it; -1 means the
+/// environment's default domain id (default_domain_id()). Returns an empty
+/// Entity if the domain already exists in this process (its configuration
+/// cannot change then); throws std::runtime_error on other failures. Deleting
+/// the returned Entity deletes the domain and every participant in it.
+Entity make_domain(int domain, const std::string& xml_fragment);
+/// The domain id DDS_DOMAIN_DEFAULT stands for: the `<Domain id="N">` (or
+/// `<Id>N</Id>`) of the CYCLONEDDS_URI configuration (inline XML or
+/// file://FILE), else 0.
+int default_domain_id();
+
+/// A publisher / subscriber of `participant` with `qos` (e.g. a partition).
+Entity make_publisher(const Entity& participant, const Qos& qos);
+Entity make_subscriber(const Entity& participant, const Qos& qos);
 
 }  // namespace stamo::service::dds

@@ -20,13 +20,16 @@ struct ClientOptions {
   /// restart; the service plans a repeated header only once).
   std::chrono::milliseconds first_resend{50};
   std::chrono::milliseconds max_resend{1000};
-  /// 0: random. Otherwise the guid of this client's request headers.
+  /// 0: random. Otherwise the guid of this client's request headers (unique
+  /// per client on a domain: it names the client's reply partition).
   uint64_t guid = 0;
 };
 
 /// Client of the DDS planning service. plan() is thread-safe: several
 /// threads may have requests in flight at once; replies are correlated by
-/// header {guid, seq}. One participant and one receive thread per client.
+/// header {guid, seq}. One participant and one receive thread per client;
+/// its reply reader is in the partition reply_partition(guid()), where the
+/// service writes this client's replies and no other's.
 class PlanClient {
  public:
   /// Throws std::runtime_error if DDS entities cannot be created.
@@ -36,7 +39,8 @@ class PlanClient {
   PlanClient& operator=(const PlanClient&) = delete;
 
   /// Waits until the request writer and the reply reader are both matched
-  /// with a service; false on timeout.
+  /// with a service (the service creates this client's reply writer when it
+  /// discovers the reader); false on timeout.
   bool wait_for_service(std::chrono::milliseconds timeout) const;
   /// True if both topics are matched now.
   bool service_matched() const;
@@ -54,6 +58,9 @@ class PlanClient {
   /// Replies received for this client's guid that matched no pending request
   /// (late duplicates after a timeout or a re-send).
   uint64_t unmatched_replies() const;
+  /// Replies received that carry another client's guid (0 unless the reply
+  /// routing is broken: replies are written only to their requester's partition).
+  uint64_t foreign_replies() const;
 
  private:
   struct Impl;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "stamo/service/plan_backend.h"
+#include "stamo/service/service_limits.h"
 
 namespace stamo::service {
 
@@ -18,6 +19,7 @@ struct ServiceInfo {
   int queue_capacity = 0;
   int64_t started_unix_ms = 0;
   std::vector<ModelDescription> models;
+  ServiceLimits limits;  ///< what the service accepts (docs/service.md)
 };
 
 /// Lists the services alive in `domain` (-1: the CYCLONEDDS_URI default):

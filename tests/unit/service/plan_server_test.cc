@@ -11,6 +11,7 @@
 #include "stamo/service/dds.h"
 #include "stamo/service/plan_client.h"
 #include "stamo/service/service_status.h"
+#include "raw_peer.h"
 #include "test_dds_env.h"
 
 namespace stamo::service {
@@ -101,7 +102,7 @@ TEST_F(PlanServerTest, RawRgbAndLatentRequestsArePlanned) {
 
 TEST_F(PlanServerTest, MalformedRequestsGetInvalidRequestWithAMessageAndServingContinues) {
   ServerOptions o;
-  o.max_request_bytes = 200000;
+  o.limits.max_request_bytes = 200000;
   start(o);
   auto expect_invalid = [&](PlanRequestData q, const std::string& needle) {
     const PlanReplyData r = client_->plan(q);
@@ -168,40 +169,16 @@ TEST_F(PlanServerTest, PlanningPastTheDeadlineIsDeadlineExceeded) {
 
 TEST_F(PlanServerTest, RepeatedHeaderIsPlannedOnceAndItsReplyResent) {
   start();
-  // A raw writer/reader pair, to send the same header twice.
-  auto p = dds::make_participant(kDomain);
-  auto rq = dds::make_topic(p, &stamo_msg_PlanRequest_desc, kRequestTopic);
-  auto rr = dds::make_topic(p, &stamo_msg_PlanReply_desc, kReplyTopic);
-  dds::Qos q;
-  q.reliable().keep_last(kHistoryDepth);
-  auto w = dds::make_writer(p, rq, q);
-  auto rd = dds::make_reader(p, rr, q);
-  for (int i = 0; i < 500 && (dds::matched_readers(w) == 0 || dds::matched_writers(rd) == 0); ++i) {
-    std::this_thread::sleep_for(10ms);
-  }
-  std::this_thread::sleep_for(100ms);
+  testing::RawPeer peer(kDomain, 777);
+  ASSERT_TRUE(peer.matched());
   const PlanRequestData req = image_request();
-  stamo_msg_PlanRequest msg;
-  detail::request_to_msg(req, 777, 1, msg);
-  ASSERT_GE(dds_write(w.get(), &msg), 0);
+  peer.send(req, 777, 1);
   std::this_thread::sleep_for(200ms);
-  ASSERT_GE(dds_write(w.get(), &msg), 0);
-  std::vector<PlanReplyData> got;
-  for (int i = 0; i < 200 && got.size() < 2; ++i) {
-    void* s[4] = {nullptr};
-    dds_sample_info_t info[4];
-    const int n = dds_take(rd.get(), s, info, 4, 4);
-    for (int k = 0; k < n; ++k) {
-      if (info[k].valid_data) {
-        const auto& m = *static_cast<const stamo_msg_PlanReply*>(s[k]);
-        if (m.header.guid == 777) got.push_back(detail::reply_from_msg(m));
-      }
-    }
-    if (n > 0) dds_return_loan(rd.get(), s, n);
-    std::this_thread::sleep_for(10ms);
-  }
+  peer.send(req, 777, 1);
+  const std::vector<PlanReplyData> got = peer.take(2);
   ASSERT_EQ(got.size(), 2u);
   EXPECT_EQ(got[0].seq, 1);
+  EXPECT_EQ(got[0].guid, 777u);
   EXPECT_TRUE((got[0].result.actions.array() == got[1].result.actions.array()).all());
   const ServerStats st = server_->stats();
   EXPECT_EQ(st.received, 1u);
@@ -209,10 +186,126 @@ TEST_F(PlanServerTest, RepeatedHeaderIsPlannedOnceAndItsReplyResent) {
   EXPECT_EQ(st.ok, 1u);
 }
 
+TEST_F(PlanServerTest, AReusedHeaderWithOtherContentIsInvalidAndTheFirstReplyStaysCached) {
+  start();
+  testing::RawPeer peer(kDomain, 778);
+  ASSERT_TRUE(peer.matched());
+  const PlanRequestData a = image_request();
+  PlanRequestData b = image_request();
+  b.options.seed = 12345;  // the same header, other content
+  peer.send(a, 778, 1);
+  auto first = peer.take(1);
+  ASSERT_EQ(first.size(), 1u);
+  ASSERT_EQ(first[0].status, ReplyStatus::kOk) << first[0].message;
+  peer.send(b, 778, 1);
+  auto second = peer.take(1);
+  ASSERT_EQ(second.size(), 1u);
+  EXPECT_EQ(second[0].status, ReplyStatus::kInvalidRequest);
+  EXPECT_NE(second[0].message.find("was already used for a request with other content"), std::string::npos)
+      << second[0].message;
+  peer.send(a, 778, 1);  // a genuine re-send still gets the first plan
+  auto third = peer.take(1);
+  ASSERT_EQ(third.size(), 1u);
+  EXPECT_EQ(third[0].status, ReplyStatus::kOk);
+  EXPECT_TRUE((third[0].result.actions.array() == first[0].result.actions.array()).all());
+  const ServerStats st = server_->stats();
+  EXPECT_EQ(st.received, 1u);
+  EXPECT_EQ(st.ok, 1u);
+  EXPECT_EQ(st.conflicts, 1u);
+  EXPECT_EQ(st.duplicates, 1u);
+}
+
+TEST_F(PlanServerTest, ABackendExceptionIsInternalErrorAndLeavesNoHeaderInFlight) {
+  start({}, {{.name = "test"}, {.name = "boom", .throw_message = "backend exploded"}});
+  testing::RawPeer peer(kDomain, 779);
+  ASSERT_TRUE(peer.matched());
+  const PlanRequestData q = image_request("boom");
+  peer.send(q, 779, 1);
+  auto r = peer.take(1);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(r[0].status, ReplyStatus::kInternalError);
+  EXPECT_NE(r[0].message.find("backend exploded"), std::string::npos) << r[0].message;
+  // The re-send is answered from the cache (a header stuck "in flight" would be ignored).
+  peer.send(q, 779, 1);
+  r = peer.take(1);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(r[0].status, ReplyStatus::kInternalError);
+  EXPECT_EQ(server_->stats().duplicates, 1u);
+  EXPECT_EQ(client_->plan(image_request()).status, ReplyStatus::kOk);
+}
+
+TEST_F(PlanServerTest, ASlowBackendDoesNotBlockIntake) {
+  ServerOptions o;
+  o.workers = 1;
+  start(o, {{.name = "test"}, {.name = "slow", .delay_ms = 1500}});
+  auto slow = std::async(std::launch::async, [&] { return client_->plan(image_request("slow")); });
+  std::this_thread::sleep_for(200ms);  // the only worker is planning the slow request
+  // Requests refused by the receive thread, and a BUSY-free queueing, are answered meanwhile.
+  for (int i = 0; i < 5; ++i) {
+    const PlanReplyData r = client_->plan(image_request("nope"));
+    EXPECT_EQ(r.status, ReplyStatus::kInvalidRequest);
+    EXPECT_EQ(slow.wait_for(0ms), std::future_status::timeout) << "answered only after the slow plan, " << i;
+  }
+  EXPECT_EQ(slow.get().status, ReplyStatus::kOk);
+}
+
+TEST_F(PlanServerTest, ADeadlineIsAnsweredWithin20PercentWhateverTheBackendDoes) {
+  ServerOptions o;
+  o.workers = 2;
+  start(o, {{.name = "test"}, {.name = "slow", .delay_ms = 3000}, {.name = "late", .delay_ms = 3000, .honour_deadline = false}});
+  for (const std::string model : {"slow", "late"}) {
+    PlanRequestData q = image_request(model);
+    q.options.deadline_ms = 300;
+    const PlanReplyData r = client_->plan(q);
+    EXPECT_EQ(r.status, ReplyStatus::kDeadlineExceeded) << model << ": " << r.message;
+    EXPECT_LE(r.round_trip_ms, 1.2 * 300) << model;
+    EXPECT_GE(r.round_trip_ms, 300.0) << model;
+  }
+  EXPECT_EQ(server_->stats().overruns, 1u);  // "late" ignored its deadline; the service answered for it
+}
+
+TEST_F(PlanServerTest, TheMaximumPlanningTimeAppliesWhenARequestSaysZeroAndCapsLongerDeadlines) {
+  ServerOptions o;
+  o.workers = 3;  // two stay busy with the overrunning plans (the cost of a backend that ignores deadlines)
+  o.limits.max_plan_ms = 250;
+  start(o, {{.name = "test"}, {.name = "late", .delay_ms = 3000, .honour_deadline = false}});
+  for (double asked : {0.0, 60000.0}) {
+    PlanRequestData q = image_request("late");
+    q.options.deadline_ms = asked;
+    const PlanReplyData r = client_->plan(q);
+    EXPECT_EQ(r.status, ReplyStatus::kDeadlineExceeded) << r.message;
+    EXPECT_LE(r.round_trip_ms, 1.2 * 250) << asked;
+    EXPECT_NE(r.message.find("250.0 ms"), std::string::npos) << r.message;
+  }
+  EXPECT_EQ(client_->plan(image_request()).status, ReplyStatus::kOk);
+}
+
+TEST_F(PlanServerTest, RepliesReachOnlyTheirRequester) {
+  start();
+  ClientOptions co;
+  co.domain = kDomain;
+  co.timeout = 5000ms;
+  PlanClient other(co);
+  ASSERT_TRUE(other.wait_for_service(5s));
+  testing::RawPeer spy(kDomain, 0x5157);  // a third client that sends nothing
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_EQ(client_->plan(image_request()).status, ReplyStatus::kOk);
+    ASSERT_EQ(other.plan(image_request()).status, ReplyStatus::kOk);
+  }
+  EXPECT_EQ(client_->foreign_replies(), 0u);
+  EXPECT_EQ(other.foreign_replies(), 0u);
+  EXPECT_TRUE(spy.take(1, 300ms).empty());
+}
+
 TEST_F(PlanServerTest, StatusDiscoveryListsTheServiceAndItsModelsUntilItStops) {
-  start({}, {{.name = "alpha"}, {.name = "beta", .dim = 16}});
+  ServerOptions o;
+  o.limits.max_waypoints = 100;
+  start(o, {{.name = "alpha"}, {.name = "beta", .dim = 16}});
   auto found = discover_services(kDomain, 800ms);
   ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].limits.max_waypoints, 100);
+  EXPECT_EQ(found[0].limits.max_plan_ms, ServiceLimits{}.max_plan_ms);
+  EXPECT_EQ(found[0].limits.max_request_bytes, ServiceLimits{}.max_request_bytes);
   EXPECT_EQ(found[0].service_id, server_->service_id());
   ASSERT_EQ(found[0].models.size(), 2u);
   EXPECT_EQ(found[0].models[1].name, "beta");
