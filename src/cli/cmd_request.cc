@@ -98,10 +98,15 @@ void add_request_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--goal", a->goal, "Goal image (PNG/JPEG)")->required()->check(CLI::ExistingFile);
   c->add_option("--domain", a->domain, "DDS domain id (default: CYCLONEDDS_URI's)");
   c->add_option("--timeout-ms", a->timeout_ms, "Give up after this long (default 10000)")->check(CLI::PositiveNumber);
-  c->add_option("--deadline-ms", a->options.deadline_ms, "Planning deadline at the service (0: none)")
+  c->add_option("--deadline-ms", a->options.deadline_ms,
+                "Planning deadline at the service, from arrival (0: the service's maximum planning time, which "
+                "also caps larger values)")
       ->check(CLI::NonNegativeNumber);
-  c->add_option("--max-waypoints", a->options.max_waypoints, "Upper bound on segments K")->check(CLI::PositiveNumber);
-  c->add_option("--planner", a->options.path_planner, "Latent path planner: roadmap (default), rrtconnect, prm, bitstar, none");
+  c->add_option("--max-waypoints", a->options.max_waypoints,
+                "Upper bound on segments K (at most the service's max_waypoints, 256 by default)")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--planner", a->options.path_planner,
+                "Latent path planner: roadmap (default; also \"\"), rrtconnect, prm, bitstar, none");
   c->add_option("--head", a->options.head, "Action head: linear, mlp, or empty for the bundle's default");
   c->add_option("--search", a->options.search,
                 "After the head: none, cem (through the bundle's latent dynamics), or empty for the bundle's default");

@@ -7,10 +7,12 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <functional>
 
 #include "commands.h"
 #include "stamo/service/bundle_backend.h"
 #include "stamo/service/plan_server.h"
+#include "stamo/service/service_limits.h"
 
 namespace stamo::cli {
 namespace {
@@ -23,6 +25,11 @@ struct ServeArgs {
   int workers = -1;
   int queue = -1;
   bool quiet = false;
+  // Limits: applied only when given on the command line (else the config file's or the default).
+  double max_plan_ms = 0, max_latent_abs = 0;
+  size_t max_request_bytes = 0, max_string_bytes = 0, max_sample_bytes = 0;
+  int max_image_side = 0, max_waypoints = 0, max_clients = 0;
+  std::function<bool(const char*)> given;  ///< was this flag on the command line?
 };
 
 /// Reads ServerOptions keys from a JSON file; unknown keys are an error.
@@ -41,15 +48,28 @@ void apply_config(const std::string& path, service::ServerOptions& o) {
       if (k == "domain") o.domain = v.get<int>();
       else if (k == "workers") o.workers = v.get<int>();
       else if (k == "queue_capacity") o.queue_capacity = v.get<int>();
-      else if (k == "max_request_bytes") o.max_request_bytes = v.get<size_t>();
-      else if (k == "max_image_side") o.max_image_side = v.get<int>();
+      else if (k == "max_request_bytes") o.limits.max_request_bytes = v.get<size_t>();
+      else if (k == "max_image_side") o.limits.max_image_side = v.get<int>();
+      else if (k == "max_waypoints") o.limits.max_waypoints = v.get<int>();
+      else if (k == "max_string_bytes") o.limits.max_string_bytes = v.get<size_t>();
+      else if (k == "max_latent_abs") o.limits.max_latent_abs = v.get<double>();
+      else if (k == "max_plan_ms") o.limits.max_plan_ms = v.get<double>();
+      else if (k == "max_sample_bytes") o.max_sample_bytes = v.get<size_t>();
+      else if (k == "max_clients") o.max_clients = v.get<int>();
+      else if (k == "reply_queue_capacity") o.reply_queue_capacity = v.get<int>();
       else if (k == "dedup_capacity") o.dedup_capacity = v.get<int>();
+      else if (k == "dedup_bytes") o.dedup_bytes = v.get<size_t>();
       else if (k == "service_id") o.service_id = v.get<std::string>();
       else if (k == "log_requests") o.log_requests = v.get<bool>();
-      else throw UsageError("config file '" + path + "': unknown key '" + k + "'");
+      else throw UsageError("config file '" + path + "': unknown key '" + service::printable(k) + "'");
     } catch (const nlohmann::json::exception& e) {
       throw UsageError("config file '" + path + "': bad value for '" + k + "': " + e.what());
     }
+  }
+  try {
+    o.limits.validate();
+  } catch (const std::invalid_argument& e) {
+    throw UsageError("config file '" + path + "': " + e.what());
   }
 }
 
@@ -71,6 +91,19 @@ void run_serve(const ServeArgs& a) {
   if (a.workers >= 0) opt.workers = a.workers;
   if (a.queue >= 0) opt.queue_capacity = a.queue;
   if (a.quiet) opt.log_requests = false;
+  if (a.given("--max-plan-ms")) opt.limits.max_plan_ms = a.max_plan_ms;
+  if (a.given("--max-latent-abs")) opt.limits.max_latent_abs = a.max_latent_abs;
+  if (a.given("--max-request-bytes")) opt.limits.max_request_bytes = a.max_request_bytes;
+  if (a.given("--max-string-bytes")) opt.limits.max_string_bytes = a.max_string_bytes;
+  if (a.given("--max-image-side")) opt.limits.max_image_side = a.max_image_side;
+  if (a.given("--max-waypoints")) opt.limits.max_waypoints = a.max_waypoints;
+  if (a.given("--max-sample-bytes")) opt.max_sample_bytes = a.max_sample_bytes;
+  if (a.given("--max-clients")) opt.max_clients = a.max_clients;
+  try {
+    opt.limits.validate();
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
 
   service::BackendRegistry registry;
   if (!a.models_dir.empty()) registry = service::load_bundle_backends(a.models_dir);
@@ -88,17 +121,58 @@ void run_serve(const ServeArgs& a) {
 
 void add_serve_command(CLI::App& app, GlobalOptions&) {
   auto a = std::make_shared<ServeArgs>();
-  CLI::App* c = app.add_subcommand("serve", "Serve plans over DDS (rq/stamo/planRequest -> rr/stamo/planReply)");
+  CLI::App* c = app.add_subcommand(
+      "serve",
+      "Serve plans over DDS (rq/stamo/planRequest -> rr/stamo/planReply, each reply only in its client's "
+      "partition stamo.reply.<guid>); every limit and guarantee: docs/service.md");
   c->add_option("--models", a->models_dir, "Directory of model bundles, one sub-directory per model name")
       ->check(CLI::ExistingDirectory);
   c->add_option("--test-backend", a->test_backends,
-                "Also serve a deterministic synthetic model NAME[:DELAY_MS] (for testing clients)");
+                "Also serve a deterministic synthetic model NAME[:DELAY_MS[:stubborn]] (for testing clients; "
+                "stubborn: ignores deadlines)");
   c->add_option("--domain", a->domain, "DDS domain id (default: CYCLONEDDS_URI's)");
   c->add_option("--workers", a->workers, "Planning threads (default: number of cores)");
   c->add_option("--queue", a->queue, "Requests that may wait for a worker; more get BUSY (default 64)");
-  c->add_option("--config", a->config, "JSON file with server options (domain, workers, queue_capacity, "
-                                        "max_request_bytes, max_image_side, dedup_capacity, service_id, log_requests)");
+  const service::ServiceLimits dl;
+  const service::ServerOptions dso;
+  c->add_option("--config", a->config,
+                "JSON file with server options: domain, workers, queue_capacity, the limits below by their "
+                "snake_case names (max_plan_ms, max_request_bytes, ...), max_sample_bytes, max_clients, "
+                "reply_queue_capacity, dedup_capacity, dedup_bytes, service_id, log_requests; flags override it");
+  // Limits (docs/service.md): each checked before the work it protects; a request over one
+  // is answered INVALID_REQUEST naming it.
+  c->add_option("--max-plan-ms", a->max_plan_ms,
+                "Maximum planning time per request in ms, from arrival: used when a request's deadline_ms is 0, "
+                "caps larger ones (default " + std::to_string(static_cast<int>(dl.max_plan_ms)) + ")")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--max-request-bytes", a->max_request_bytes,
+                "Largest request payload: image bytes + 4 x latent values + strings (default " +
+                    std::to_string(dl.max_request_bytes) + ")")
+      ->check(CLI::Range(size_t{1024}, size_t{128} << 20));
+  c->add_option("--max-sample-bytes", a->max_sample_bytes,
+                "DDS-level cap on a sample's serialized size (Cyclone Internal/MaxSampleSize); larger samples are "
+                "dropped unanswered (default 2 x max-request-bytes + 1 MiB)");
+  c->add_option("--max-image-side", a->max_image_side,
+                "Largest image width/height in pixels, read from the PNG/JPEG header before decoding; only PNG "
+                "and JPEG are accepted (default " + std::to_string(dl.max_image_side) + ")")
+      ->check(CLI::Range(1, 65535));
+  c->add_option("--max-waypoints", a->max_waypoints,
+                "Largest max_waypoints (plan segments) a request may ask for (default " +
+                    std::to_string(dl.max_waypoints) + ")")
+      ->check(CLI::Range(1, 4096));
+  c->add_option("--max-string-bytes", a->max_string_bytes,
+                "Longest model/head/planner/search name in bytes (default " + std::to_string(dl.max_string_bytes) + ")")
+      ->check(CLI::Range(size_t{1}, size_t{65536}));
+  c->add_option("--max-latent-abs", a->max_latent_abs,
+                "Largest |value| of a latent entry, bounding the path length (default " +
+                    std::to_string(static_cast<int>(dl.max_latent_abs)) + ")")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--max-clients", a->max_clients,
+                "Client reply writers kept (one per client partition, least recently used dropped; default " +
+                    std::to_string(dso.max_clients) + ")")
+      ->check(CLI::PositiveNumber);
   c->add_flag("--quiet", a->quiet, "No log line per request");
+  a->given = [c](const char* flag) { return c->count(flag) > 0; };
   c->callback([a] { run_serve(*a); });
 }
 

@@ -106,6 +106,8 @@ TEST_F(ServiceCliTest, ServeRequestStatusRoundTripAndExitCodes) {
   const auto js = nlohmann::json::parse(out);
   ASSERT_EQ(js.size(), 1u) << out;
   EXPECT_EQ(js[0]["models"][0]["name"], "test");
+  EXPECT_EQ(js[0]["limits"]["max_waypoints"], 256);
+  EXPECT_EQ(js[0]["limits"]["max_plan_ms"], 5000.0);
 
   kill(pid, SIGTERM);
   int st = 0;
@@ -116,7 +118,18 @@ TEST_F(ServiceCliTest, ServeRequestStatusRoundTripAndExitCodes) {
   EXPECT_EQ(run(kStamo + " serve --models /nonexistent/dir"), 2);
   EXPECT_EQ(run(kStamo + " serve --test-backend bad:xyz"), 2);
   EXPECT_EQ(run(kStamo + " request --model x --start /nonexistent.png --goal /nonexistent.png"), 2);
-  EXPECT_EQ(run(kStamo + " serve --help"), 0);
+  EXPECT_EQ(run(kStamo + " serve --help", &out), 0);
+  // Every limit is documented with its flag in --help (docs/service.md has the rest).
+  for (const char* flag : {"--max-plan-ms", "--max-request-bytes", "--max-sample-bytes", "--max-image-side",
+                           "--max-waypoints", "--max-string-bytes", "--max-latent-abs", "--max-clients"}) {
+    EXPECT_NE(out.find(flag), std::string::npos) << flag;
+  }
+  EXPECT_EQ(run(kStamo + " serve --test-backend t --max-waypoints 0"), 2);
+  const fs::path bad_cfg = out_dir() / "cli_bad_config.json";
+  std::ofstream(bad_cfg) << R"({"max_plan_ms": -5})";
+  EXPECT_EQ(run(kStamo + " serve --test-backend t --config " + bad_cfg.string()), 2);
+  std::ofstream(bad_cfg) << R"({"max_waypionts": 5})";
+  EXPECT_EQ(run(kStamo + " serve --test-backend t --config " + bad_cfg.string()), 2);
   EXPECT_EQ(run(kStamo + " request --help"), 0);
   EXPECT_EQ(run(kStamo + " status --help"), 0);
 }
