@@ -11,8 +11,10 @@ stamo_warnings(service_test_server)
 add_executable(service_test_client service_test_client.cc)
 target_link_libraries(service_test_client PRIVATE stamo_service)
 stamo_warnings(service_test_client)
+find_package(ZLIB REQUIRED)  # the PNG bomb of service_process_test
 stamo_test(service_process_test SOURCES service_process_test.cc SERIAL
-  LIBS stamo_service LABELS integration TIMEOUT 120)
+  LIBS stamo_service ZLIB::ZLIB opencv_imgcodecs LABELS integration TIMEOUT 120)
+target_include_directories(service_process_test PRIVATE ${PROJECT_SOURCE_DIR}/src/service)
 target_compile_definitions(service_process_test PRIVATE
   STAMO_TEST_CLIENT="$<TARGET_FILE:service_test_client>"
   STAMO_TEST_SERVER="$<TARGET_FILE:service_test_server>")

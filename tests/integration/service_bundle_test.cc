@@ -223,6 +223,21 @@ TEST_F(ServiceBundleTest, PlanOverDdsEqualsTheInProcessPlannerBitForBit) {
       EXPECT_EQ(r.result.chunk, want.chunk);
       EXPECT_EQ(r.model_hash, file_hash(b / kManifestFileName));
     }
+    {  // "" for the planner means the default one (the IDL's promise), as head and search do.
+      PlanRequestData q;
+      q.model = name;
+      q.start = ImageData::from_file(a_png.string());
+      q.goal = ImageData::from_file(g_png.string());
+      q.options.path_planner = "";
+      const PlanReplyData r = client.plan(q);
+      PlanOptions o = q.options;
+      o.path_planner = PlanOptions{}.path_planner;
+      const PlanResult want = planner->plan(a_rgb, g_rgb, o);
+      ASSERT_EQ(static_cast<int>(r.result.status), static_cast<int>(want.status)) << name << ": " << r.message;
+      if (want) {
+        EXPECT_TRUE((r.result.actions.array() == want.actions.array()).all()) << name << " planner ''";
+      }
+    }
     // push_cube searches by default: the plan without it differs, so the option crossed the wire.
     if (name == "push_cube" && served.size() == 2) {
       EXPECT_FALSE(served[0].isApprox(served[1])) << name << ": search none served the default plan";

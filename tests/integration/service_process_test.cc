@@ -3,6 +3,7 @@
 // processes and clients in this process. Each test uses its own domain id.
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <zlib.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -18,9 +19,12 @@
 #include <thread>
 #include <vector>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "stamo/service/plan_client.h"
 #include "stamo/service/service_status.h"
 
+#include "../unit/service/raw_peer.h"
 #include "../unit/service/test_dds_env.h"
 
 namespace stamo::service {
@@ -61,6 +65,7 @@ class Process {
     }
   }
   void signal(int sig) const { ::kill(pid_, sig); }
+  pid_t pid() const { return pid_; }
   /// Exit code, or -signal, or -1000 on timeout.
   int wait(std::chrono::milliseconds timeout) {
     const auto end = std::chrono::steady_clock::now() + timeout;
@@ -119,6 +124,56 @@ std::unique_ptr<PlanClient> client(int domain, std::chrono::milliseconds timeout
   co.domain = domain;
   co.timeout = timeout;
   return std::make_unique<PlanClient>(co);
+}
+
+/// Peak resident memory (VmHWM) of process `pid` in KiB, -1 if unreadable.
+long peak_rss_kib(pid_t pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
+void put32(std::vector<uint8_t>& b, uint32_t v) {
+  for (int i = 0; i < 4; ++i) b.push_back(static_cast<uint8_t>(v >> (24 - 8 * i)));
+}
+
+void png_chunk(std::vector<uint8_t>& png, const char* type, const std::vector<uint8_t>& data) {
+  put32(png, static_cast<uint32_t>(data.size()));
+  const size_t at = png.size();
+  png.insert(png.end(), type, type + 4);
+  png.insert(png.end(), data.begin(), data.end());
+  put32(png, static_cast<uint32_t>(crc32(0, png.data() + at, static_cast<uInt>(png.size() - at))));
+}
+
+/// A valid w x h 1-bit greyscale PNG of zeros: tiny on the wire (zlib packs its
+/// rows ~1000:1), w*h*3 bytes once decoded to RGB (the "decompression bomb").
+std::vector<uint8_t> png_bomb(uint32_t w, uint32_t h) {
+  std::vector<uint8_t> png = {0x89, 'P', 'N', 'G', 0x0D, 0x0A, 0x1A, 0x0A};
+  std::vector<uint8_t> ihdr;
+  put32(ihdr, w);
+  put32(ihdr, h);
+  ihdr.insert(ihdr.end(), {1, 0, 0, 0, 0});  // 1 bit, grey, deflate, no filter, no interlace
+  png_chunk(png, "IHDR", ihdr);
+  z_stream z{};
+  EXPECT_EQ(deflateInit(&z, 9), Z_OK);
+  std::vector<uint8_t> row(1 + (w + 7) / 8, 0), idat, buf(1 << 16);
+  for (uint32_t y = 0; y < h; ++y) {
+    z.next_in = row.data();
+    z.avail_in = static_cast<uInt>(row.size());
+    const int flush = y + 1 == h ? Z_FINISH : Z_NO_FLUSH;
+    do {
+      z.next_out = buf.data();
+      z.avail_out = static_cast<uInt>(buf.size());
+      deflate(&z, flush);
+      idat.insert(idat.end(), buf.data(), buf.data() + (buf.size() - z.avail_out));
+    } while (z.avail_out == 0 || (flush == Z_FINISH && z.avail_in > 0));
+  }
+  deflateEnd(&z);
+  png_chunk(png, "IDAT", idat);
+  png_chunk(png, "IEND", {});
+  return png;
 }
 
 class ServiceProcessTest : public ::testing::Test {
@@ -271,6 +326,206 @@ TEST_F(ServiceProcessTest, StatusListsTheLiveServiceAndItsModels) {
   server->signal(SIGTERM);
   EXPECT_EQ(server->wait(10s), 0);
   EXPECT_TRUE(discover_services(kDomain, 500ms).empty());
+}
+
+TEST_F(ServiceProcessTest, APngBombIsRefusedFromItsHeaderWithoutMemoryGrowth) {
+  constexpr int kDomain = 81;
+  auto server = start_server(kDomain, {"--test-backend", "test"}, "bomb");
+  auto c = client(kDomain);
+  ASSERT_TRUE(c->wait_for_service(10s)) << server->log();
+  ASSERT_EQ(c->plan(request(1)).status, ReplyStatus::kOk);  // warm: buffers, threads, the PNG decoder
+  const long before = peak_rss_kib(server->pid());
+  ASSERT_GT(before, 0);
+  const std::vector<uint8_t> bomb = png_bomb(30000, 30000);  // 2.7 GB as RGB
+  ASSERT_LT(bomb.size(), 200000u);
+  PlanRequestData q = request(2);
+  q.start = ImageData::encoded(bomb);
+  PlanReplyData r = c->plan(q);
+  EXPECT_EQ(r.status, ReplyStatus::kInvalidRequest);
+  EXPECT_NE(r.message.find("start image is 30000x30000 (PNG header), larger than the limit of 4096 (max_image_side)"),
+            std::string::npos)
+      << r.message;
+  std::printf("30000x30000 PNG bomb (%zu bytes): %s in %.2f ms round trip, %.3f ms in the service\n", bomb.size(),
+              to_string(r.status), r.round_trip_ms, r.service_ms);
+  // Within the side limit but not the model's size: also refused from the header (decoded: 48 MB).
+  q.start = ImageData::encoded(png_bomb(4000, 4000));
+  r = c->plan(q);
+  EXPECT_EQ(r.status, ReplyStatus::kInvalidRequest);
+  EXPECT_NE(r.message.find("start image is 4000x4000 but model 'test' expects 64x64"), std::string::npos) << r.message;
+  const long after = peak_rss_kib(server->pid());
+  std::printf("service peak RSS %ld KiB before the bombs, %ld KiB after\n", before, after);
+  EXPECT_LT(after - before, 32 * 1024) << "the service decoded a bomb";
+  EXPECT_EQ(c->plan(request(3)).status, ReplyStatus::kOk);
+  server->signal(SIGTERM);
+  EXPECT_EQ(server->wait(10s), 0);
+}
+
+TEST_F(ServiceProcessTest, EveryLimitViolationIsInvalidRequestNamingTheLimitWithEscapedEchoes) {
+  constexpr int kDomain = 82;
+  auto server = start_server(kDomain, {"--test-backend", "test"}, "limits");
+  auto c = client(kDomain);
+  ASSERT_TRUE(c->wait_for_service(10s)) << server->log();
+  auto expect_invalid = [&](const PlanRequestData& q, const std::string& needle) {
+    const PlanReplyData r = c->plan(q);
+    EXPECT_EQ(r.status, ReplyStatus::kInvalidRequest) << needle << ": " << r.message;
+    EXPECT_NE(r.message.find(needle), std::string::npos) << r.message;
+    EXPECT_LT(r.message.size(), 400u) << needle;
+    for (char ch : r.message) EXPECT_TRUE(ch >= 0x20 && ch < 0x7f) << needle;
+    return r;
+  };
+  PlanRequestData q = request();
+  q.goal.bytes.resize(24);
+  expect_invalid(q, "goal image: cannot decode 24 bytes as PNG or JPEG: PNG truncated");
+  std::vector<uint8_t> jpg;
+  cv::imencode(".jpg", gradient(0), jpg);
+  jpg.resize(12);
+  q = request();
+  q.start = ImageData::encoded(jpg);
+  expect_invalid(q, "JPEG truncated");
+  std::vector<uint8_t> bmp;
+  cv::imencode(".bmp", gradient(0), bmp);
+  q = request();
+  q.start = ImageData::encoded(bmp);
+  expect_invalid(q, "not PNG or JPEG (first bytes 42 4d");
+  q = request();
+  q.options.max_waypoints = 100000;
+  expect_invalid(q, "max_waypoints 100000 is over the limit of 256 (max_waypoints)");
+  q = request(0, std::string(1 << 20, 'm'));
+  q.model[2] = '\n';
+  q.model[3] = '\x1b';
+  expect_invalid(q, "model name is 1048576 bytes, over the limit of 256 (max_string_bytes): 'mm\\x0a\\x1bmmm");
+  q = request(0, "bad\nname\x1b[31m");
+  expect_invalid(q, "unknown model 'bad\\x0aname\\x1b[31m'");
+  PlanRequestData l;
+  l.model = "test";
+  l.start_latent = LatentState(2, 8);
+  l.goal_latent = LatentState(2, 8);
+  l.goal_latent.matrix()(1, 1) = std::numeric_limits<float>::quiet_NaN();
+  expect_invalid(l, "goal latent contains NaN or Inf");
+  l.goal_latent.matrix().setConstant(1e6f);
+  expect_invalid(l, "goal latent value 1e+06 (entry 0) is outside +-100 (max_latent_abs)");
+  EXPECT_EQ(c->plan(request(4)).status, ReplyStatus::kOk);
+  server->signal(SIGTERM);
+  ASSERT_EQ(server->wait(10s), 0);
+  // Log lines stay short and hold no raw control character.
+  std::istringstream log(server->log());
+  std::string line;
+  size_t longest = 0, lines = 0;
+  while (std::getline(log, line)) {
+    ++lines;
+    longest = std::max(longest, line.size());
+    EXPECT_EQ(line.find('\x1b'), std::string::npos) << line.substr(0, 200);
+  }
+  EXPECT_GT(lines, 8u);
+  EXPECT_LT(longest, 1200u);
+}
+
+TEST_F(ServiceProcessTest, AReusedHeaderWithOtherContentGetsInvalidRequestNotTheCachedPlan) {
+  constexpr int kDomain = 83;
+  auto server = start_server(kDomain, {"--test-backend", "test"}, "reused");
+  testing::RawPeer peer(kDomain, 0xabc);
+  ASSERT_TRUE(peer.matched()) << server->log();
+  peer.send(request(1), 0xabc, 1);
+  auto r = peer.take(1);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(r[0].status, ReplyStatus::kOk);
+  peer.send(request(2), 0xabc, 1);  // same header, other images
+  r = peer.take(1);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(r[0].status, ReplyStatus::kInvalidRequest);
+  EXPECT_NE(r[0].message.find("already used for a request with other content"), std::string::npos) << r[0].message;
+  server->signal(SIGTERM);
+  EXPECT_EQ(server->wait(10s), 0);
+}
+
+TEST_F(ServiceProcessTest, RepliesAreDeliveredOnlyToTheirRequestersReader) {
+  constexpr int kDomain = 84;
+  auto server = start_server(kDomain, {"--test-backend", "test", "--workers", "2", "--quiet"}, "routing");
+  // Two spies: a reader in the default partition (a client that ignores the
+  // routing) and one in a third client's partition; neither may see a reply.
+  testing::RawPeer default_spy(kDomain, 0, "", /*wait=*/false);
+  testing::RawPeer other_spy(kDomain, 0x123456789);
+  std::vector<std::unique_ptr<Process>> clients;
+  for (int i = 0; i < 2; ++i) {
+    clients.push_back(std::make_unique<Process>(
+        std::vector<std::string>{STAMO_TEST_CLIENT, "--domain", std::to_string(kDomain), "--requests", "100"},
+        "routing_client" + std::to_string(i) + ".log"));
+  }
+  for (auto& p : clients) {
+    EXPECT_EQ(p->wait(120s), 0) << p->output() << p->log();
+    EXPECT_NE(p->output().find("\"ok\":100,"), std::string::npos) << p->output();
+    EXPECT_NE(p->output().find("\"foreign\":0}"), std::string::npos) << p->output();
+  }
+  EXPECT_EQ(default_spy.take(1, 200ms).size(), 0u);
+  EXPECT_EQ(other_spy.take(1, 200ms).size(), 0u);
+  server->signal(SIGTERM);
+  EXPECT_EQ(server->wait(10s), 0);
+}
+
+TEST_F(ServiceProcessTest, ASlowBackendDoesNotBlockIntake) {
+  constexpr int kDomain = 85;
+  auto server = start_server(kDomain, {"--test-backend", "test", "--test-backend", "slow:2000", "--workers", "1"},
+                             "intake");
+  auto c = client(kDomain);
+  ASSERT_TRUE(c->wait_for_service(10s));
+  auto slow = std::async(std::launch::async, [&] { return c->plan(request(0, "slow")); });
+  std::this_thread::sleep_for(300ms);
+  auto other = client(kDomain);
+  ASSERT_TRUE(other->wait_for_service(10s));
+  for (int i = 0; i < 10; ++i) {
+    PlanRequestData q = request(i);
+    q.options.max_waypoints = 100000;  // refused by the receive thread
+    EXPECT_EQ(other->plan(q).status, ReplyStatus::kInvalidRequest);
+  }
+  EXPECT_EQ(slow.wait_for(0ms), std::future_status::timeout) << "the refusals waited for the slow plan";
+  EXPECT_EQ(slow.get().status, ReplyStatus::kOk);
+  server->signal(SIGTERM);
+  EXPECT_EQ(server->wait(10s), 0);
+}
+
+TEST_F(ServiceProcessTest, ARequestWithADeadlineIsAnsweredWithin20PercentOfIt) {
+  constexpr int kDomain = 86;
+  // "slow" wakes at its deadline (as the planner does); "late" ignores it (the service answers for it).
+  auto server = start_server(
+      kDomain, {"--test-backend", "slow:5000", "--test-backend", "late:5000:stubborn", "--workers", "2"}, "deadline");
+  auto c = client(kDomain);
+  ASSERT_TRUE(c->wait_for_service(10s));
+  for (const char* model : {"slow", "late"}) {
+    PlanRequestData q = request(0, model);
+    q.options.deadline_ms = 400;
+    const PlanReplyData r = c->plan(q);
+    EXPECT_EQ(r.status, ReplyStatus::kDeadlineExceeded) << model << ": " << r.message;
+    EXPECT_GE(r.round_trip_ms, 400.0) << model;
+    EXPECT_LE(r.round_trip_ms, 1.2 * 400) << model;
+    std::printf("%s: deadline 400 ms, answered %s after %.1f ms\n", model, to_string(r.status), r.round_trip_ms);
+  }
+  server->signal(SIGKILL);  // "late" would keep its worker 5 s
+}
+
+TEST_F(ServiceProcessTest, SigtermAnswersEveryAcceptedRequestWithinTheMaximumPlanningTimeThenExitsZero) {
+  constexpr int kDomain = 87;
+  auto server = start_server(
+      kDomain, {"--test-backend", "late:2500:stubborn", "--workers", "1", "--queue", "16", "--max-plan-ms", "800"},
+      "drain_all");
+  auto c = client(kDomain);
+  ASSERT_TRUE(c->wait_for_service(10s));
+  std::vector<std::future<PlanReplyData>> fs;
+  for (int i = 0; i < 6; ++i) fs.push_back(std::async(std::launch::async, [&, i] { return c->plan(request(i, "late")); }));
+  std::this_thread::sleep_for(300ms);  // one planning, five queued
+  const auto t_term = std::chrono::steady_clock::now();
+  server->signal(SIGTERM);
+  std::this_thread::sleep_for(100ms);
+  const PlanReplyData during = c->plan(request(9, "late"));  // arrives while draining
+  EXPECT_EQ(during.status, ReplyStatus::kBusy) << during.message;
+  EXPECT_NE(during.message.find("shutting down"), std::string::npos) << during.message;
+  for (auto& f : fs) {
+    const PlanReplyData r = f.get();
+    EXPECT_EQ(r.status, ReplyStatus::kDeadlineExceeded) << r.message;  // none lost, none timed out
+    EXPECT_LE(r.round_trip_ms, 1.2 * 800);
+  }
+  EXPECT_EQ(server->wait(15s), 0) << server->log();
+  std::printf("SIGTERM to exit: %.0f ms (the stubborn plan holds its worker 2.5 s)\n",
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_term).count());
 }
 
 }  // namespace

@@ -1,7 +1,8 @@
 // A client process for the service integration tests: sends N plan requests
 // for the test backend (images vary with the sequence number), checks that
 // each reply carries its own header and equals the in-process plan bit for
-// bit, and prints one JSON line with the counts. Usage:
+// bit, and prints one JSON line with the counts (foreign: replies carrying
+// another client's guid, 0 when the routing works). Usage:
 //   service_test_client --domain N --requests R [--model NAME] [--timeout-ms T]
 #include <cstdio>
 #include <string>
@@ -58,8 +59,10 @@ int main(int argc, char** argv) {
       ++ok;
     }
   }
-  std::printf("{\"ok\":%d,\"wrong_header\":%d,\"mismatch\":%d,\"failed\":%d,\"resends\":%llu,\"unmatched\":%llu}\n", ok,
-              wrong_header, mismatch, failed, static_cast<unsigned long long>(client.resends()),
-              static_cast<unsigned long long>(client.unmatched_replies()));
+  std::printf("{\"ok\":%d,\"wrong_header\":%d,\"mismatch\":%d,\"failed\":%d,\"resends\":%llu,\"unmatched\":%llu,"
+              "\"foreign\":%llu}\n",
+              ok, wrong_header, mismatch, failed, static_cast<unsigned long long>(client.resends()),
+              static_cast<unsigned long long>(client.unmatched_replies()),
+              static_cast<unsigned long long>(client.foreign_replies()));
   return (ok == requests) ? 0 : 1;
 }

@@ -2,7 +2,9 @@
 // PlanServer and bundle backend as `stamo serve`, without linking every part
 // of the `stamo` program (so the tests start fast). Usage:
 //   service_test_server --domain N [--workers W] [--queue Q] [--stats FILE]
-//                       [--models DIR] [--test-backend NAME[:DELAY_MS]] ...
+//                       [--max-plan-ms MS] [--max-waypoints K] [--max-string-bytes B]
+//                       [--max-request-bytes B] [--max-image-side S] [--max-latent-abs V]
+//                       [--models DIR] [--test-backend NAME[:DELAY_MS[:stubborn]]] ...
 // (--models only in service_bundle_server, built with STAMO_WITH_BUNDLES.)
 // SIGINT/SIGTERM: drain, write the stats file, exit 0.
 #include <pthread.h>
@@ -44,6 +46,12 @@ int main(int argc, char** argv) {
       else if (a == "--queue") o.queue_capacity = std::stoi(next());
       else if (a == "--stats") stats_file = next();
       else if (a == "--quiet") o.log_requests = false;
+      else if (a == "--max-plan-ms") o.limits.max_plan_ms = std::stod(next());
+      else if (a == "--max-waypoints") o.limits.max_waypoints = std::stoi(next());
+      else if (a == "--max-string-bytes") o.limits.max_string_bytes = std::stoul(next());
+      else if (a == "--max-request-bytes") o.limits.max_request_bytes = std::stoul(next());
+      else if (a == "--max-image-side") o.limits.max_image_side = std::stoi(next());
+      else if (a == "--max-latent-abs") o.limits.max_latent_abs = std::stod(next());
       else if (a == "--test-backend") reg.add(make_test_backend(parse_test_backend_spec(next())));
 #ifdef STAMO_WITH_BUNDLES
       else if (a == "--models") {
@@ -62,7 +70,8 @@ int main(int argc, char** argv) {
       std::ofstream f(stats_file);
       f << "{\"received\":" << s.received << ",\"duplicates\":" << s.duplicates << ",\"ok\":" << s.ok
         << ",\"busy\":" << s.busy << ",\"invalid\":" << s.invalid << ",\"deadline\":" << s.deadline
-        << ",\"internal\":" << s.internal << "}\n";
+        << ",\"internal\":" << s.internal << ",\"conflicts\":" << s.conflicts << ",\"overruns\":" << s.overruns
+        << ",\"unsent\":" << s.unsent << "}\n";
     }
     return 0;
   } catch (const std::invalid_argument& e) {
