@@ -4,12 +4,17 @@
  *
  *   dds_client_c MODEL START.png GOAL.png [DOMAIN]
  *
- * Protocol (idl/plan.idl): write a stamo_msg_PlanRequest on
- * "rq/stamo/planRequest" with a header {guid, seq}; the service writes one
- * stamo_msg_PlanReply with the same header on "rr/stamo/planReply". QoS on
- * both: reliable, volatile, keep-last 64. Wait until both the writer and the
- * reader are matched, and re-send the request (same header) until a reply
- * arrives: the service plans a repeated header once and re-sends its reply.
+ * Protocol (idl/plan.idl, docs/service.md): write a stamo_msg_PlanRequest on
+ * "rq/stamo/planRequest" (default partition) with a header {guid, seq}; the
+ * service writes one stamo_msg_PlanReply with the same header on
+ * "rr/stamo/planReply", only in the partition "stamo.reply.<guid as 16
+ * lowercase hex digits>": the reply reader's subscriber must be in that
+ * partition (a reader without it receives nothing). QoS on both topics:
+ * reliable, volatile, keep-last 64. Wait until both the writer and the reader
+ * are matched (the service creates the writer for this client's partition
+ * when it discovers the reader), and re-send the request (same header, same
+ * content) until a reply arrives: the service plans a repeated header once
+ * and re-sends its reply; the same header with other content is refused.
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -69,7 +74,17 @@ int main(int argc, char** argv) {
   dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 64);
   dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
   dds_entity_t writer = dds_create_writer(participant, rq, qos, NULL);
-  dds_entity_t reader = dds_create_reader(participant, rr, qos, NULL);
+
+  /* This client's identity (not 0), and its reply partition. */
+  uint64_t guid = 0;
+  while (guid == 0) guid = ((uint64_t)time(NULL) << 20) ^ ((uint64_t)rand() << 8) ^ (uint64_t)(uintptr_t)&guid;
+  char partition[40];
+  snprintf(partition, sizeof partition, "stamo.reply.%016llx", (unsigned long long)guid);
+  dds_qos_t* sqos = dds_create_qos();
+  dds_qset_partition1(sqos, partition);
+  dds_entity_t subscriber = dds_create_subscriber(participant, sqos, NULL);
+  dds_delete_qos(sqos);
+  dds_entity_t reader = dds_create_reader(subscriber, rr, qos, NULL);
   dds_delete_qos(qos);
 
   /* Wait (up to 10 s) until a service matches both topics. */
@@ -90,18 +105,19 @@ int main(int argc, char** argv) {
 
   stamo_msg_PlanRequest req;
   memset(&req, 0, sizeof req);
-  req.header.guid = ((uint64_t)time(NULL) << 20) ^ (uint64_t)rand() ^ (uint64_t)(uintptr_t)&req;
+  req.header.guid = guid;
   req.header.seq = 1;
   req.model = argv[1];
   set_image(&req.start, start, start_len);
   set_image(&req.goal, goal, goal_len);
   req.start_latent.values._release = req.goal_latent.values._release = false;
   req.options.refine = true;
-  req.options.head = "";
+  req.options.head = "";   /* "" = the bundle's default (also for planner and search) */
+  req.options.search = "";
   req.options.planner = "rrtconnect";
   req.options.max_waypoints = 8;
   req.options.min_waypoints = 1;
-  req.options.deadline_ms = 0;
+  req.options.deadline_ms = 0; /* 0 = the service's maximum planning time */
   req.options.seed = 1;
   req.options.return_waypoints = false;
 
