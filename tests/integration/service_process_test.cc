@@ -528,5 +528,26 @@ TEST_F(ServiceProcessTest, SigtermAnswersEveryAcceptedRequestWithinTheMaximumPla
               std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_term).count());
 }
 
+TEST_F(ServiceProcessTest, ASampleOverTheDdsLevelCapIsDroppedBeforeReassemblyAndServingContinues) {
+  constexpr int kDomain = 88;
+  auto server = start_server(
+      kDomain, {"--test-backend", "test", "--max-request-bytes", "100000", "--max-sample-bytes", "200000"}, "dds_cap");
+  auto c = client(kDomain, 10s);
+  ASSERT_TRUE(c->wait_for_service(10s)) << server->log();
+  PlanRequestData q = request();
+  q.start = ImageData::encoded(std::vector<uint8_t>(150000, 7));  // over max_request_bytes: a reply naming it
+  PlanReplyData r = c->plan(q);
+  EXPECT_EQ(r.status, ReplyStatus::kInvalidRequest);
+  EXPECT_NE(r.message.find("over the limit of 100000 (max_request_bytes)"), std::string::npos) << r.message;
+  q.start = ImageData::encoded(std::vector<uint8_t>(300000, 7));  // over the DDS cap: never delivered
+  r = c->plan(q, 1500ms);
+  EXPECT_EQ(r.status, ReplyStatus::kTimeout) << r.message;
+  EXPECT_EQ(c->plan(request(5)).status, ReplyStatus::kOk);
+  server->signal(SIGTERM);
+  ASSERT_EQ(server->wait(10s), 0);
+  EXPECT_NE(server->log().find("dropping oversize"), std::string::npos) << server->log();  // Cyclone's warning
+  EXPECT_NE(server->log().find("1 invalid"), std::string::npos) << server->log();  // the big one never arrived
+}
+
 }  // namespace
 }  // namespace stamo::service

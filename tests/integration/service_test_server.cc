@@ -4,6 +4,7 @@
 //   service_test_server --domain N [--workers W] [--queue Q] [--stats FILE]
 //                       [--max-plan-ms MS] [--max-waypoints K] [--max-string-bytes B]
 //                       [--max-request-bytes B] [--max-image-side S] [--max-latent-abs V]
+//                       [--max-sample-bytes B]
 //                       [--models DIR] [--test-backend NAME[:DELAY_MS[:stubborn]]] ...
 // (--models only in service_bundle_server, built with STAMO_WITH_BUNDLES.)
 // SIGINT/SIGTERM: drain, write the stats file, exit 0.
@@ -52,6 +53,7 @@ int main(int argc, char** argv) {
       else if (a == "--max-request-bytes") o.limits.max_request_bytes = std::stoul(next());
       else if (a == "--max-image-side") o.limits.max_image_side = std::stoi(next());
       else if (a == "--max-latent-abs") o.limits.max_latent_abs = std::stod(next());
+      else if (a == "--max-sample-bytes") o.max_sample_bytes = std::stoul(next());
       else if (a == "--test-backend") reg.add(make_test_backend(parse_test_backend_spec(next())));
 #ifdef STAMO_WITH_BUNDLES
       else if (a == "--models") {
