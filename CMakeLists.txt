@@ -31,9 +31,12 @@ add_subdirectory(planner)
 add_subdirectory(src/service)
 add_subdirectory(src/cli)
 add_subdirectory(examples)
+add_subdirectory(python)
 
 if(STAMO_BUILD_TESTS)
   enable_testing()
   include(GoogleTest)
   add_subdirectory(tests)
 endif()
+
+include(cmake/Install.cmake)  # install() rules and the CMake package (docs/install.md)
