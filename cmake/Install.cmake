@@ -40,6 +40,9 @@ target_link_libraries(stamo_planner_shared
   PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json Threads::Threads)
 target_include_directories(stamo_planner_shared
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# Both libraries are built with their (empty) install RPATH: they need no project directory
+# at run time, and installing copies them unchanged.
+set_target_properties(stamo_client stamo_planner_shared PROPERTIES BUILD_WITH_INSTALL_RPATH ON)
 set_target_properties(stamo_planner_shared PROPERTIES EXPORT_NAME planner OUTPUT_NAME stamo_planner
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 
@@ -58,7 +61,9 @@ install(FILES ${PROJECT_BINARY_DIR}/stamoConfig.cmake ${PROJECT_BINARY_DIR}/stam
 
 # Headers, the program, the IDL.
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/stamo DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(TARGETS stamo RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Copied as built (its RUNPATH names only system directories: every project library it
+# uses is static), so that installing does not change how the in-tree `stamo` is linked.
+install(PROGRAMS $<TARGET_FILE:stamo> DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/idl/plan.idl DESTINATION ${CMAKE_INSTALL_DATADIR}/stamo/idl)
 
 # The C client (pkg-config stamo-c): the types idlc generates from plan.idl, as a

@@ -35,8 +35,9 @@ set -e
 [[ $rc == 2 ]] || fail "c_client without arguments: exit $rc, expected its usage exit 2"
 
 for bin in "$pre/$libdir/libstamo_client.so" "$P/examples/dds_client"; do
-  ldd "$bin" | grep -q libddsc || fail "$bin: ldd shows no libddsc"
-  if ldd "$bin" | grep -E 'libtorch|libc10'; then fail "$bin loads libtorch"; fi
+  ldd "$bin" > "$P/ldd.txt" || fail "ldd $bin"
+  grep -q libddsc "$P/ldd.txt" || fail "$bin: ldd shows no libddsc"
+  if grep -E 'libtorch|libc10|not found' "$P/ldd.txt"; then fail "$bin loads libtorch or misses a library"; fi
 done
 
 cmake -S "$src/tests/install/consumer" -B "$P/consumer" "${gen[@]}" > "$P/consumer.log" \
