@@ -20,6 +20,7 @@ PKGS=(
   libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-torch  # test-only: tests/fixtures/make_torchscript_encoder.py (system /usr/bin/python3)
+  pybind11-dev python3-dev python3-numpy python3-pytest  # the Python module stamo (python/) and its tests
 )
 missing=()
 for p in "${PKGS[@]}"; do

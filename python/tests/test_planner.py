@@ -78,7 +78,7 @@ def test_non_contiguous_image_plans_like_its_copy(reach, images):
 
 def test_missing_bundle_raises_with_the_cpp_message(stamo, tmp_path):
     missing = tmp_path / "no-bundle"
-    with pytest.raises((ValueError, RuntimeError), match="no-bundle"):
+    with pytest.raises(RuntimeError, match=r"bundle directory '.*no-bundle' does not exist"):
         stamo.Planner(str(missing))
 
 
