@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <cstring>
+#include <fstream>
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -300,8 +301,18 @@ PYBIND11_MODULE(stamo, m) {
   m.def(
       "read_image",
       [](const std::string& path) {
-        cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
-        if (bgr.empty()) throw std::invalid_argument("read_image: cannot read an image from '" + path + "'");
+        std::ifstream f(path, std::ios::binary);
+        if (!f) throw std::invalid_argument("read_image: cannot read an image from '" + path + "': cannot open it");
+        f.seekg(0, std::ios::end);
+        const std::streamoff n = f.tellg();
+        if (n <= 0 || n > (std::streamoff(256) << 20))
+          throw std::invalid_argument("read_image: '" + path + "' has " + std::to_string(n) +
+                                      " bytes, expected 1 to 268435456");
+        f.seekg(0);
+        std::vector<uint8_t> bytes(static_cast<size_t>(n));
+        f.read(reinterpret_cast<char*>(bytes.data()), n);
+        cv::Mat bgr = cv::imdecode(bytes, cv::IMREAD_COLOR);
+        if (bgr.empty()) throw std::invalid_argument("read_image: '" + path + "' is not a PNG/JPEG image");
         cv::Mat rgb;
         cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
         py::array_t<uint8_t> out({static_cast<py::ssize_t>(rgb.rows), static_cast<py::ssize_t>(rgb.cols),

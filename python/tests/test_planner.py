@@ -83,5 +83,8 @@ def test_missing_bundle_raises_with_the_cpp_message(stamo, tmp_path):
 
 
 def test_unreadable_image_file_raises_value_error(stamo, tmp_path):
-    with pytest.raises(ValueError, match="cannot read an image"):
+    with pytest.raises(ValueError, match="cannot read an image from '.*missing.png': cannot open it"):
         stamo.read_image(str(tmp_path / "missing.png"))
+    (tmp_path / "text.png").write_text("not an image")
+    with pytest.raises(ValueError, match="text.png' is not a PNG/JPEG image"):
+        stamo.read_image(str(tmp_path / "text.png"))
