@@ -114,7 +114,10 @@ int main(int argc, char** argv) {
       int n = dds_take(reader, samples, infos, 8, 8);
       for (int i = 0; i < n; ++i) {
         const stamo_msg_PlanReply* r = samples[i];
-        if (!infos[i].valid_data || r->header.guid != req.header.guid || r->header.seq != req.header.seq) continue;
+        /* A re-sent request can bring the same reply twice in one take: print the first only. */
+        if (answered || !infos[i].valid_data || r->header.guid != req.header.guid ||
+            r->header.seq != req.header.seq)
+          continue;
         answered = 1;
         printf("status %d %s\n", (int)r->status, r->message);
         if (r->status == stamo_msg_STATUS_OK) {
