@@ -5,7 +5,8 @@ import subprocess
 import numpy as np
 import pytest
 
-DOMAIN = 57  # this test's own DDS domain id
+DOMAIN = 57  # this test's own DDS domain ids: 57 (with a service) and 59 (none)
+NO_SERVICE_DOMAIN = 59
 LOOPBACK = ('<CycloneDDS><Domain id="any"><General><Interfaces><NetworkInterface address="127.0.0.1"/>'
             '</Interfaces></General><Discovery><MaxAutoParticipantIndex>30</MaxAutoParticipantIndex>'
             '<LeaseDuration>1s</LeaseDuration></Discovery><Internal><SPDPResponseMaxDelay>20ms'
@@ -79,3 +80,29 @@ def test_bad_image_type_raises_value_error(client):
 def test_bad_timeout_raises_value_error(stamo):
     with pytest.raises(ValueError, match="timeout_ms must be in"):
         stamo.PlanClient(domain=DOMAIN, timeout_ms=0)
+
+
+def test_no_service_is_a_timeout_status_and_other_threads_run_meanwhile(stamo):
+    """The GIL is released while plan() waits: the main thread keeps running during the wait."""
+    import threading
+    import time
+    os.environ["CYCLONEDDS_URI"] = LOOPBACK
+    lonely = stamo.PlanClient(domain=NO_SERVICE_DOMAIN, timeout_ms=1500)  # no service on this domain
+    window, out = [], []
+
+    def ask():
+        window.append(time.monotonic())
+        out.append(lonely.plan("test", *images()))
+        window.append(time.monotonic())
+
+    t = threading.Thread(target=ask)
+    ticks = []
+    t.start()
+    while t.is_alive():
+        ticks.append(time.monotonic())
+        time.sleep(0.01)
+    t.join()
+    assert out[0].status == "timeout" and not out[0].ok
+    inside = [x for x in ticks if window[0] < x < window[1]]
+    # Held GIL: the main thread could only run at the edges of the 1.5 s wait.
+    assert inside and inside[-1] - inside[0] > 0.5 * (window[1] - window[0])
