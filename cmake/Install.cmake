@@ -72,6 +72,7 @@ install(TARGETS stamo_idl ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(FILES ${PROJECT_BINARY_DIR}/idl/plan.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/stamo/idl)
 # Relocatable: the prefix is found from the .pc file's own place (pkg-config's pcfiledir).
 file(RELATIVE_PATH STAMO_PC_PREFIX /p/${CMAKE_INSTALL_LIBDIR}/pkgconfig /p)
+string(REGEX REPLACE "/$" "" STAMO_PC_PREFIX "${STAMO_PC_PREFIX}")
 configure_file(${PROJECT_SOURCE_DIR}/cmake/stamo-c.pc.in ${PROJECT_BINARY_DIR}/stamo-c.pc @ONLY)
 install(FILES ${PROJECT_BINARY_DIR}/stamo-c.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
