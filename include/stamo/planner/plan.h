@@ -23,6 +23,24 @@ const char* to_string(PlanStatus status);
 enum class PathMode { kStraight = 0, kOmpl = 1, kRoadmap = 2 };
 const char* to_string(PathMode mode);
 
+/// Limits every planning call holds its inputs to (Planner::plan / plan_latent refuse what exceeds
+/// them with kInvalidInput naming the limit, before spending time or memory on it; the service can
+/// check the same with validate_plan_options before queueing a request).
+///
+/// Largest PlanOptions::max_waypoints (latent path segments K; the plan has K x chunk actions).
+inline constexpr int kMaxSegments = 256;
+/// Largest |value| of a latent passed to plan_latent (encoders' latents are LayerNorm outputs of order
+/// 1: the shipped bundles' data stay within 2.5).
+inline constexpr double kMaxLatentAbs = 1000;
+/// With a data manifold, the farthest an end may lie from its nearest data latent, in units of the
+/// manifold's extent (the diagonal of its bounding box): every chord a plan checks is then shorter
+/// than 3 extents, whatever the request.
+inline constexpr double kMaxOffDataExtents = 1;
+/// Slack of the deadline guarantee for very short deadlines (see PlanOptions::deadline_ms).
+inline constexpr double kDeadlineSlackMs = 5;
+/// Longest string option echoed in a message (longer ones are cut, control characters escaped).
+inline constexpr int kMaxEchoChars = 64;
+
 /// Options of one planning call (plain struct, serialisable to JSON).
 struct PlanOptions {
   bool refine = true;           ///< run the NLopt refiner on the head's actions
@@ -33,11 +51,35 @@ struct PlanOptions {
   /// After the head (and refiner): "none", "cem" (search the first chunks through the bundle's
   /// learned latent dynamics, warm-started from the head's actions), or "" for the bundle's default.
   std::string search = "";
-  int max_waypoints = 32;       ///< upper bound on K segments
-  int min_waypoints = 1;
-  double deadline_ms = 0;       ///< 0: none
-  unsigned long long seed = 1;  ///< for OMPL and any sampling
+  int max_waypoints = 32;       ///< upper bound on K segments, in [min_waypoints, kMaxSegments]
+  int min_waypoints = 1;        ///< >= 1
+  /// A hard budget in milliseconds, counted from the call's start (> 0), or 0 for none (library use;
+  /// the service always passes one). Every stage gets what is left: encoding, the path search (roadmap
+  /// query, OMPL solve and simplifier), the head, the refiner, the CEM search. A call with a deadline
+  /// returns within 1.2 x deadline_ms + kDeadlineSlackMs. It returns kOk only with the complete plan,
+  /// finished within the budget, identical to the plan without a deadline (stages stop early only when
+  /// the budget runs out, never trade quality for time); otherwise kDeadlineExceeded, with a message
+  /// naming the stage, and `waypoints` / `actions` holding whatever the finished stages produced (for
+  /// diagnostics: not a plan to execute). A stage may give up before the deadline when its next
+  /// indivisible step (a CEM iteration, an encode) took longer than what is left. Negative or
+  /// non-finite: kInvalidInput.
+  double deadline_ms = 0;
+  /// Seeds every sampling step of the call: OMPL's samplers and simplifier (per query: the same
+  /// request gives the same "rrtconnect" / "bitstar" path whatever the process planned before; "prm"
+  /// grows its roadmap in a thread for as long as the time allows, so it is not reproducible) and
+  /// the CEM search.
+  unsigned long long seed = 1;
 };
+
+/// Why `options` are refused (one line naming the value and the limit, strings cut to
+/// kMaxEchoChars with control characters escaped), or "" if they are acceptable. What Planner::plan
+/// and plan_latent check first; the bundle-dependent checks (a head or search the bundle lacks, latent
+/// shape and magnitude) come after.
+std::string validate_plan_options(const PlanOptions& options);
+
+/// `s` for a message: at most `max_chars` characters (then "..." and the full length), control and
+/// non-ASCII bytes as \xNN.
+std::string printable(const std::string& s, int max_chars = kMaxEchoChars);
 
 /// Wall-clock time of each stage of a planning call, in milliseconds.
 struct PlanTimings {
