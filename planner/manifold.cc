@@ -77,7 +77,7 @@ LatentManifold LatentManifold::build(const std::vector<LatentState>& latents,
                                   " has a non-finite value");
     m.points_.row(r) = z.flat().transpose();
   }
-  m.sq_norms_ = m.points_.rowwise().squaredNorm();
+  m.finish();
   if (n < options.k + 1)
     throw std::invalid_argument("LatentManifold: max_points " + std::to_string(n) +
                                 " leaves fewer than k + 1 latents");
@@ -176,19 +176,59 @@ bool LatentManifold::segment_valid(const Eigen::VectorXf& a, const Eigen::Vector
   check_dim(a.size(), "segment_valid");
   check_dim(b.size(), "segment_valid");
   const double res = resolution > 0 ? resolution : std::max(radius_ * 0.5, 1e-9);
-  const std::vector<char> ok = within_radius(chord_points(a, b, res));
-  return std::all_of(ok.begin(), ok.end(), [](char c) { return c != 0; });
+  return chord_valid(a, b, res);
+}
+
+bool LatentManifold::chord_valid(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double resolution,
+                                 const std::function<bool(const Eigen::VectorXf&)>& exempt,
+                                 const Deadline& deadline, bool* expired) const {
+  check_dim(a.size(), "chord_valid");
+  check_dim(b.size(), "chord_valid");
+  const long steps = chord_steps(a, b, resolution);
+  if (steps < 0) return false;
+  for (long first = 0; first <= steps; first += kChordBlock) {
+    if (deadline.expired()) {
+      if (expired) *expired = true;
+      return false;
+    }
+    const MatrixRowF zs = chord_points(a, b, steps, first, std::min(kChordBlock, steps + 1 - first));
+    const std::vector<char> in = within_radius(zs);
+    for (long i = 0; i < zs.rows(); ++i)
+      if (!in[static_cast<size_t>(i)] && !(exempt && exempt(zs.row(i).transpose()))) return false;
+  }
+  return true;
+}
+
+long chord_steps(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double resolution) {
+  const double len = (b - a).norm();
+  const double steps = std::max(1.0, std::ceil(len / resolution));
+  if (!std::isfinite(steps) || steps + 1 > static_cast<double>(kMaxChordPoints)) return -1;
+  return static_cast<long>(steps);
 }
 
 MatrixRowF chord_points(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double resolution) {
-  const double len = (b - a).norm();
-  const int steps = std::max(1, static_cast<int>(std::ceil(len / resolution)));
-  MatrixRowF zs(steps + 1, a.size());
-  for (int i = 0; i <= steps; ++i) {
-    const float t = static_cast<float>(i) / static_cast<float>(steps);
-    zs.row(i) = (a + t * (b - a)).transpose();
+  const long steps = chord_steps(a, b, resolution);
+  if (steps < 0)
+    throw std::invalid_argument("chord_points: the chord of length " + std::to_string((b - a).norm()) +
+                                " needs more than " + std::to_string(kMaxChordPoints) +
+                                " points at resolution " + std::to_string(resolution));
+  return chord_points(a, b, steps, 0, steps + 1);
+}
+
+MatrixRowF chord_points(const Eigen::VectorXf& a, const Eigen::VectorXf& b, long steps, long first, long count) {
+  MatrixRowF zs(count, a.size());
+  for (long r = 0; r < count; ++r) {
+    const float t = static_cast<float>(static_cast<int>(first + r)) / static_cast<float>(static_cast<int>(steps));
+    zs.row(r) = (a + t * (b - a)).transpose();
   }
   return zs;
+}
+
+void LatentManifold::finish() {
+  sq_norms_ = points_.rowwise().squaredNorm();
+  extent_ = points_.rows() == 0
+                ? 0.0
+                : (points_.colwise().maxCoeff() - points_.colwise().minCoeff()).cast<double>().norm();
 }
 
 double LatentManifold::confidence(const Eigen::VectorXf& z) const {
@@ -256,7 +296,7 @@ LatentManifold LatentManifold::load(const std::filesystem::path& file) {
   in.read(reinterpret_cast<char*>(m.points_.data()),
           static_cast<std::streamsize>(sizeof(float) * static_cast<size_t>(m.points_.size())));
   if (!in) throw std::runtime_error("LatentManifold: " + file.string() + " is truncated");
-  m.sq_norms_ = m.points_.rowwise().squaredNorm();
+  m.finish();
   if (j.contains("hash") && j["hash"].get<std::string>() != m.hash())
     throw std::runtime_error("LatentManifold: content hash mismatch in " + file.string() +
                              " (header " + j["hash"].get<std::string>() + ", data " + m.hash() +

@@ -69,7 +69,12 @@ LatentRoadmap LatentRoadmap::build(const LatentManifold& m, const RoadmapOptions
       ok[e] = 0;
       continue;
     }
-    const MatrixRowF chord = chord_points(P.row(i).transpose(), P.row(j).transpose(), res);
+    const long steps = chord_steps(P.row(i).transpose(), P.row(j).transpose(), res);
+    if (steps < 0) {  // longer than a chord check takes: rejected, as LatentManifold::chord_valid does
+      ok[e] = 0;
+      continue;
+    }
+    const MatrixRowF chord = chord_points(P.row(i).transpose(), P.row(j).transpose(), steps, 0, steps + 1);
     for (long s = 1; s + 1 < chord.rows(); ++s) {  // the interior: both ends were checked above
       if (rows == batch.rows()) flush(std::exchange(rows, 0));
       batch.row(rows++) = chord.row(s);

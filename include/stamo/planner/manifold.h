@@ -3,11 +3,13 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "stamo/latent/latent_state.h"
+#include "stamo/planner/deadline.h"
 
 namespace stamo {
 
@@ -20,6 +22,14 @@ struct ManifoldOptions {
   /// is farther from its k-th neighbour than a data latent is (leave-one-out).
   double radius_scale = 1.5;
 };
+
+/// Most points one chord check tests: a chord that needs more at its resolution is reported invalid
+/// without being checked, so a check costs at most kMaxChordPoints x size() distance evaluations
+/// whatever its ends.
+inline constexpr long kMaxChordPoints = 4096;
+/// A chord is checked this many points at a time (stopping at the first invalid point), so a check
+/// holds at most kChordBlock x size() distances in memory.
+inline constexpr long kChordBlock = 256;
 
 /// File name of the manifold inside a bundle folder.
 inline constexpr const char* kManifoldFile = "latents.bin";
@@ -76,8 +86,18 @@ class LatentManifold {
   /// knn_distance(z) <= radius().
   bool valid(const Eigen::VectorXf& z) const;
   /// Whether every point along a -> b at spacing <= `resolution` (latent
-  /// units; 0: radius / 2), endpoints included, is valid.
+  /// units; 0: radius / 2), endpoints included, is valid (chord_valid without exemptions).
   bool segment_valid(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double resolution = 0) const;
+  /// The chord check every path planner uses: true if each point of chord_points(a, b, resolution) is
+  /// within the radius or `exempt(point)` holds (if given). Checked kChordBlock points at a time, in
+  /// order, stopping at the first point that fails: memory and time bounded whatever a and b. False
+  /// without a check if the chord needs more than kMaxChordPoints points (or its length is not
+  /// finite); false, and *expired set (if given), when `deadline` has passed before a block.
+  bool chord_valid(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double resolution,
+                   const std::function<bool(const Eigen::VectorXf&)>& exempt = {}, const Deadline& deadline = {},
+                   bool* expired = nullptr) const;
+  /// Length of the diagonal of the stored latents' bounding box (0 if empty).
+  double extent() const { return extent_; }
   /// In [0, 1]: 1 within the radius, radius / distance beyond it.
   double confidence(const Eigen::VectorXf& z) const;
 
@@ -87,13 +107,20 @@ class LatentManifold {
   MatrixRowF points_;
   Eigen::VectorXf sq_norms_;
   int tokens_ = 0, dim_ = 0, k_ = 5, chunk_ = 0;
-  double radius_ = 0, quantile_ = 0.95, motion_length_ = 0;
+  double radius_ = 0, quantile_ = 0.95, motion_length_ = 0, extent_ = 0;
+  void finish();  ///< squared norms and extent from points_
 };
 
-/// The points of the chord a -> b at spacing <= `resolution` (> 0), ends included: steps + 1 rows,
-/// steps = max(1, ceil(|b - a| / resolution)), row i = a + (i / steps) (b - a). What every
-/// validity check along a chord (segment_valid, the path planners, the roadmap) tests.
+/// Steps of the chord a -> b at spacing <= `resolution` (> 0): max(1, ceil(|b - a| / resolution)), or
+/// -1 if that gives more than kMaxChordPoints points or is not finite.
+long chord_steps(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double resolution);
+/// The points of the chord a -> b at spacing <= `resolution` (> 0), ends included: steps + 1 rows
+/// (chord_steps), row i = a + (i / steps) (b - a). What every validity check along a chord
+/// (segment_valid, the path planners, the roadmap) tests. Throws std::invalid_argument for a chord of
+/// more than kMaxChordPoints points.
 MatrixRowF chord_points(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double resolution);
+/// Rows [first, first + count) of the chord of `steps` steps (row i = a + (i / steps) (b - a)).
+MatrixRowF chord_points(const Eigen::VectorXf& a, const Eigen::VectorXf& b, long steps, long first, long count);
 
 /// Median latent motion length |z_{t+chunk} - z_t| over consecutive latents
 /// of episodes (each inner vector one episode in time order). 0 if no pair.

@@ -4,6 +4,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <algorithm>
+#include <chrono>
+#include <limits>
 #include <random>
 
 #include "planner_fixtures.h"
@@ -112,6 +115,87 @@ TEST(LatentManifold, WrongLatentSizeThrowsInvalidArgument) {
   EXPECT_THROW(m.knn_distance(Eigen::VectorXf::Zero(3)), std::invalid_argument);
   std::mt19937_64 rng(1);
   EXPECT_THROW(LatentManifold::build({e(0, 0), e(1, 1)}, ManifoldOptions{}, rng), std::invalid_argument);
+}
+
+TEST(LatentManifold, ExtentIsTheDiagonalOfTheDataBoundingBox) {
+  std::vector<LatentState> zs;
+  for (const auto& [x, y] : {std::pair{0.f, 0.f}, {3.f, 0.f}, {0.f, 4.f}, {1.f, 1.f}, {2.f, 2.f}})
+    zs.push_back(LatentState::from_flat(Eigen::Vector2f(x, y), 1, 2));
+  std::mt19937_64 rng(1);
+  ManifoldOptions o;
+  o.k = 1;
+  const LatentManifold m = LatentManifold::build(zs, o, rng);
+  EXPECT_NEAR(m.extent(), 5.0, 1e-6);  // the box [0, 3] x [0, 4]
+  const auto file = std::filesystem::temp_directory_path() / "stamo_manifold_extent_test.bin";
+  m.save(file);
+  EXPECT_NEAR(LatentManifold::load(file).extent(), 5.0, 1e-6);
+  std::filesystem::remove(file);
+}
+
+// Latents 1e6 apart once made one chord check allocate (distance / resolution) x size() distances
+// (6.2 GB, then std::bad_alloc): a chord that needs more than kMaxChordPoints points is invalid
+// without a single point being checked.
+TEST(ChordCheck, AChordNeedingMoreThanTheCapIsInvalidWithoutBeingChecked) {
+  const Embedding e;
+  const LatentManifold m = wall_manifold(e);
+  const double res = m.radius() / 2;
+  const Eigen::VectorXf a = e(0.2, 0.9).flat();
+  Eigen::VectorXf b = a;
+  b[0] += 1e6f;
+  EXPECT_EQ(chord_steps(a, b, res), -1);
+  EXPECT_THROW(chord_points(a, b, res), std::invalid_argument);
+  int checked = 0;
+  const auto exempt_all = [&](const Eigen::VectorXf&) { return ++checked > 0; };
+  EXPECT_FALSE(m.chord_valid(a, b, res, exempt_all));
+  EXPECT_EQ(checked, 0) << "points of an over-long chord were checked";
+  EXPECT_FALSE(m.segment_valid(a, b, res));
+  Eigen::VectorXf inf = a;
+  inf[1] = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(chord_steps(a, inf, res), -1);
+  // Just within the cap, a chord whose every point is exempt is valid (it is checked, block by block).
+  Eigen::VectorXf c = a;
+  c[0] += static_cast<float>(res * (kMaxChordPoints - 2));
+  ASSERT_GT(chord_steps(a, c, res), kChordBlock);
+  EXPECT_TRUE(m.chord_valid(a, c, res, exempt_all));
+  EXPECT_GT(checked, kChordBlock) << "the check stopped after its first block";
+}
+
+// A chord is checked kChordBlock points at a time: the decision is the one over all its points at once.
+TEST(ChordCheck, LongChordsCheckedInBlocksDecideAsOneBatchOverAllPoints) {
+  const Embedding e;
+  const LatentManifold m = wall_manifold(e);
+  const double res = 0.0009;  // ~1000 points over a chord of the unit square
+  const std::pair<Eigen::Vector2d, Eigen::Vector2d> chords[] = {
+      {{0.02, 0.9}, {0.98, 0.9}},   // through the gap: valid
+      {{0.2, 0.3}, {0.8, 0.3}},     // through the wall: invalid in the middle
+      {{0.02, 0.95}, {0.45, 0.5}},  // valid until it enters the wall near its end
+      {{0.5, 0.5}, {0.02, 0.95}},   // from inside the wall: invalid at once
+  };
+  int valid = 0;
+  for (const auto& [p, q] : chords) {
+    const Eigen::VectorXf a = e(p.x(), p.y()).flat(), b = e(q.x(), q.y()).flat();
+    const long steps = chord_steps(a, b, res);
+    ASSERT_GT(steps, 2 * kChordBlock);
+    ASSERT_LT(steps, kMaxChordPoints);
+    const std::vector<char> in = m.within_radius(chord_points(a, b, steps, 0, steps + 1));
+    const bool all = std::all_of(in.begin(), in.end(), [](char c) { return c != 0; });
+    EXPECT_EQ(m.chord_valid(a, b, res), all) << p.transpose() << " -> " << q.transpose();
+    valid += all;
+  }
+  EXPECT_EQ(valid, 1);
+}
+
+TEST(ChordCheck, APassedDeadlineFailsTheCheckAndSaysSo) {
+  const Embedding e;
+  const LatentManifold m = wall_manifold(e);
+  const Eigen::VectorXf a = e(0.02, 0.9).flat(), b = e(0.98, 0.9).flat();
+  bool expired = false;
+  EXPECT_TRUE(m.chord_valid(a, b, m.radius() / 2, {}, Deadline::after_ms(60e3), &expired));
+  EXPECT_FALSE(expired);
+  const Deadline passed = Deadline::after_ms(1, Deadline::Clock::now() - std::chrono::seconds(1));
+  EXPECT_TRUE(passed.expired());
+  EXPECT_FALSE(m.chord_valid(a, b, m.radius() / 2, {}, passed, &expired));
+  EXPECT_TRUE(expired);
 }
 
 TEST(MedianMotionLength, IsTheMedianOfChunkDisplacements) {
