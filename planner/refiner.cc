@@ -134,6 +134,8 @@ struct Search {
   std::vector<double> best_x;
   double best_f = std::numeric_limits<double>::infinity();
   int evals = 0;
+  Deadline deadline;
+  bool expired = false;
   std::vector<double> x, gx;  // scratch
 
   void to_x(const double* u) {
@@ -143,6 +145,10 @@ struct Search {
 
 double objective_cb(unsigned n, const double* u, double* grad, void* data) {
   auto* s = static_cast<Search*>(data);
+  if (s->deadline.expired()) {
+    s->expired = true;
+    throw nlopt::forced_stop();  // NLopt's C++ wrapper turns this into its forced stop
+  }
   ++s->evals;
   s->to_x(u);
   const double f = s->p->eval(s->x.data(), grad ? s->gx.data() : nullptr, nullptr);
@@ -273,7 +279,7 @@ double Refiner::objective(const RefineProblem& problem, const Eigen::MatrixXd& a
   return f;
 }
 
-RefineResult Refiner::refine(const RefineProblem& problem) const {
+RefineResult Refiner::refine(const RefineProblem& problem, const Deadline& deadline) const {
   const auto t0 = std::chrono::steady_clock::now();
   const Problem p = build(problem, model_.get(), options_);
   const int n = p.steps * p.adim;
@@ -296,6 +302,7 @@ RefineResult Refiner::refine(const RefineProblem& problem) const {
 
   Search search;
   search.p = &p;
+  search.deadline = deadline;
   RefineResult out;
   out.initial_objective = p.eval(x0.data(), nullptr, nullptr);
   {
@@ -336,7 +343,7 @@ RefineResult Refiner::refine(const RefineProblem& problem) const {
   } catch (const nlopt::roundoff_limited&) {
     out.termination = "roundoff_limited";
   } catch (const nlopt::forced_stop&) {
-    out.termination = "forced_stop";
+    out.termination = search.expired ? "deadline" : "forced_stop";
   } catch (const std::bad_alloc&) {
     out.termination = "out_of_memory";
   } catch (const std::exception& e) {
@@ -360,6 +367,7 @@ RefineResult Refiner::refine(const RefineProblem& problem) const {
   out.smooth_term = parts[1];
   out.goal_term = parts[2];
   out.evaluations = search.evals;
+  out.deadline_exceeded = search.expired;
   out.actions = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
       chosen.data(), p.steps, p.adim);
   out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "stamo/latent/latent_state.h"
+#include "stamo/planner/deadline.h"
 #include "stamo/planner/forward_model.h"
 
 namespace stamo {
@@ -34,8 +35,8 @@ struct RefinerOptions {
   double max_step_norm = 0;
   int max_eval = 200;               ///< objective evaluations
   /// Wall-clock budget, 0 = none (the default: an evaluation budget keeps plans
-  /// deterministic, so a plan served over DDS equals the in-process one). The
-  /// planner sets it from a request's deadline.
+  /// deterministic, so a plan served over DDS equals the in-process one). A request's deadline is
+  /// not this (it is refine()'s `deadline`, which fails the refinement instead of shortening it).
   double max_time_ms = 0;
   /// Tight: at 1e-6 MMA stopped up to 4e-7 (relative) above the optimum, enough to change where a
   /// closed-loop wall episode went (plan_bundle_test PlanWall).
@@ -65,6 +66,9 @@ struct RefineResult {
   std::string termination;      ///< NLopt result or exception name, e.g. "ftol_reached", "roundoff_limited"
   bool feasible = true;         ///< the per-step norm limit holds (always true without a limit)
   double time_ms = 0;
+  /// refine()'s deadline passed: NLopt was stopped (termination "deadline"); `actions` is the best
+  /// point seen by then, not the refined plan.
+  bool deadline_exceeded = false;
 };
 
 /// Refines a plan's actions with NLopt (analytic gradients): close to the
@@ -79,7 +83,9 @@ class Refiner {
 
   /// Throws std::invalid_argument on bad input: shapes that do not match
   /// each other or the forward model, non-finite values, bad bounds or options.
-  RefineResult refine(const RefineProblem& problem) const;
+  /// `deadline`: checked at every objective evaluation; once it passes NLopt is stopped and the
+  /// result says so (RefineResult::deadline_exceeded). Until then the run is the one without it.
+  RefineResult refine(const RefineProblem& problem, const Deadline& deadline = {}) const;
 
   /// The objective at `actions` ((K*k) x a); fills `gradient` (same shape) if
   /// not null. Validates like refine().

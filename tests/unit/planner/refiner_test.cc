@@ -217,5 +217,15 @@ TEST(RefinerTest, EveryAlgorithmLowersTheObjectiveOfATypicalPlan) {
   }
 }
 
+TEST(RefinerTest, AGenerousDeadlineLeavesTheResultBitIdentical) {
+  Fixture f(3.0, 64, 4);
+  const Refiner refiner(f.model, RefinerOptions{});
+  const RefineResult a = refiner.refine(f.problem), b = refiner.refine(f.problem, Deadline::after_ms(600e3));
+  EXPECT_FALSE(b.deadline_exceeded);
+  EXPECT_EQ(a.termination, b.termination);
+  EXPECT_EQ(a.evaluations, b.evaluations);
+  EXPECT_TRUE(a.actions == b.actions);
+}
+
 }  // namespace
 }  // namespace stamo
