@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <stdexcept>
@@ -122,7 +123,8 @@ PlanResult DinoWmPlanner::plan_features(const std::vector<MatrixRowF>& history, 
 
 PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<MatrixRowF>& history,
                             const MatrixRowF& goal, const DinoWmPlanOptions& options, std::mt19937_64& rng,
-                            DinoWmPlanInfo* info, const Eigen::MatrixXd* warm_start) {
+                            DinoWmPlanInfo* info, const Eigen::MatrixXd* warm_start,
+                            const Deadline& deadline) {
   options.validate();
   const auto t0 = Clock::now();
   PlanResult r;
@@ -171,6 +173,22 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
   std::normal_distribution<float> normal(0.f, 1.f);
   Eigen::RowVectorXf best_u = mu;
   double best_cost = 0;
+  // Before each indivisible step (`done` of `total` so far, the longest taking `longest_ms`): whether
+  // the deadline leaves room for it; if not, r says so.
+  double longest_ms = 0;
+  auto out_of_time = [&](int done, int total, const char* step) {
+    if (deadline.none()) return false;
+    const double left = deadline.remaining_ms();
+    if (left > 0 && left >= longest_ms) return false;
+    r.status = PlanStatus::kDeadlineExceeded;
+    char buf[160];
+    std::snprintf(buf, sizeof(buf), "%.1f ms left, the longest %s so far took %.1f ms (stopped after %d of %d)",
+                  std::max(0.0, left), step, longest_ms, done, total);
+    r.message = std::string("the deadline: ") + buf;
+    inf->search_ms = ms_since(t0);
+    r.timings.total_ms = inf->search_ms;
+    return true;
+  };
 
   if (options.method == "cem") {
     Eigen::RowVectorXf sigma = Eigen::RowVectorXf::Constant(D, static_cast<float>(options.init_std));
@@ -178,6 +196,8 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
     Eigen::MatrixXf u(S, D), raw(S, D);
     std::vector<int> order(S);
     for (int it = 0; it < options.iterations; ++it) {
+      if (out_of_time(it, options.iterations, "CEM iteration")) return r;
+      const auto ti = Clock::now();
       for (int s = 0; s < S; ++s)
         for (int i = 0; i < D; ++i) {
           // Candidate 0 is the current mean (as DINO-WM's CEM); the rest are drawn.
@@ -203,6 +223,7 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
       mu = m;
       sigma = var.array().sqrt().max(static_cast<float>(options.min_std));
       inf->cost_trace.push_back(best_cost);
+      longest_ms = std::max(longest_ms, ms_since(ti));
     }
     // DINO-WM returns the final mean; keep it unless an evaluated candidate was better.
     const Eigen::VectorXf mc = predictor.rollout_cost(history, to_raw(mu), H, goal, weights);
@@ -222,6 +243,8 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
       double rbest = 0;
       Eigen::RowVectorXf rbest_u = u;
       for (int st = 0; st < options.gd_steps; ++st) {
+        if (out_of_time(rs * options.gd_steps + st, options.gd_restarts * options.gd_steps, "gradient step")) return r;
+        const auto ti = Clock::now();
         const double c = predictor.rollout_cost_grad(history, to_raw(u), H, goal, &g, weights);
         inf->rollouts += 1;
         if (st == 0 || c < rbest) {
@@ -235,6 +258,7 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
         u = (u.array() - static_cast<float>(options.gd_lr) * (m1.array() / b1) / ((m2.array() / b2).sqrt() + 1e-8f))
                 .max(-1.f)
                 .min(1.f);
+        longest_ms = std::max(longest_ms, ms_since(ti));
       }
       const double c = predictor.rollout_cost(history, to_raw(u), H, goal, weights)[0];
       inf->rollouts += 1;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "stamo/latent/encoder.h"
+#include "stamo/planner/deadline.h"
 #include "stamo/planner/dinowm_predictor.h"
 #include "stamo/planner/plan.h"
 
@@ -91,10 +92,14 @@ class DinoWmPlanner {
 /// The DINO-WM search (CEM or gradient descent over H chunks, "last" or "all" objective) through any
 /// predictor, on whatever features it was trained on: the dense patch features for the baseline
 /// (DinoWmPlanner::plan_features calls this), or the compact StaMo latent (2 tokens x D) for the
-/// Planner's "cem" search. Arguments as DinoWmPlanner::plan_features.
+/// Planner's "cem" search. Arguments as DinoWmPlanner::plan_features. `deadline`: checked before
+/// every CEM iteration (every gradient step): the search stops with kDeadlineExceeded once it has
+/// passed, or when the longest iteration so far would not fit in what is left (the search's
+/// indivisible step is one batched rollout). Until then the search is the one without a deadline.
 PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<MatrixRowF>& history,
                             const MatrixRowF& goal, const DinoWmPlanOptions& options, std::mt19937_64& rng,
-                            DinoWmPlanInfo* info = nullptr, const Eigen::MatrixXd* warm_start = nullptr);
+                            DinoWmPlanInfo* info = nullptr, const Eigen::MatrixXd* warm_start = nullptr,
+                            const Deadline& deadline = {});
 
 /// Loads the DINO-WM parts of a bundle: the bundle's encoder and its
 /// "predictor" part (predictor.pt). Throws std::runtime_error naming what is
