@@ -14,6 +14,7 @@
 #include <ompl/util/RandomNumbers.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -131,24 +132,29 @@ namespace {
 /// The manifold's validity, relaxed around endpoints that lie off it: a ball
 /// around such an endpoint reaching its nearest data latent counts as valid,
 /// so that a path can leave an off-manifold start or reach an off-manifold goal.
+/// Past the query's deadline every check fails (and `expired` is set), so that whatever loop or OMPL
+/// routine is checking ends quickly; the query then reports the deadline, not its result.
 struct Validity {
   const LatentManifold* m = nullptr;
   Eigen::VectorXf z0, zg;
   double r0 = 0, rg = 0;
+  Deadline deadline;
+  mutable bool expired = false;  // one query, one thread
 
   bool near_end(const Eigen::VectorXf& z) const {
     return (r0 > 0 && (z - z0).norm() <= r0) || (rg > 0 && (z - zg).norm() <= rg);
   }
   bool point(const Eigen::VectorXf& z) const {
+    if (expired || deadline.expired()) {
+      expired = true;
+      return false;
+    }
     return m->within_radius(MatrixRowF(z.transpose()))[0] || near_end(z);
   }
-  /// Every point of a -> b at spacing <= res.
+  /// Every point of a -> b at spacing <= res (LatentManifold::chord_valid).
   bool segment(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double res) const {
-    const MatrixRowF zs = chord_points(a, b, res);
-    const std::vector<char> in = m->within_radius(zs);
-    for (long i = 0; i < zs.rows(); ++i)
-      if (!in[static_cast<size_t>(i)] && !near_end(zs.row(i).transpose())) return false;
-    return true;
+    if (expired) return false;
+    return m->chord_valid(a, b, res, [this](const Eigen::VectorXf& z) { return near_end(z); }, deadline, &expired);
   }
   bool polyline(const std::vector<LatentState>& p, double res) const {
     for (size_t i = 1; i < p.size(); ++i)
@@ -173,9 +179,11 @@ void from_eigen(const Eigen::VectorXf& v, ob::State* s) {
 /// Gaussian noise of total norm ~ sigma_norm.
 class DataSampler : public ob::StateSampler {
  public:
-  DataSampler(const ob::StateSpace* space, const LatentManifold* m, double sigma_norm)
+  DataSampler(const ob::StateSpace* space, const LatentManifold* m, double sigma_norm, std::uint32_t seed)
       : ob::StateSampler(space), m_(m),
-        sigma_(sigma_norm / std::sqrt(static_cast<double>(std::max<long>(1, m->points().cols())))) {}
+        sigma_(sigma_norm / std::sqrt(static_cast<double>(std::max<long>(1, m->points().cols())))) {
+    rng_.setLocalSeed(seed);
+  }
 
   void sampleUniform(ob::State* state) override {
     const int i = rng_.uniformInt(0, m_->size() - 1);
@@ -204,19 +212,55 @@ class DataSampler : public ob::StateSampler {
   double sigma_;
 };
 
+/// Seed of random stream `stream` of a query seeded `seed` (splitmix64, never 0).
+std::uint32_t stream_seed(uint64_t seed, uint64_t stream) {
+  uint64_t z = seed + 0x9E3779B97F4A7C15ull * (stream + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  z ^= z >> 31;
+  const auto s = static_cast<std::uint32_t>(z);
+  return s == 0 ? 1u : s;
+}
+
+/// Random streams of one query: 0 the path simplifier, 1 the planner's own generator, from 2 on the
+/// state samplers in the order they are allocated (one query's OMPL objects are set up in one thread).
+constexpr uint64_t kSimplifierStream = 0, kPlannerStream = 1, kFirstSamplerStream = 2;
+
 /// A RealVector space whose default sampler draws near the data, so that
 /// every planner (BIT* included, which ignores setStateSamplerAllocator) uses it.
+/// Each sampler it allocates is seeded from the query's seed and its allocation index.
 class LatentSpace : public ob::RealVectorStateSpace {
  public:
-  LatentSpace(unsigned int dim, const LatentManifold* m, double sigma_norm)
-      : ob::RealVectorStateSpace(dim), m_(m), sigma_norm_(sigma_norm) {}
+  LatentSpace(unsigned int dim, const LatentManifold* m, double sigma_norm, uint64_t seed)
+      : ob::RealVectorStateSpace(dim), m_(m), sigma_norm_(sigma_norm), seed_(seed) {}
   ob::StateSamplerPtr allocDefaultStateSampler() const override {
-    return std::make_shared<DataSampler>(this, m_, sigma_norm_);
+    return std::make_shared<DataSampler>(this, m_, sigma_norm_, stream_seed(seed_, kFirstSamplerStream + samplers_++));
   }
 
  private:
   const LatentManifold* m_;
   double sigma_norm_;
+  uint64_t seed_;
+  mutable std::atomic<uint64_t> samplers_{0};
+};
+
+/// OMPL classes whose own generator (a protected ompl::RNG, otherwise seeded from OMPL's
+/// process-wide sequence) is seeded per query.
+class SeededRRTConnect : public og::RRTConnect {
+ public:
+  SeededRRTConnect(const ob::SpaceInformationPtr& si, std::uint32_t seed) : og::RRTConnect(si) {
+    rng_.setLocalSeed(seed);
+  }
+};
+class SeededPRM : public og::PRM {
+ public:
+  SeededPRM(const ob::SpaceInformationPtr& si, std::uint32_t seed) : og::PRM(si) { rng_.setLocalSeed(seed); }
+};
+class SeededSimplifier : public og::PathSimplifier {
+ public:
+  SeededSimplifier(const ob::SpaceInformationPtr& si, std::uint32_t seed) : og::PathSimplifier(si) {
+    rng_.setLocalSeed(seed);
+  }
 };
 
 class Checker : public ob::StateValidityChecker {
@@ -264,13 +308,36 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
                                 "x" + std::to_string(zg.dim()));
   if (z0.empty() || !z0.all_finite() || !zg.all_finite())
     throw std::invalid_argument("LatentPathPlanner: start or goal latent is empty or not finite");
+  for (const auto& [z, what] : {std::pair{&z0, "start"}, std::pair{&zg, "goal"}}) {
+    const float big = z->matrix().cwiseAbs().maxCoeff();
+    if (big > kMaxLatentAbs)
+      throw std::invalid_argument("LatentPathPlanner: the " + std::string(what) + " latent has a value of magnitude " +
+                                  std::to_string(big) + ", beyond the limit " + std::to_string(kMaxLatentAbs));
+  }
+  if (options.min_segments < 1 || options.max_segments < options.min_segments || options.max_segments > kMaxSegments)
+    throw std::invalid_argument("LatentPathPlanner: segment bounds min " + std::to_string(options.min_segments) +
+                                " max " + std::to_string(options.max_segments) + " (need 1 <= min <= max <= " +
+                                std::to_string(kMaxSegments) + ")");
   if (manifold_ && (manifold_->tokens() != z0.tokens() || manifold_->dim() != z0.dim()))
     throw std::invalid_argument("LatentPathPlanner: latents are " + std::to_string(z0.tokens()) +
                                 "x" + std::to_string(z0.dim()) + " but the manifold is " +
                                 std::to_string(manifold_->tokens()) + "x" +
                                 std::to_string(manifold_->dim()));
+  if (manifold_ && !manifold_->empty()) {
+    const double limit = kMaxOffDataExtents * std::max(manifold_->extent(), manifold_->radius());
+    for (const auto& [z, what] : {std::pair{&z0, "start"}, std::pair{&zg, "goal"}}) {
+      const double d = manifold_->nearest(z->flat());
+      if (!(d <= limit))
+        throw std::invalid_argument("LatentPathPlanner: the " + std::string(what) + " latent lies " +
+                                    std::to_string(d) + " from the nearest data latent, beyond the limit " +
+                                    std::to_string(limit) + " (" + std::to_string(kMaxOffDataExtents) +
+                                    " x the data's extent " + std::to_string(manifold_->extent()) + ")");
+    }
+  }
 
   LatentPathResult out;
+  Validity v;
+  v.deadline = options.deadline;
   const double dist = z0.distance(zg);
   auto finish = [&](std::vector<LatentState> wp, PathMode mode) {
     out.found = true;
@@ -279,8 +346,13 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
     out.length = path_length(out.waypoints);
     out.confidence = 1;
     if (manifold_)
-      for (const auto& w : out.waypoints)
+      for (const auto& w : out.waypoints) {
+        if (v.deadline.expired()) {
+          v.expired = true;
+          break;
+        }
         out.confidence = std::min(out.confidence, manifold_->confidence(w.flat()));
+      }
     return out;
   };
   const int k_straight =
@@ -290,7 +362,6 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
     return finish(interpolate(z0, zg, k_straight), PathMode::kStraight);
   }
 
-  Validity v;
   v.m = manifold_.get();
   v.z0 = z0.flat();
   v.zg = zg.flat();
@@ -298,11 +369,25 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   const double res = options.resolution > 0 ? options.resolution : std::max(R * 0.5, 1e-9);
   if (manifold_->knn_distance(v.z0) > R) v.r0 = manifold_->nearest(v.z0) + 0.5 * R;
   if (manifold_->knn_distance(v.zg) > R) v.rg = manifold_->nearest(v.zg) + 0.5 * R;
+  // Whatever the query found once a check was cut short by the deadline, it reports the deadline.
+  auto deadline_result = [&](const std::string& stage) {
+    LatentPathResult r;
+    r.found = false;
+    r.deadline_exceeded = true;
+    r.straight_valid = out.straight_valid;
+    r.mode = options.planner == "none" ? PathMode::kStraight
+             : options.planner == "roadmap" ? PathMode::kRoadmap
+                                            : PathMode::kOmpl;
+    r.message = "the " + stage;
+    return r;
+  };
+  auto checked = [&](LatentPathResult r, const char* stage) { return v.expired ? deadline_result(stage) : r; };
 
   out.straight_valid = v.segment(v.z0, v.zg, res);
+  if (v.expired) return deadline_result("straight line check");
   if (out.straight_valid || options.planner == "none") {
     if (!out.straight_valid) out.message = "straight line leaves the data manifold (path planner off)";
-    return finish(interpolate(z0, zg, k_straight), PathMode::kStraight);
+    return checked(finish(interpolate(z0, zg, k_straight), PathMode::kStraight), "straight line check");
   }
 
   // A valid polyline z0 -> ... -> zg becomes K + 1 waypoints: K from its length, every vertex kept
@@ -404,14 +489,16 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
         cut.push_back(poly[good]);
         i = good;
       }
-      if (!start_forced && !goal_forced) return waypoints_on(cut, PathMode::kRoadmap);
+      if (v.expired) return deadline_result("roadmap query");
+      if (!start_forced && !goal_forced) return checked(waypoints_on(cut, PathMode::kRoadmap), "roadmap query");
       LatentPathResult r = waypoints_on(cut, PathMode::kRoadmap, /*check=*/false);
       r.message = std::string(start_forced && goal_forced ? "start and goal join"
                               : start_forced              ? "the start joins"
                                                           : "the goal joins") +
                   " no roadmap node by a valid chord: joined to the nearest nodes";
-      return r;
+      return checked(r, "roadmap query");
     }
+    if (v.expired) return deadline_result("roadmap query");
     fallback = std::string(src.empty() ? "the start joins no roadmap node"
                            : dst.empty() ? "the goal joins no roadmap node"
                                          : "start and goal are in different roadmap components") +
@@ -427,7 +514,7 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   Eigen::VectorXf lo = P.colwise().minCoeff().transpose(), hi = P.colwise().maxCoeff().transpose();
   lo = lo.cwiseMin(v.z0).cwiseMin(v.zg).array() - static_cast<float>(R);
   hi = hi.cwiseMax(v.z0).cwiseMax(v.zg).array() + static_cast<float>(R);
-  auto space = std::make_shared<LatentSpace>(static_cast<unsigned>(n), manifold_.get(), 0.5 * R);
+  auto space = std::make_shared<LatentSpace>(static_cast<unsigned>(n), manifold_.get(), 0.5 * R, options.seed);
   ob::RealVectorBounds bounds(static_cast<unsigned>(n));
   for (int i = 0; i < n; ++i) {
     bounds.setLow(static_cast<unsigned>(i), lo[i]);
@@ -453,20 +540,26 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
                                             : 4.0 * R;
   ob::PlannerPtr planner;
   if (ompl_planner == "rrtconnect") {
-    auto p = std::make_shared<og::RRTConnect>(si);
+    auto p = std::make_shared<SeededRRTConnect>(si, stream_seed(options.seed, kPlannerStream));
     p->setRange(range);
     planner = p;
   } else if (ompl_planner == "prm") {
-    planner = std::make_shared<og::PRM>(si);
+    planner = std::make_shared<SeededPRM>(si, stream_seed(options.seed, kPlannerStream));
   } else {
     planner = std::make_shared<og::BITstar>(si);
   }
   planner->setProblemDefinition(pdef);
   planner->setup();
-  const double limit = !fallback.empty() && options.fallback_time_limit_s > 0
-                            ? std::min(options.fallback_time_limit_s, options.time_limit_s)
-                            : options.time_limit_s;
+  double limit = !fallback.empty() && options.fallback_time_limit_s > 0
+                      ? std::min(options.fallback_time_limit_s, options.time_limit_s)
+                      : options.time_limit_s;
+  const double left_s = options.deadline.remaining_ms() / 1e3;
+  const bool cut = left_s < limit;  // the deadline, not the time limit, ends this solve
+  if (cut) limit = left_s;
+  if (limit <= 0) return deadline_result("OMPL solve (" + ompl_planner + ")");
   const ob::PlannerStatus st = planner->solve(std::max(1e-3, limit));
+  if (v.expired || (cut && st != ob::PlannerStatus::EXACT_SOLUTION))
+    return deadline_result("OMPL solve (" + ompl_planner + ")");
   if (st != ob::PlannerStatus::EXACT_SOLUTION) {
     out.found = false;
     out.mode = PathMode::kOmpl;
@@ -485,17 +578,20 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   };
   const std::vector<LatentState> unsimplified = to_states(*raw);
   og::PathGeometric simplified(*raw);
-  og::PathSimplifier simplifier(si);
+  SeededSimplifier simplifier(si, stream_seed(options.seed, kSimplifierStream));
   // No time budget: a time-limited simplification gives a different path on a loaded machine,
-  // and a plan must not depend on the machine's load. Both steps are bounded by the vertex count.
+  // and a plan must not depend on the machine's load. Both steps are bounded by the vertex count;
+  // past the deadline every check fails (Validity), so they end at once and the query reports it.
   simplifier.reduceVertices(simplified);
   simplifier.shortcutPath(simplified);
+  if (v.expired) return deadline_result("path simplification");
   std::vector<LatentState> poly = to_states(simplified);
   if (!v.polyline(poly, res)) poly = unsimplified;  // simplification touched invalid space
+  if (v.expired) return deadline_result("path simplification");
 
   LatentPathResult r = waypoints_on(poly, PathMode::kOmpl);
   if (!fallback.empty()) r.message = fallback + (r.message.empty() ? "" : "; " + r.message);
-  return r;
+  return checked(r, "OMPL path's subdivision");
 }
 
 }  // namespace stamo

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "stamo/latent/latent_state.h"
+#include "stamo/planner/deadline.h"
 #include "stamo/planner/manifold.h"
 #include "stamo/planner/plan.h"
 #include "stamo/planner/roadmap.h"
@@ -57,8 +58,15 @@ struct PathOptions {
   /// "roadmap": RRTConnect's budget when start or goal joins no roadmap node or they are in different
   /// components (0: time_limit_s; never more than time_limit_s, which a deadline caps).
   double fallback_time_limit_s = 0;
-  uint64_t seed = 1;          ///< used for the first OMPL call in the process (ompl::RNG::setSeed)
+  /// Seeds this query's OMPL random generators (its state samplers, RRTConnect's and PRM's own, the
+  /// path simplifier's): the same query gives the same path whatever the process planned before
+  /// (OMPL's process-wide seed plays no part; "prm" still depends on timing, see PlanOptions::seed).
+  uint64_t seed = 1;
   bool verbose = false;       ///< let OMPL print to the console
+  /// The query gives up once this passes (roadmap query, OMPL solve and simplifier, every chord
+  /// check): LatentPathResult::deadline_exceeded. The OMPL solve gets min(its time limit, what is
+  /// left). Before it passes, the query is exactly the one without a deadline.
+  Deadline deadline;
 };
 
 /// Result of a latent path query.
@@ -70,6 +78,9 @@ struct LatentPathResult {
   std::vector<LatentState> waypoints;  ///< K + 1 states, start and goal exactly included
   double length = 0;                   ///< arc length of the waypoints
   double confidence = 1;               ///< min over waypoints of LatentManifold::confidence
+  /// PathOptions::deadline passed before the query finished (found is then false, and `message` names
+  /// the stage it cut, e.g. "the roadmap query").
+  bool deadline_exceeded = false;
 };
 
 /// Plans a latent path from z0 to zg: the straight line if it stays near the
@@ -84,8 +95,14 @@ class LatentPathPlanner {
   explicit LatentPathPlanner(std::shared_ptr<const LatentManifold> manifold = nullptr,
                              double motion_length = 0);
 
-  /// Throws std::invalid_argument on a shape mismatch, non-finite latent or
-  /// unknown planner name.
+  /// Throws std::invalid_argument on a shape mismatch, a non-finite latent or one with a value beyond
+  /// kMaxLatentAbs, an end farther from the data than kMaxOffDataExtents x LatentManifold::extent(),
+  /// segment bounds outside [1, kMaxSegments] or an unknown planner name (the messages name the limit).
+  /// Memory is bounded whatever the latents: every chord check is LatentManifold::chord_valid
+  /// (kChordBlock points at a time, at most kMaxChordPoints). Time: bounded by options.deadline; without
+  /// one by the caps (the roadmap query checks at most 2 x 4 x kRoadmapConnect connecting chords, a
+  /// shortcut pass of O(n log n) chords over its n nodes and log2(kMaxSegments) subdivision rounds;
+  /// OMPL solves for time_limit_s and simplifies in O(vertices) motion checks).
   LatentPathResult plan(const LatentState& z0, const LatentState& zg, const PathOptions& options) const;
 
   const LatentManifold* manifold() const { return manifold_.get(); }
@@ -109,9 +126,9 @@ class LatentPathPlanner {
   std::shared_ptr<RoadmapCache> roadmap_;
 };
 
-/// Sets OMPL's global seed (first call in the process only; later calls are
-/// ignored as OMPL requires) and its console log level. Called by
-/// LatentPathPlanner::plan; call it earlier to fix the seed.
+/// Sets OMPL's process-wide seed (first call in the process only; later calls are ignored as OMPL
+/// requires) and its console log level. Plans do not depend on the seed (every query seeds its own
+/// generators from PathOptions::seed); it only fixes OMPL generators the project does not draw from.
 void configure_ompl(uint64_t seed, bool verbose);
 
 /// Names accepted by PathOptions::planner.

@@ -2,8 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <limits>
+#include <random>
 
 #include "planner_fixtures.h"
 
@@ -138,6 +145,129 @@ TEST(LatentPathPlanner, BadInputThrowsInvalidArgument) {
   PathOptions o;
   o.planner = "astar";
   EXPECT_THROW(planner.plan(e(0.1, 0.1), e(0.1, 0.2), o), std::invalid_argument);
+}
+
+TEST(LatentPathPlanner, LatentsBeyondTheLimitsAreRefusedNamingTheLimit) {
+  const Embedding e;
+  const LatentPathPlanner planner(shared_wall_manifold(e));
+  auto refusal = [&](const LatentState& z0, const LatentState& zg, const PathOptions& o) -> std::string {
+    try {
+      planner.plan(z0, zg, o);
+    } catch (const std::invalid_argument& err) {
+      return err.what();
+    }
+    return "";
+  };
+  LatentState huge = e(0.2, 0.9);
+  huge.matrix()(0, 0) += 1e6f;
+  std::string m = refusal(e(0.2, 0.9), huge, PathOptions{});
+  EXPECT_NE(m.find("goal latent has a value of magnitude"), std::string::npos) << m;
+  EXPECT_NE(m.find("beyond the limit " + std::to_string(kMaxLatentAbs)), std::string::npos) << m;
+  // Within kMaxLatentAbs but far off the data (its extent is ~1.5 here).
+  LatentState off = e(0.2, 0.9);
+  off.matrix()(1, 2) += 50.f;
+  m = refusal(off, e(0.8, 0.9), PathOptions{});
+  EXPECT_NE(m.find("start latent lies"), std::string::npos) << m;
+  EXPECT_NE(m.find("from the nearest data latent, beyond the limit"), std::string::npos) << m;
+  PathOptions o;
+  o.max_segments = kMaxSegments + 1;
+  m = refusal(e(0.2, 0.3), e(0.8, 0.3), o);
+  EXPECT_NE(m.find("<= " + std::to_string(kMaxSegments)), std::string::npos) << m;
+  o.max_segments = kMaxSegments;
+  o.min_segments = kMaxSegments;
+  EXPECT_EQ(refusal(e(0.2, 0.9), e(0.8, 0.9), o), "");
+}
+
+TEST(LatentPathPlanner, APassedDeadlineIsReportedByEveryPlanner) {
+  const Embedding e;
+  const LatentPathPlanner planner(shared_wall_manifold(e));
+  for (const std::string name : {"none", "roadmap", "rrtconnect", "bitstar"}) {
+    PathOptions o;
+    o.planner = name;
+    o.deadline = Deadline::after_ms(1, Deadline::Clock::now() - std::chrono::seconds(1));
+    const auto r = planner.plan(e(0.2, 0.3), e(0.8, 0.3), o);
+    EXPECT_FALSE(r.found) << name;
+    EXPECT_TRUE(r.deadline_exceeded) << name << ": " << r.message;
+  }
+}
+
+TEST(LatentPathPlanner, AGenerousDeadlineLeavesEveryPathAsWithoutOne) {
+  const Embedding e;
+  const LatentPathPlanner planner(shared_wall_manifold(e));
+  for (const std::string name : {"none", "roadmap", "rrtconnect"}) {
+    PathOptions o;
+    o.planner = name;
+    o.max_segments = 64;
+    o.time_limit_s = 5;
+    const auto a = planner.plan(e(0.2, 0.3), e(0.8, 0.3), o);
+    o.deadline = Deadline::after_ms(600e3);
+    const auto b = planner.plan(e(0.2, 0.3), e(0.8, 0.3), o);
+    ASSERT_TRUE(a.found && b.found) << name << ": " << a.message << " / " << b.message;
+    ASSERT_EQ(a.waypoints.size(), b.waypoints.size()) << name;
+    for (size_t i = 0; i < a.waypoints.size(); ++i)
+      EXPECT_TRUE(a.waypoints[i].matrix() == b.waypoints[i].matrix()) << name << " waypoint " << i;
+  }
+}
+
+/// The wall detour by `planner_name` with `seed`, as bytes (every waypoint's floats).
+std::string detour_bytes(const LatentPathPlanner& planner, const Embedding& e, uint64_t seed,
+                         const std::string& planner_name = "rrtconnect") {
+  PathOptions o;
+  o.planner = planner_name;
+  o.max_segments = 64;
+  o.time_limit_s = 5;
+  o.seed = seed;
+  const auto r = planner.plan(e(0.2, 0.3), e(0.8, 0.3), o);
+  EXPECT_TRUE(r.found) << r.message;
+  std::string out;
+  for (const auto& w : r.waypoints)
+    out.append(reinterpret_cast<const char*>(w.matrix().data()), sizeof(float) * static_cast<size_t>(w.size()));
+  return out;
+}
+
+constexpr const char* kSeedChildEnv = "STAMO_OMPL_SEED_CHILD_OUT";
+
+// issue 23 section 3: OMPL was seeded once per process, so a served "rrtconnect" plan depended on
+// what the process had planned before. Every query now seeds its own generators.
+TEST(OmplSeeding, TheSameQueryGivesTheSameRrtConnectAndBitStarPathsWhateverWasPlannedBefore) {
+  const Embedding e;
+  const LatentPathPlanner planner(shared_wall_manifold(e));
+  for (const std::string name : {"rrtconnect", "bitstar"}) {
+    const std::string first = detour_bytes(planner, e, 11, name);
+    for (const uint64_t s : {1, 2, 3}) detour_bytes(planner, e, s, s == 2 ? "bitstar" : "rrtconnect");
+    EXPECT_EQ(detour_bytes(planner, e, 11, name), first) << name << ": the path depends on the history";
+    EXPECT_NE(detour_bytes(planner, e, 12, name), first) << name << ": the seed plays no part";
+  }
+}
+
+TEST(OmplSeeding, TheSameQueryGivesTheSameRrtConnectPathInAnotherProcess) {
+  const Embedding e;
+  const LatentPathPlanner planner(shared_wall_manifold(e));
+  for (const uint64_t s : {5, 6}) detour_bytes(planner, e, s);  // a history the child does not have
+  const std::string here = detour_bytes(planner, e, 11);
+  const auto file = std::filesystem::temp_directory_path() / ("stamo_ompl_seed_child_" + std::to_string(getpid()));
+  std::filesystem::remove(file);
+  const std::string cmd = std::string(kSeedChildEnv) + "=" + file.string() + " " +
+                          std::filesystem::read_symlink("/proc/self/exe").string() +
+                          " --gtest_also_run_disabled_tests"
+                          " --gtest_filter=OmplSeeding.DISABLED_ChildPlansTheQueryFirstAfterAnotherGlobalSeed"
+                          " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  std::ifstream in(file, std::ios::binary);
+  const std::string there((std::istreambuf_iterator<char>(in)), {});
+  std::filesystem::remove(file);
+  ASSERT_FALSE(there.empty()) << "the child wrote nothing";
+  EXPECT_EQ(there, here) << "the other process planned another path";
+}
+
+// Run by the test above in a child process: a fresh process, another OMPL global seed, the query first.
+TEST(OmplSeeding, DISABLED_ChildPlansTheQueryFirstAfterAnotherGlobalSeed) {
+  const char* out = std::getenv(kSeedChildEnv);
+  if (!out) GTEST_SKIP() << "run by OmplSeeding.TheSameQueryGivesTheSameRrtConnectPathInAnotherProcess";
+  configure_ompl(987654321, false);
+  const Embedding e;
+  const LatentPathPlanner planner(shared_wall_manifold(e));
+  std::ofstream(out, std::ios::binary) << detour_bytes(planner, e, 11);
 }
 
 }  // namespace
