@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <stdexcept>
 
@@ -28,6 +29,17 @@ double ms_since(Clock::time_point t0) {
 }
 
 std::string shape(int t, int d) { return std::to_string(t) + "x" + std::to_string(d); }
+
+/// `v` with one decimal (messages).
+std::string fmt_ms(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.1f", v);
+  return buf;
+}
+
+std::string deadline_message(double deadline_ms, const std::string& stage) {
+  return "deadline of " + fmt_ms(deadline_ms) + " ms exceeded during " + stage;
+}
 
 }  // namespace
 
@@ -249,58 +261,67 @@ PlanResult Planner::plan(const cv::Mat& start, const cv::Mat& goal, const PlanOp
   PlanResult r;
   r.chunk = impl_->p.chunk;
   r.status = PlanStatus::kInvalidInput;
-  const Encoder* enc = impl_->p.encoder.get();
-  if (!enc) {
-    r.message = "this planner has no encoder: plan from latents";
+  auto refuse = [&](std::string msg) {
+    r.message = std::move(msg);
+    r.timings.total_ms = ms_since(t0);
     return r;
-  }
+  };
+  // Limits before work: the options are checked before anything is encoded.
+  if (std::string why = validate_plan_options(options); !why.empty()) return refuse(std::move(why));
+  const Encoder* enc = impl_->p.encoder.get();
+  if (!enc) return refuse("this planner has no encoder: plan from latents");
   const EncoderInfo& info = impl_->encoder_info;
   for (const auto& [img, what] : {std::pair<const cv::Mat*, const char*>{&start, "start"},
                                   std::pair<const cv::Mat*, const char*>{&goal, "goal"}}) {
-    if (img->empty()) {
-      r.message = std::string(what) + " image is empty";
-      return r;
-    }
-    if (img->type() != CV_8UC3) {
-      r.message = std::string(what) + " image is not 8-bit 3-channel RGB (type " +
-                  std::to_string(img->type()) + ")";
-      return r;
-    }
-    if (img->cols != info.width || img->rows != info.height) {
-      r.message = std::string(what) + " image is " + std::to_string(img->cols) + "x" +
-                  std::to_string(img->rows) + ", the model expects " + std::to_string(info.width) +
-                  "x" + std::to_string(info.height);
-      return r;
-    }
+    if (img->empty()) return refuse(std::string(what) + " image is empty");
+    if (img->type() != CV_8UC3)
+      return refuse(std::string(what) + " image is not 8-bit 3-channel RGB (type " + std::to_string(img->type()) + ")");
+    if (img->cols != info.width || img->rows != info.height)
+      return refuse(std::string(what) + " image is " + std::to_string(img->cols) + "x" + std::to_string(img->rows) +
+                    ", the model expects " + std::to_string(info.width) + "x" + std::to_string(info.height));
   }
+  const Deadline deadline = Deadline::after_ms(options.deadline_ms, t0);
+  auto too_late = [&](const char* stage) {
+    r.status = PlanStatus::kDeadlineExceeded;
+    r.message = deadline_message(options.deadline_ms, stage);
+    r.timings.encode_ms = r.timings.total_ms = ms_since(t0);
+    return r;
+  };
   LatentState z0, zg;
   try {
     // Two single encodes, not one batch of two: a batch agrees only up to float rounding, and
     // plans (and the closed-loop figures) would then depend on how images were grouped.
+    const auto te = Clock::now();
     z0 = enc->encode(start);
+    // An encode is indivisible: if the second would not fit in what is left, stop now.
+    if (!deadline.holds(ms_since(te))) return too_late("encoding");
     zg = enc->encode(goal);
   } catch (const std::invalid_argument& e) {
-    r.message = std::string("encoding failed: ") + e.what();
-    return r;
+    return refuse(std::string("encoding failed: ") + e.what());
   }
   const double encode_ms = ms_since(t0);
-  PlanOptions o = options;
-  if (o.deadline_ms > 0) {
-    if (encode_ms > o.deadline_ms) {
-      r.status = PlanStatus::kDeadlineExceeded;
-      r.message = "deadline of " + std::to_string(o.deadline_ms) + " ms exceeded while encoding";
-      r.timings.encode_ms = r.timings.total_ms = encode_ms;
-      return r;
-    }
-    o.deadline_ms -= encode_ms;
-  }
-  r = plan_latent(z0, zg, o);
+  if (deadline.expired()) return too_late("encoding");
+  r = plan_latent(z0, zg, options, deadline, t0);
   r.timings.encode_ms = encode_ms;
   r.timings.total_ms = ms_since(t0);
   return r;
 }
 
 PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, const PlanOptions& o) const {
+  const auto t0 = Clock::now();
+  if (std::string why = validate_plan_options(o); !why.empty()) {
+    PlanResult r;
+    r.chunk = impl_->p.chunk;
+    r.status = PlanStatus::kInvalidInput;
+    r.message = std::move(why);
+    r.timings.total_ms = ms_since(t0);
+    return r;
+  }
+  return plan_latent(z0, zg, o, Deadline::after_ms(o.deadline_ms, t0), t0);
+}
+
+PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, const PlanOptions& o,
+                                const Deadline& deadline, Clock::time_point t_call) const {
   const auto t0 = Clock::now();
   const auto& p = impl_->p;
   PlanResult r;
@@ -312,9 +333,10 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
     r.timings.total_ms = ms_since(t0);
     return r;
   };
-  auto over_deadline = [&] { return o.deadline_ms > 0 && ms_since(t0) > o.deadline_ms; };
-  auto deadline_msg = [&](const char* stage) {
-    return "deadline of " + std::to_string(o.deadline_ms) + " ms exceeded after " + stage;
+  auto over_deadline = [&] { return deadline.expired(); };
+  auto too_late = [&](const char* stage) {
+    return done(PlanStatus::kDeadlineExceeded,
+                deadline_message(o.deadline_ms, stage) + " (" + fmt_ms(ms_since(t_call)) + " ms in)");
   };
   for (const auto& [z, what] : {std::pair<const LatentState*, const char*>{&z0, "start"},
                                 std::pair<const LatentState*, const char*>{&zg, "goal"}}) {
@@ -324,27 +346,22 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
                                                  shape(impl_->tokens, impl_->dim));
     if (!z->all_finite())
       return done(PlanStatus::kInvalidInput, std::string(what) + " latent has a NaN or infinite value");
+    const float big = z->matrix().cwiseAbs().maxCoeff();
+    if (big > kMaxLatentAbs)
+      return done(PlanStatus::kInvalidInput, std::string(what) + " latent has a value of magnitude " + fmt_ms(big) +
+                                                 ", beyond the limit " + fmt_ms(kMaxLatentAbs));
   }
   const std::string head_name = o.head.empty() ? p.default_head : o.head;
   const ActionHead* head = this->head(head_name);
   if (!head)
-    return done(PlanStatus::kInvalidInput, "head '" + head_name + "' is not in this model (have: " +
+    return done(PlanStatus::kInvalidInput, "head '" + printable(head_name) + "' is not in this model (have: " +
                                                (p.linear_head ? std::string("linear ") : "") +
                                                (p.mlp_head ? "mlp" : "") + ")");
-  if (o.min_waypoints < 1 || o.max_waypoints < o.min_waypoints)
-    return done(PlanStatus::kInvalidInput, "bad waypoint bounds min " + std::to_string(o.min_waypoints) +
-                                               " max " + std::to_string(o.max_waypoints));
   const std::string search = o.search.empty() ? p.search : o.search;
-  if (search != "none" && search != "cem")
-    return done(PlanStatus::kInvalidInput, "unknown search '" + search + "' (none, cem)");
   if (search == "cem" && !p.latent_predictor)
     return done(PlanStatus::kInvalidInput,
                 "search 'cem' needs learned latent dynamics: this model has no '" +
                     std::string(kLatentPredictorPart) + "' part (run `stamo train-predictor --features latent`)");
-  const auto names = path_planner_names();
-  if (std::find(names.begin(), names.end(), o.path_planner) == names.end())
-    return done(PlanStatus::kInvalidInput,
-                "unknown path planner '" + o.path_planner + "' (rrtconnect, roadmap, prm, bitstar, none)");
 
   // Latent path.
   PathOptions po = p.path;
@@ -352,7 +369,7 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
   po.min_segments = o.min_waypoints;
   po.max_segments = o.max_waypoints;
   po.seed = o.seed;
-  if (o.deadline_ms > 0) po.time_limit_s = std::min(po.time_limit_s, std::max(1e-3, o.deadline_ms / 1e3));
+  po.deadline = deadline;  // the OMPL solve gets min(its time limit, what is left)
   const auto tp = Clock::now();
   LatentPathResult path;
   try {
@@ -364,12 +381,16 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
   r.mode = path.mode;
   r.confidence = path.confidence;
   r.message = path.message;
+  if (path.deadline_exceeded) {
+    r.message.clear();
+    return too_late(path.message.c_str());
+  }
   if (!path.found) {
-    if (over_deadline()) return done(PlanStatus::kDeadlineExceeded, deadline_msg("the latent path"));
+    if (over_deadline()) return too_late("the latent path");
     return done(PlanStatus::kNoPath, path.message);
   }
   r.waypoints = std::move(path.waypoints);
-  if (over_deadline()) return done(PlanStatus::kDeadlineExceeded, deadline_msg("the latent path"));
+  if (over_deadline()) return too_late("the latent path");
 
   // Head: one chunk per segment, in one batch.
   const auto th = Clock::now();
@@ -392,31 +413,28 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
   r.timings.head_ms = ms_since(th);
   if (!actions.allFinite()) return done(PlanStatus::kInvalidInput, "the head produced a non-finite action");
   r.actions = actions;
-  if (over_deadline()) return done(PlanStatus::kDeadlineExceeded, deadline_msg("the head"));
+  if (over_deadline()) return too_late("the head");
 
   // Refinement (bounds, smoothness, latent-goal consistency).
   if (o.refine && p.action_low.allFinite() && p.action_high.allFinite()) {
     const auto tr = Clock::now();
-    RefinerOptions ro = p.refiner;
-    if (o.deadline_ms > 0) {
-      const double left = o.deadline_ms - ms_since(t0);
-      ro.max_time_ms = ro.max_time_ms > 0 ? std::min(ro.max_time_ms, std::max(0.1, left)) : std::max(0.1, left);
-    }
+    bool cut = false;
     try {
-      const Refiner refiner(p.forward, ro);
+      const Refiner refiner(p.forward, p.refiner);
       RefineProblem prob;
       prob.head_actions = actions;
       prob.chunk = k;
       prob.waypoints = r.waypoints;
       prob.action_low = p.action_low;
       prob.action_high = p.action_high;
-      const RefineResult rr = refiner.refine(prob);
-      if (rr.actions.allFinite()) r.actions = rr.actions;
+      const RefineResult rr = refiner.refine(prob, deadline);
+      cut = rr.deadline_exceeded;
+      if (!cut && rr.actions.allFinite()) r.actions = rr.actions;
     } catch (const std::exception& e) {
       r.message += std::string(r.message.empty() ? "" : "; ") + "refinement skipped: " + e.what();
     }
     r.timings.refine_ms = ms_since(tr);
-    if (over_deadline()) return done(PlanStatus::kDeadlineExceeded, deadline_msg("refinement"));
+    if (cut || over_deadline()) return too_late("refinement");
   }
 
   // Search: CEM over the first H chunks through the learned latent dynamics, from the actions so
@@ -432,8 +450,12 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
     if (p.search_cap_to_path) so.horizon = std::clamp(K, 1, so.horizon);
     const int H = so.horizon;
     std::mt19937_64 rng(o.seed ^ 0x5EA2C4ull);
-    const PlanResult s =
-        predictor_search(*p.latent_predictor, {z0.matrix()}, zg.matrix(), so, rng, nullptr, &r.actions);
+    const PlanResult s = predictor_search(*p.latent_predictor, {z0.matrix()}, zg.matrix(), so, rng, nullptr,
+                                          &r.actions, deadline);
+    if (s.status == PlanStatus::kDeadlineExceeded) {
+      r.timings.search_ms = ms_since(ts);
+      return too_late(("the CEM search (" + s.message + ")").c_str());
+    }
     if (!s) return done(s.status, "search: " + s.message);
     const int rows = std::max(H, K) * k;
     Eigen::MatrixXd acts(rows, a);
@@ -444,13 +466,15 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
       Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> f = s.actions.cast<float>();
       return Eigen::RowVectorXf(Eigen::Map<const Eigen::RowVectorXf>(f.data(), f.size()));
     }();
-    for (int h = 1; h <= H; ++h)
+    for (int h = 1; h <= H; ++h) {
+      if (over_deadline()) break;
       wps.emplace_back(p.latent_predictor->rollout({z0.matrix()}, flat_plan.head(h * k * a), h));
+    }
     for (int i = H + 1; i <= K; ++i) wps.push_back(r.waypoints[static_cast<size_t>(i)]);
+    r.timings.search_ms = ms_since(ts);
+    if (over_deadline()) return too_late("the search's waypoints");
     r.actions = std::move(acts);
     r.waypoints = std::move(wps);
-    r.timings.search_ms = ms_since(ts);
-    if (over_deadline()) return done(PlanStatus::kDeadlineExceeded, deadline_msg("the search"));
   }
   return done(PlanStatus::kOk, "");
 }

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "stamo/planner/latent_path.h"
@@ -223,6 +224,41 @@ TEST(PlanBundle, BadPlannerKeysInTheManifestAreRefusedNamingThem) {
   e = load_with(nlohmann::json::array());
   EXPECT_NE(e.find("planner: expected a JSON object"), std::string::npos) << e;
   EXPECT_EQ(load_with({{"path_time_limit_s", 2}, {"refiner", {{"w_goal", 0}}}}), "");  // valid keys load
+}
+
+/// Start and goal images of episode `seed` of `env` (dset goals).
+std::pair<cv::Mat, cv::Mat> episode_images(const Planner& planner, const std::string& env_name, uint64_t seed) {
+  auto env = sim::make_environment(env_name);
+  const auto render = render_for(planner);
+  GoalOptions g;
+  g.kind = "dset";
+  const Eigen::VectorXd goal = make_episode_goal(*env, seed, g);
+  return {env->render(render).clone(), render_state(*env, goal, render)};
+}
+
+// Bounded work whatever the request (issue 19 section 1), on a shipped bundle.
+TEST(PlanLimits, FarApartHugeAndNonFiniteLatentsAndHugeWaypointCountsAreRefusedNamingTheLimit) {
+  if (!has_bundle("wall")) GTEST_SKIP() << "no bundle at " << bundle("wall");
+  const auto planner = Planner::load(bundle("wall"));
+  const auto [start, goal] = episode_images(*planner, "wall", 100 * 1000003ull);
+  const LatentState z0 = planner->encoder()->encode(start), zg = planner->encoder()->encode(goal);
+  LatentState far = zg, nan = zg;
+  far.matrix().array() += 1e6f;
+  nan.matrix()(0, 0) = std::numeric_limits<float>::quiet_NaN();
+  PlanResult r = planner->plan_latent(z0, far);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("beyond the limit"), std::string::npos) << r.message;
+  far = zg;
+  far.matrix()(1, 0) += 100.f;  // within kMaxLatentAbs, far off the data
+  r = planner->plan_latent(z0, far);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("from the nearest data latent, beyond the limit"), std::string::npos) << r.message;
+  EXPECT_EQ(planner->plan_latent(z0, nan).status, PlanStatus::kInvalidInput);
+  PlanOptions o;
+  o.max_waypoints = 100000;
+  r = planner->plan(start, goal, o);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find(std::to_string(kMaxSegments)), std::string::npos) << r.message;
 }
 
 }  // namespace

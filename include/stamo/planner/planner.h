@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <chrono>
 #include <filesystem>
 #include <memory>
 #include <opencv2/core.hpp>
@@ -9,6 +10,7 @@
 
 #include "stamo/latent/encoder.h"
 #include "stamo/latent/latent_state.h"
+#include "stamo/planner/deadline.h"
 #include "stamo/planner/dinowm_planner.h"
 #include "stamo/planner/latent_path.h"
 #include "stamo/planner/plan.h"
@@ -82,10 +84,14 @@ class Planner {
   static std::unique_ptr<Planner> load(const std::filesystem::path& bundle_dir);
 
   /// Plans from two RGB CV_8UC3 images of the encoder's input size. Expected
-  /// failures are statuses, never exceptions: kInvalidInput (empty, wrong
-  /// type or size, no encoder, unknown head), kNoPath, kDeadlineExceeded.
+  /// failures are statuses, never exceptions: kInvalidInput (options refused by
+  /// validate_plan_options, checked before any work; empty, wrong type or size, no encoder, unknown
+  /// head), kNoPath, kDeadlineExceeded (PlanOptions::deadline_ms: a hard budget from this call's
+  /// start, the encodes included).
   PlanResult plan(const cv::Mat& start_rgb, const cv::Mat& goal_rgb, const PlanOptions& options = {}) const;
-  /// Same from latents (kInvalidInput on a shape mismatch or a non-finite value).
+  /// Same from latents. kInvalidInput on a shape mismatch, a non-finite value, a value beyond
+  /// kMaxLatentAbs, or (with a manifold) an end farther from the data than kMaxOffDataExtents x the
+  /// data's extent; memory and time bounded whatever the latents (LatentPathPlanner::plan).
   PlanResult plan_latent(const LatentState& z0, const LatentState& zg, const PlanOptions& options = {}) const;
 
   /// Null if the planner was built without an encoder.
@@ -116,6 +122,10 @@ class Planner {
   const std::filesystem::path& bundle_dir() const;
 
  private:
+  /// plan_latent within `deadline` (options already validated), for a call that started at `t_call`.
+  PlanResult plan_latent(const LatentState& z0, const LatentState& zg, const PlanOptions& options,
+                         const Deadline& deadline, std::chrono::steady_clock::time_point t_call) const;
+
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

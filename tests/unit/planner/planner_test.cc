@@ -1,6 +1,7 @@
 #include "stamo/planner/planner.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
 #include <cmath>
 #include <limits>
@@ -174,6 +175,104 @@ TEST(Planner, DeadlineExceededIsAStatus) {
   o.deadline_ms = 1e-6;
   const PlanResult r = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
   EXPECT_EQ(r.status, PlanStatus::kDeadlineExceeded);
+}
+
+// Limits before work (issue 19): a request's options are refused before anything is encoded.
+TEST(Planner, WaypointBoundsBeyondTheCapAreInvalidInputBeforeAnyEncode) {
+  const Embedding e;
+  const Planner planner(world_parts());
+  PlanOptions o;
+  o.max_waypoints = 100000;
+  PlanResult r = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("max 100000"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("<= " + std::to_string(kMaxSegments)), std::string::npos) << r.message;
+  EXPECT_TRUE(r.waypoints.empty());
+  r = planner.plan(draw_world(0.2, 0.3), draw_world(0.8, 0.3), o);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("<= " + std::to_string(kMaxSegments)), std::string::npos) << r.message;
+  EXPECT_EQ(r.timings.encode_ms, 0) << "encoded before refusing";
+  o.max_waypoints = kMaxSegments;
+  o.min_waypoints = kMaxSegments;
+  o.refine = false;
+  r = planner.plan_latent(e(0.2, 0.9), e(0.8, 0.9), o);
+  ASSERT_TRUE(r) << r.message;
+  EXPECT_EQ(r.waypoints.size(), static_cast<size_t>(kMaxSegments) + 1);
+}
+
+TEST(Planner, BadDeadlinesAndOverlongNamesAreInvalidInputWithPrintableMessages) {
+  const Embedding e;
+  const Planner planner(world_parts());
+  for (const double bad : {-1.0, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    PlanOptions o;
+    o.deadline_ms = bad;
+    const PlanResult r = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
+    EXPECT_EQ(r.status, PlanStatus::kInvalidInput) << bad;
+    EXPECT_NE(r.message.find("deadline_ms"), std::string::npos) << r.message;
+  }
+  PlanOptions o;
+  o.path_planner = std::string(1 << 20, 'x') + "\n\x1b[2J";
+  const PlanResult r = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_LT(r.message.size(), 300u) << "a 1 MB name came back in the message";
+  EXPECT_EQ(r.message.find('\x1b'), std::string::npos) << "control characters echoed";
+  EXPECT_EQ(printable("a\nb\x7f"), "a\\x0ab\\x7f");
+}
+
+TEST(Planner, NonFiniteAndHugeLatentsAreInvalidInputNamingTheLimit) {
+  const Embedding e;
+  const Planner planner(world_parts());
+  LatentState inf = e(0.2, 0.3), huge = e(0.2, 0.3);
+  inf.matrix()(0, 1) = std::numeric_limits<float>::infinity();
+  huge.matrix()(1, 3) = 2 * static_cast<float>(kMaxLatentAbs);
+  PlanResult r = planner.plan_latent(e(0.2, 0.3), inf);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("goal latent has a NaN or infinite value"), std::string::npos) << r.message;
+  r = planner.plan_latent(huge, e(0.2, 0.3));
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("beyond the limit 1000"), std::string::npos) << r.message;
+}
+
+long peak_rss_kb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss;
+}
+
+// Latents 1e6 apart ran 13.7 s in the chord check and ended in std::bad_alloc at 6.2 GB.
+TEST(Planner, LatentsAMillionApartAreRefusedWithoutABigAllocation) {
+  const Embedding e;
+  const Planner planner(world_parts());
+  const long before = peak_rss_kb();
+  for (const float apart : {1e6f, 500.f, 50.f}) {  // beyond kMaxLatentAbs; within it but far off the data
+    LatentState far = e(0.2, 0.3);
+    far.matrix()(0, 0) += apart;
+    for (const std::string path : {"roadmap", "rrtconnect", "none"}) {
+      PlanOptions o;
+      o.path_planner = path;
+      const PlanResult r = planner.plan_latent(e(0.2, 0.3), far, o);
+      EXPECT_EQ(r.status, PlanStatus::kInvalidInput) << apart << " " << path << ": " << r.message;
+      EXPECT_NE(r.message.find("beyond the limit"), std::string::npos) << r.message;
+    }
+  }
+  EXPECT_LT(peak_rss_kb() - before, 100 * 1024) << "peak memory grew by more than 100 MB";
+}
+
+TEST(Planner, AGenerousDeadlineLeavesThePlanBitIdentical) {
+  const Embedding e;
+  const Planner planner(world_parts());
+  for (const std::string path : {"roadmap", "rrtconnect"}) {
+    PlanOptions o;
+    o.path_planner = path;
+    const PlanResult a = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
+    o.deadline_ms = 600e3;
+    const PlanResult b = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
+    ASSERT_TRUE(a && b) << a.message << " / " << b.message;
+    EXPECT_TRUE(a.actions == b.actions) << path;
+    ASSERT_EQ(a.waypoints.size(), b.waypoints.size()) << path;
+    for (size_t i = 0; i < a.waypoints.size(); ++i)
+      EXPECT_TRUE(a.waypoints[i].matrix() == b.waypoints[i].matrix()) << path << " waypoint " << i;
+  }
 }
 
 TEST(Planner, ConcurrentPlansEqualSequentialOnes) {
