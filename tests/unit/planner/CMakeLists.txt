@@ -67,3 +67,11 @@ stamo_test(roadmap_test
   SOURCES roadmap_test.cc
   LIBS stamo_planner stamo_ompl
   LABELS unit planner)
+
+# Deadlines that hold (issue 19): wall-clock checks, so its tests run alone (SERIAL).
+stamo_test(deadline_test
+  SOURCES deadline_test.cc
+  LIBS stamo_planner stamo_sim opencv_imgcodecs
+  SERIAL
+  LABELS unit planner bundle
+  TIMEOUT 300)
