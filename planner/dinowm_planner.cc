@@ -124,7 +124,7 @@ PlanResult DinoWmPlanner::plan_features(const std::vector<MatrixRowF>& history, 
 PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<MatrixRowF>& history,
                             const MatrixRowF& goal, const DinoWmPlanOptions& options, std::mt19937_64& rng,
                             DinoWmPlanInfo* info, const Eigen::MatrixXd* warm_start,
-                            const Deadline& deadline) {
+                            const Deadline& deadline, double step_ms_estimate) {
   options.validate();
   const auto t0 = Clock::now();
   PlanResult r;
@@ -170,6 +170,7 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
   DinoWmPlanInfo* inf = info ? info : &local;
   inf->cost_trace.clear();
   inf->rollouts = 0;
+  inf->longest_step_ms = 0;
   std::normal_distribution<float> normal(0.f, 1.f);
   Eigen::RowVectorXf best_u = mu;
   double best_cost = 0;
@@ -179,10 +180,11 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
   auto out_of_time = [&](int done, int total, const char* step) {
     if (deadline.none()) return false;
     const double left = deadline.remaining_ms();
-    if (left > 0 && left >= longest_ms) return false;
+    if (left > 0 && left >= (done == 0 ? std::max(0.0, step_ms_estimate) : longest_ms)) return false;
+    if (done == 0) longest_ms = step_ms_estimate;
     r.status = PlanStatus::kDeadlineExceeded;
     char buf[160];
-    std::snprintf(buf, sizeof(buf), "%.1f ms left, the longest %s so far took %.1f ms (stopped after %d of %d)",
+    std::snprintf(buf, sizeof(buf), "%.1f ms left, a %s takes %.1f ms (stopped after %d of %d)",
                   std::max(0.0, left), step, longest_ms, done, total);
     r.message = std::string("the deadline: ") + buf;
     inf->search_ms = ms_since(t0);
@@ -224,6 +226,7 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
       sigma = var.array().sqrt().max(static_cast<float>(options.min_std));
       inf->cost_trace.push_back(best_cost);
       longest_ms = std::max(longest_ms, ms_since(ti));
+      inf->longest_step_ms = longest_ms;
     }
     // DINO-WM returns the final mean; keep it unless an evaluated candidate was better.
     const Eigen::VectorXf mc = predictor.rollout_cost(history, to_raw(mu), H, goal, weights);
@@ -259,6 +262,7 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
                 .max(-1.f)
                 .min(1.f);
         longest_ms = std::max(longest_ms, ms_since(ti));
+        inf->longest_step_ms = longest_ms;
       }
       const double c = predictor.rollout_cost(history, to_raw(u), H, goal, weights)[0];
       inf->rollouts += 1;

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -63,6 +64,10 @@ struct Planner::Impl {
   /// The encoder's info, read once: the built-in encoder's info() hashes every weight (~1 ms),
   /// too slow for each plan; a planner's encoder does not change.
   EncoderInfo encoder_info;
+  /// The last calls' durations of the indivisible steps a deadline cannot interrupt: one encode, one
+  /// CEM iteration per searched chunk. A call gives up before such a step when what is left of its
+  /// deadline would not hold it (only ever turning a late answer into an early kDeadlineExceeded).
+  mutable std::atomic<double> encode_ms{0}, cem_iteration_ms_per_chunk{0};
 };
 
 Planner::Planner(PlannerParts parts) : impl_(std::make_unique<Impl>()) {
@@ -283,7 +288,8 @@ PlanResult Planner::plan(const cv::Mat& start, const cv::Mat& goal, const PlanOp
   const Deadline deadline = Deadline::after_ms(options.deadline_ms, t0);
   auto too_late = [&](const char* stage) {
     r.status = PlanStatus::kDeadlineExceeded;
-    r.message = deadline_message(options.deadline_ms, stage);
+    r.message = deadline_message(options.deadline_ms, stage) + " (an encode takes " +
+                fmt_ms(impl_->encode_ms.load()) + " ms; " + fmt_ms(ms_since(t0)) + " ms in)";
     r.timings.encode_ms = r.timings.total_ms = ms_since(t0);
     return r;
   };
@@ -291,11 +297,15 @@ PlanResult Planner::plan(const cv::Mat& start, const cv::Mat& goal, const PlanOp
   try {
     // Two single encodes, not one batch of two: a batch agrees only up to float rounding, and
     // plans (and the closed-loop figures) would then depend on how images were grouped.
-    const auto te = Clock::now();
+    // An encode cannot be interrupted: if one would not fit in what is left, stop now.
+    if (!deadline.holds(impl_->encode_ms.load())) return too_late("encoding");
+    auto te = Clock::now();
     z0 = enc->encode(start);
-    // An encode is indivisible: if the second would not fit in what is left, stop now.
-    if (!deadline.holds(ms_since(te))) return too_late("encoding");
+    impl_->encode_ms.store(ms_since(te));
+    if (!deadline.holds(impl_->encode_ms.load())) return too_late("encoding");
+    te = Clock::now();
     zg = enc->encode(goal);
+    impl_->encode_ms.store(ms_since(te));
   } catch (const std::invalid_argument& e) {
     return refuse(std::string("encoding failed: ") + e.what());
   }
@@ -450,8 +460,10 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
     if (p.search_cap_to_path) so.horizon = std::clamp(K, 1, so.horizon);
     const int H = so.horizon;
     std::mt19937_64 rng(o.seed ^ 0x5EA2C4ull);
-    const PlanResult s = predictor_search(*p.latent_predictor, {z0.matrix()}, zg.matrix(), so, rng, nullptr,
-                                          &r.actions, deadline);
+    DinoWmPlanInfo info;
+    const PlanResult s = predictor_search(*p.latent_predictor, {z0.matrix()}, zg.matrix(), so, rng, &info,
+                                          &r.actions, deadline, impl_->cem_iteration_ms_per_chunk.load() * H);
+    if (info.longest_step_ms > 0) impl_->cem_iteration_ms_per_chunk.store(info.longest_step_ms / H);
     if (s.status == PlanStatus::kDeadlineExceeded) {
       r.timings.search_ms = ms_since(ts);
       return too_late(("the CEM search (" + s.message + ")").c_str());

@@ -33,13 +33,6 @@ class Deadline {
   }
   /// Whether `ms` more milliseconds of work would still end before the deadline (always true without one).
   bool holds(double ms) const { return none_ || remaining_ms() >= ms; }
-  /// The earlier of this deadline and `ms` milliseconds from now (ms <= 0: this one).
-  Deadline min_with_ms(double ms) const {
-    const Deadline o = after_ms(ms);
-    if (o.none_) return *this;
-    if (none_ || o.when_ < when_) return o;
-    return *this;
-  }
 
  private:
   bool none_ = true;

@@ -49,6 +49,7 @@ struct DinoWmPlanInfo {
   double cost = 0;                ///< final objective (MSE of predicted vs goal features, normalised)
   std::vector<double> cost_trace; ///< best cost after each iteration
   int rollouts = 0;               ///< candidate plans evaluated by the predictor
+  double longest_step_ms = 0;     ///< the longest CEM iteration (gradient step) of the call
   double encode_ms = 0, search_ms = 0, total_ms = 0;
 };
 
@@ -94,12 +95,13 @@ class DinoWmPlanner {
 /// (DinoWmPlanner::plan_features calls this), or the compact StaMo latent (2 tokens x D) for the
 /// Planner's "cem" search. Arguments as DinoWmPlanner::plan_features. `deadline`: checked before
 /// every CEM iteration (every gradient step): the search stops with kDeadlineExceeded once it has
-/// passed, or when the longest iteration so far would not fit in what is left (the search's
-/// indivisible step is one batched rollout). Until then the search is the one without a deadline.
+/// passed, or when the longest step so far (before the first: `step_ms_estimate`, e.g. the
+/// DinoWmPlanInfo::longest_step_ms of an earlier call) would not fit in what is left (a step, one
+/// batched rollout, cannot be interrupted). Until then the search is the one without a deadline.
 PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<MatrixRowF>& history,
                             const MatrixRowF& goal, const DinoWmPlanOptions& options, std::mt19937_64& rng,
                             DinoWmPlanInfo* info = nullptr, const Eigen::MatrixXd* warm_start = nullptr,
-                            const Deadline& deadline = {});
+                            const Deadline& deadline = {}, double step_ms_estimate = 0);
 
 /// Loads the DINO-WM parts of a bundle: the bundle's encoder and its
 /// "predictor" part (predictor.pt). Throws std::runtime_error naming what is
