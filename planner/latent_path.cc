@@ -117,8 +117,6 @@ std::vector<LatentState> subdivide_edges(const std::vector<LatentState>& path, i
   return out;
 }
 
-std::vector<std::string> path_planner_names() { return {"rrtconnect", "roadmap", "prm", "bitstar", "none"}; }
-
 void configure_ompl(uint64_t seed, bool verbose) {
   static std::once_flag once;
   std::call_once(once, [seed] {

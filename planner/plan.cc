@@ -8,6 +8,10 @@
 
 namespace stamo {
 
+// Defined here (not in latent_path.cc) so that the torch- and OMPL-free client library, which
+// validates PlanOptions, links without the path planners.
+std::vector<std::string> path_planner_names() { return {"rrtconnect", "roadmap", "prm", "bitstar", "none"}; }
+
 const char* to_string(PlanStatus status) {
   switch (status) {
     case PlanStatus::kOk: return "ok";
