@@ -3,6 +3,7 @@
 # deterministic test backend.
 add_library(stamo_service STATIC
   dds.cc
+  security.cc
   codec.cc
   plan_backend.cc
   test_backend.cc

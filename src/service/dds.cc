@@ -55,8 +55,19 @@ Qos& Qos::transient_local() {
   return *this;
 }
 
-Entity make_participant(int domain) {
+Entity make_participant(int domain, const SecurityOptions* security) {
   const dds_domainid_t id = domain < 0 ? DDS_DOMAIN_DEFAULT : static_cast<dds_domainid_t>(domain);
+  if (security && security->enabled()) {
+    Qos q;
+    for (const auto& [name, value] : security_properties(*security)) dds_qset_prop(q.get(), name.c_str(), value.c_str());
+    dds_entity_t p = dds_create_participant(id, q.get(), nullptr);
+    if (p < 0) {
+      throw std::runtime_error("dds_create_participant(domain " + std::to_string(domain) + ") with the DDS security "
+                               "identity '" + security->dir + "': " + dds_strretcode(p) +
+                               " (the plugins refused the credentials; Cyclone's log line above says why)");
+    }
+    return Entity(p, "dds_create_participant");
+  }
   dds_entity_t p = dds_create_participant(id, nullptr, nullptr);
   if (p < 0) {
     throw std::runtime_error("dds_create_participant(domain " + std::to_string(domain) +
@@ -69,6 +80,10 @@ Entity make_topic(const Entity& participant, const dds_topic_descriptor_t* desc,
                   const std::string& name, const Qos* qos) {
   dds_entity_t t = dds_create_topic(participant.get(), desc, name.c_str(),
                                     qos ? qos->get() : nullptr, nullptr);
+  if (t == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) {
+    throw std::runtime_error("dds_create_topic(" + name + "): " + dds_strretcode(t) +
+                             " (this DDS security identity's permissions grant no access to the topic)");
+  }
   if (t < 0) {
     throw std::runtime_error("dds_create_topic(" + name + "): " + dds_strretcode(t));
   }

@@ -10,6 +10,8 @@
 #include <cstdint>
 #include <string>
 
+#include "stamo/service/security.h"
+
 namespace stamo::service::dds {
 
 /// Throws std::runtime_error("<what>: <dds error>") when `rc` < 0; returns rc.
@@ -59,8 +61,11 @@ class Qos {
 };
 
 /// A domain participant on `domain` (-1: DDS_DOMAIN_DEFAULT, i.e. the
-/// CYCLONEDDS_URI configuration's id).
-Entity make_participant(int domain);
+/// CYCLONEDDS_URI configuration's id). With `security` enabled, the
+/// participant authenticates, is access-controlled and encrypts with that
+/// identity (security.h); its files are checked first (std::runtime_error
+/// naming a bad file), and a participant the plugins refuse throws.
+Entity make_participant(int domain, const SecurityOptions* security = nullptr);
 /// A topic of the generated type `desc`.
 Entity make_topic(const Entity& participant, const dds_topic_descriptor_t* desc,
                   const std::string& name, const Qos* qos = nullptr);

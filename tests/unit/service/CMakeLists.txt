@@ -6,3 +6,5 @@ stamo_test(service_test_backend_test SOURCES test_backend_test.cc
 stamo_test(service_plan_server_test SOURCES plan_server_test.cc SERIAL
   LIBS stamo_service LABELS service TIMEOUT 120)
 target_include_directories(service_plan_server_test PRIVATE ${PROJECT_SOURCE_DIR}/src/service)
+stamo_test(service_security_unit_test SOURCES security_test.cc
+  LIBS stamo_service LABELS service security TIMEOUT 120)
