@@ -91,7 +91,7 @@ PlanClient::PlanClient(ClientOptions options) : impl_(std::make_unique<Impl>()) 
   Impl& c = *impl_;
   c.opt = options;
   c.guid = options.guid ? options.guid : random_guid();
-  c.participant = dds::make_participant(options.domain);
+  c.participant = dds::make_participant(options.domain, &options.security);
   c.req_topic = dds::make_topic(c.participant, &stamo_msg_PlanRequest_desc, kRequestTopic);
   c.rep_topic = dds::make_topic(c.participant, &stamo_msg_PlanReply_desc, kReplyTopic);
   dds::Qos q;

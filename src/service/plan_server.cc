@@ -454,7 +454,8 @@ PlanServer::PlanServer(BackendRegistry registry, ServerOptions options) : impl_(
   s.opt = options;
   s.id = options.service_id.empty() ? default_service_id() : options.service_id;
 
-  s.participant = dds::make_participant(options.domain);
+  s.participant = dds::make_participant(options.domain, &options.security);
+  if (options.security.enabled()) spdlog::info("DDS security on: identity {}", options.security.dir);
   s.req_topic = dds::make_topic(s.participant, &stamo_msg_PlanRequest_desc, kRequestTopic);
   s.rep_topic = dds::make_topic(s.participant, &stamo_msg_PlanReply_desc, kReplyTopic);
   s.status_topic = dds::make_topic(s.participant, &stamo_msg_ServiceStatus_desc, kStatusTopic);

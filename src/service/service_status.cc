@@ -9,8 +9,8 @@
 
 namespace stamo::service {
 
-std::vector<ServiceInfo> discover_services(int domain, std::chrono::milliseconds wait) {
-  dds::Entity participant = dds::make_participant(domain);
+std::vector<ServiceInfo> discover_services(int domain, std::chrono::milliseconds wait, const SecurityOptions& security) {
+  dds::Entity participant = dds::make_participant(domain, &security);
   dds::Entity topic = dds::make_topic(participant, &stamo_msg_ServiceStatus_desc, kStatusTopic);
   dds::Qos q;
   q.reliable().keep_last(1).transient_local();

@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "stamo/service/messages.h"
+#include "stamo/service/security.h"
 
 namespace stamo::service {
 
@@ -22,6 +23,8 @@ struct ClientOptions {
   std::chrono::milliseconds max_resend{1000};
   /// 0: random. Otherwise the guid of this client's request headers.
   uint64_t guid = 0;
+  /// DDS Security identity (docs/security.md); default: off.
+  SecurityOptions security;
 };
 
 /// Client of the DDS planning service. plan() is thread-safe: several

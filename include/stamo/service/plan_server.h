@@ -5,6 +5,7 @@
 #include <string>
 
 #include "stamo/service/plan_backend.h"
+#include "stamo/service/security.h"
 
 namespace stamo::service {
 
@@ -18,6 +19,7 @@ struct ServerOptions {
   int dedup_capacity = 4096;    ///< recent replies kept to re-send for a repeated header
   std::string service_id;       ///< "" : "<hostname>/<pid>/<random>"
   bool log_requests = true;     ///< one spdlog line per request with its timings
+  SecurityOptions security;     ///< DDS Security identity (docs/security.md); default: off
 };
 
 /// Counters since start (thread-safe snapshot).

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "stamo/service/plan_backend.h"
+#include "stamo/service/security.h"
 
 namespace stamo::service {
 
@@ -24,6 +25,8 @@ struct ServiceInfo {
 /// joins the domain, waits `wait` for discovery and the transient-local
 /// status samples, and returns the services whose status instance is alive
 /// (a stopped service disposes it; a killed one drops out after its lease).
-std::vector<ServiceInfo> discover_services(int domain, std::chrono::milliseconds wait);
+/// With `security` enabled, joins with that DDS Security identity.
+std::vector<ServiceInfo> discover_services(int domain, std::chrono::milliseconds wait,
+                                           const SecurityOptions& security = {});
 
 }  // namespace stamo::service
