@@ -36,6 +36,20 @@ target_compile_definitions(service_cli_test PRIVATE STAMO_CLI="$<TARGET_FILE:sta
 add_dependencies(service_cli_test stamo)
 endif()
 
+# Security part: DDS Security across processes (credentials from scripts/make-security.sh).
+if(TARGET service_test_server)
+add_executable(service_security_probe service_security_probe.cc)
+target_link_libraries(service_security_probe PRIVATE stamo_service)
+stamo_warnings(service_security_probe)
+stamo_test(service_security_test SOURCES service_security_test.cc SERIAL
+  LIBS stamo_service LABELS integration security TIMEOUT 180)
+target_compile_definitions(service_security_test PRIVATE
+  STAMO_TEST_CLIENT="$<TARGET_FILE:service_test_client>"
+  STAMO_TEST_SERVER="$<TARGET_FILE:service_test_server>"
+  STAMO_TEST_PROBE="$<TARGET_FILE:service_security_probe>")
+add_dependencies(service_security_test service_test_client service_test_server service_security_probe)
+endif()
+
 # Data part: `stamo collect` and `stamo dataset` end to end through the built binary.
 stamo_test(cli_data_test SOURCES cli_data_test.cc
   LIBS stamo_data nlohmann_json::nlohmann_json opencv_imgcodecs

@@ -3,7 +3,13 @@
 // each reply carries its own header and equals the in-process plan bit for
 // bit, and prints one JSON line with the counts. Usage:
 //   service_test_client --domain N --requests R [--model NAME] [--timeout-ms T]
+//                       [--security DIR] [--guid G] [--digest]
+// --digest adds "digest": a hash of every reply's actions, waypoints and
+// confidence bytes (to compare plans across runs). A client that cannot be
+// created (e.g. refused by DDS Security) prints one error line, exit code 3.
 #include <cstdio>
+#include <memory>
+#include <stdexcept>
 #include <string>
 
 #include "stamo/service/plan_backend.h"
@@ -16,23 +22,47 @@ cv::Mat gradient(int shift) {
     for (int x = 0; x < 64; ++x) m.at<cv::Vec3b>(y, x) = cv::Vec3b((x + shift) * 3, y * 4, (x * y + shift) % 251);
   return m;
 }
+
+/// FNV-1a over raw bytes.
+void fnv(uint64_t& h, const void* p, size_t n) {
+  const auto* b = static_cast<const unsigned char*>(p);
+  for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
   using namespace stamo::service;
   int domain = -1, requests = 1, timeout_ms = 20000;
   std::string model = "test";
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i];
-    if (a == "--domain") domain = std::stoi(argv[i + 1]);
-    else if (a == "--requests") requests = std::stoi(argv[i + 1]);
-    else if (a == "--model") model = argv[i + 1];
-    else if (a == "--timeout-ms") timeout_ms = std::stoi(argv[i + 1]);
-  }
   ClientOptions co;
+  bool digest = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--digest") {
+      digest = true;
+      continue;
+    }
+    if (i + 1 >= argc) break;
+    const char* v = argv[++i];
+    if (a == "--domain") domain = std::stoi(v);
+    else if (a == "--requests") requests = std::stoi(v);
+    else if (a == "--model") model = v;
+    else if (a == "--timeout-ms") timeout_ms = std::stoi(v);
+    else if (a == "--security") co.security.dir = v;
+    else if (a == "--guid") co.guid = std::stoull(v, nullptr, 0);
+  }
   co.domain = domain;
   co.timeout = std::chrono::milliseconds(timeout_ms);
-  PlanClient client(co);
+  std::unique_ptr<PlanClient> owned;
+  try {
+    owned = std::make_unique<PlanClient>(co);
+  } catch (const std::exception& e) {
+    std::printf("{\"error\":\"%s\"}\n", e.what());
+    std::fprintf(stderr, "service_test_client: error: %s\n", e.what());
+    return 3;
+  }
+  PlanClient& client = *owned;
+  uint64_t hash = 1469598103934665603ull;
   auto local = make_test_backend({.name = model});
   int ok = 0, wrong_header = 0, mismatch = 0, failed = 0;
   for (int i = 0; i < requests; ++i) {
@@ -43,6 +73,14 @@ int main(int argc, char** argv) {
     q.goal = ImageData::png(g);
     const PlanReplyData r = client.plan(q);
     if (r.guid != client.guid() || r.seq != i + 1) ++wrong_header;
+    if (digest && r.status == ReplyStatus::kOk) {
+      fnv(hash, r.result.actions.data(), sizeof(double) * static_cast<size_t>(r.result.actions.size()));
+      for (const auto& w : r.result.waypoints) {
+        const Eigen::VectorXf f = w.flat();
+        fnv(hash, f.data(), sizeof(float) * static_cast<size_t>(f.size()));
+      }
+      fnv(hash, &r.result.confidence, sizeof r.result.confidence);
+    }
     if (r.status != ReplyStatus::kOk) {
       ++failed;
       std::fprintf(stderr, "request %d: %s %s\n", i + 1, to_string(r.status), r.message.c_str());
@@ -58,8 +96,10 @@ int main(int argc, char** argv) {
       ++ok;
     }
   }
-  std::printf("{\"ok\":%d,\"wrong_header\":%d,\"mismatch\":%d,\"failed\":%d,\"resends\":%llu,\"unmatched\":%llu}\n", ok,
+  std::printf("{\"ok\":%d,\"wrong_header\":%d,\"mismatch\":%d,\"failed\":%d,\"resends\":%llu,\"unmatched\":%llu", ok,
               wrong_header, mismatch, failed, static_cast<unsigned long long>(client.resends()),
               static_cast<unsigned long long>(client.unmatched_replies()));
+  if (digest) std::printf(",\"digest\":\"%016llx\"", static_cast<unsigned long long>(hash));
+  std::printf("}\n");
   return (ok == requests) ? 0 : 1;
 }

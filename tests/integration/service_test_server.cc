@@ -2,7 +2,7 @@
 // PlanServer and bundle backend as `stamo serve`, without linking every part
 // of the `stamo` program (so the tests start fast). Usage:
 //   service_test_server --domain N [--workers W] [--queue Q] [--stats FILE]
-//                       [--models DIR] [--test-backend NAME[:DELAY_MS]] ...
+//                       [--models DIR] [--test-backend NAME[:DELAY_MS]] [--security DIR] ...
 // (--models only in service_bundle_server, built with STAMO_WITH_BUNDLES.)
 // SIGINT/SIGTERM: drain, write the stats file, exit 0.
 #include <pthread.h>
@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
       else if (a == "--queue") o.queue_capacity = std::stoi(next());
       else if (a == "--stats") stats_file = next();
       else if (a == "--quiet") o.log_requests = false;
+      else if (a == "--security") o.security.dir = next();
       else if (a == "--test-backend") reg.add(make_test_backend(parse_test_backend_spec(next())));
 #ifdef STAMO_WITH_BUNDLES
       else if (a == "--models") {
