@@ -12,6 +12,7 @@ namespace {
 
 struct RequestArgs {
   std::string model, start, goal, out;
+  std::string security;
   int domain = -1;
   int timeout_ms = 10000;
   bool no_refine = false;
@@ -67,6 +68,14 @@ void run_request(const RequestArgs& a, const GlobalOptions& g) {
   service::ClientOptions co;
   co.domain = a.domain;
   co.timeout = std::chrono::milliseconds(a.timeout_ms);
+  co.security.dir = a.security;
+  if (co.security.enabled()) {  // a bad identity directory is the user's error (exit 2), named
+    try {
+      service::resolve_security_files(co.security);
+    } catch (const std::runtime_error& e) {
+      throw UsageError(e.what());
+    }
+  }
   service::PlanClient client(co);
   const service::PlanReplyData r = client.plan(req);
   const nlohmann::json j = reply_json(r);
@@ -97,6 +106,8 @@ void add_request_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--start", a->start, "Start image (PNG/JPEG)")->required()->check(CLI::ExistingFile);
   c->add_option("--goal", a->goal, "Goal image (PNG/JPEG)")->required()->check(CLI::ExistingFile);
   c->add_option("--domain", a->domain, "DDS domain id (default: CYCLONEDDS_URI's)");
+  c->add_option("--security", a->security,
+                "DDS Security identity directory (e.g. OUT_DIR/client of scripts/make-security.sh; docs/security.md)");
   c->add_option("--timeout-ms", a->timeout_ms, "Give up after this long (default 10000)")->check(CLI::PositiveNumber);
   c->add_option("--deadline-ms", a->options.deadline_ms, "Planning deadline at the service (0: none)")
       ->check(CLI::NonNegativeNumber);

@@ -19,6 +19,7 @@ struct ServeArgs {
   std::string models_dir;
   std::vector<std::string> test_backends;
   std::string config;
+  std::string security;
   int domain = -1;
   int workers = -1;
   int queue = -1;
@@ -46,6 +47,7 @@ void apply_config(const std::string& path, service::ServerOptions& o) {
       else if (k == "dedup_capacity") o.dedup_capacity = v.get<int>();
       else if (k == "service_id") o.service_id = v.get<std::string>();
       else if (k == "log_requests") o.log_requests = v.get<bool>();
+      else if (k == "security") o.security.dir = v.get<std::string>();
       else throw UsageError("config file '" + path + "': unknown key '" + k + "'");
     } catch (const nlohmann::json::exception& e) {
       throw UsageError("config file '" + path + "': bad value for '" + k + "': " + e.what());
@@ -71,6 +73,14 @@ void run_serve(const ServeArgs& a) {
   if (a.workers >= 0) opt.workers = a.workers;
   if (a.queue >= 0) opt.queue_capacity = a.queue;
   if (a.quiet) opt.log_requests = false;
+  if (!a.security.empty()) opt.security.dir = a.security;
+  if (opt.security.enabled()) {  // a bad identity directory is the user's error (exit 2), named
+    try {
+      service::resolve_security_files(opt.security);
+    } catch (const std::runtime_error& e) {
+      throw UsageError(e.what());
+    }
+  }
 
   service::BackendRegistry registry;
   if (!a.models_dir.empty()) registry = service::load_bundle_backends(a.models_dir);
@@ -97,7 +107,9 @@ void add_serve_command(CLI::App& app, GlobalOptions&) {
   c->add_option("--workers", a->workers, "Planning threads (default: number of cores)");
   c->add_option("--queue", a->queue, "Requests that may wait for a worker; more get BUSY (default 64)");
   c->add_option("--config", a->config, "JSON file with server options (domain, workers, queue_capacity, "
-                                        "max_request_bytes, max_image_side, dedup_capacity, service_id, log_requests)");
+                                        "max_request_bytes, max_image_side, dedup_capacity, service_id, log_requests, security)");
+  c->add_option("--security", a->security,
+                "DDS Security identity directory (e.g. OUT_DIR/planner of scripts/make-security.sh; docs/security.md)");
   c->add_flag("--quiet", a->quiet, "No log line per request");
   c->callback([a] { run_serve(*a); });
 }

@@ -11,11 +11,26 @@ namespace stamo::cli {
 void add_status_command(CLI::App& app, GlobalOptions& g) {
   auto domain = std::make_shared<int>(-1);
   auto wait_ms = std::make_shared<int>(1500);
+  auto security = std::make_shared<std::string>();
   CLI::App* c = app.add_subcommand("status", "List live planning services in a DDS domain and their models");
   c->add_option("--domain", *domain, "DDS domain id (default: CYCLONEDDS_URI's)");
-  c->add_option("--wait-ms", *wait_ms, "Discovery time (default 1500)")->check(CLI::NonNegativeNumber);
-  c->callback([domain, wait_ms, &g] {
-    const auto services = service::discover_services(*domain, std::chrono::milliseconds(*wait_ms));
+  c->add_option("--security", *security,
+                "DDS Security identity directory (e.g. OUT_DIR/monitor of scripts/make-security.sh; docs/security.md)");
+  c->add_option("--wait-ms", *wait_ms,
+                "Discovery time (default 1500; 3000 with --security, whose handshake takes 1-1.5 s)")
+      ->check(CLI::NonNegativeNumber);
+  c->callback([domain, wait_ms, security, c, &g] {
+    service::SecurityOptions sec;
+    sec.dir = *security;
+    if (sec.enabled()) {  // a bad identity directory is the user's error (exit 2), named
+      try {
+        service::resolve_security_files(sec);
+      } catch (const std::runtime_error& e) {
+        throw UsageError(e.what());
+      }
+    }
+    if (sec.enabled() && c->count("--wait-ms") == 0) *wait_ms = 3000;
+    const auto services = service::discover_services(*domain, std::chrono::milliseconds(*wait_ms), sec);
     if (g.json) {
       nlohmann::json j = nlohmann::json::array();
       for (const auto& s : services) {

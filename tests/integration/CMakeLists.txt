@@ -48,6 +48,10 @@ target_compile_definitions(service_security_test PRIVATE
   STAMO_TEST_SERVER="$<TARGET_FILE:service_test_server>"
   STAMO_TEST_PROBE="$<TARGET_FILE:service_security_probe>")
 add_dependencies(service_security_test service_test_client service_test_server service_security_probe)
+stamo_test(service_security_cli_test SOURCES service_security_cli_test.cc SERIAL
+  LIBS stamo_service nlohmann_json::nlohmann_json opencv_imgcodecs LABELS integration security TIMEOUT 180)
+target_compile_definitions(service_security_cli_test PRIVATE STAMO_CLI="$<TARGET_FILE:stamo>")
+add_dependencies(service_security_cli_test stamo)
 endif()
 
 # Data part: `stamo collect` and `stamo dataset` end to end through the built binary.

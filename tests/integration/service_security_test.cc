@@ -183,10 +183,10 @@ TEST_F(ServiceSecurityTest, MonitorSeesStatusButIsRefusedOnTheRequestTopic) {
                        "monitor_server");
   auto member = client(146, {"--requests", "1", "--security", id("client")}, "monitor_member");
   ASSERT_EQ(member->wait(60s), 0) << member->output() << member->log();  // the service is up
-  auto status = probe(146, {"--mode", "status", "--security", id("monitor"), "--duration-ms", "1500"}, "monitor_status");
+  auto status = probe(146, {"--mode", "status", "--security", id("monitor"), "--duration-ms", "3000"}, "monitor_status");
   ASSERT_EQ(status->wait(30s), 0) << status->output() << status->log();
   EXPECT_EQ(json_int(status->output(), "services"), 1) << status->output();
-  auto outsider = probe(146, {"--mode", "status", "--duration-ms", "1500"}, "monitor_outsider_status");
+  auto outsider = probe(146, {"--mode", "status", "--duration-ms", "3000"}, "monitor_outsider_status");
   ASSERT_EQ(outsider->wait(30s), 0) << outsider->output();
   EXPECT_EQ(json_int(outsider->output(), "services"), 0) << outsider->output();  // status is not public
   auto writer = probe(146, {"--mode", "request", "--security", id("monitor"), "--duration-ms", "1000"}, "monitor_request");
