@@ -19,6 +19,7 @@ PKGS=(
   cyclonedds-dev cyclonedds-tools
   libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  openssl  # scripts/make-security.sh (DDS Security test CA and identities; docs/security.md)
   python3-torch  # test-only: tests/fixtures/make_torchscript_encoder.py (system /usr/bin/python3)
 )
 missing=()

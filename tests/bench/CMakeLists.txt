@@ -14,6 +14,15 @@ add_dependencies(service_bench service_test_server)
 target_link_options(service_bench PRIVATE LINKER:--as-needed)
 stamo_warnings(service_bench)
 
+# --- security: DDS Security round-trip overhead, on vs off (tests/integration's service_test_server)
+add_executable(security_bench security_bench.cc)
+target_link_libraries(security_bench PRIVATE stamo_service benchmark::benchmark)
+target_compile_definitions(security_bench PRIVATE
+  STAMO_TEST_SERVER="$<TARGET_FILE:service_test_server>"
+  STAMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(security_bench service_test_server)
+stamo_warnings(security_bench)
+
 # --- sim: environment steps/s and rendered frames/s per environment (one thread)
 add_executable(stamo_bench_sim sim_bench.cc)
 target_link_libraries(stamo_bench_sim PRIVATE stamo_sim benchmark::benchmark)
