@@ -144,6 +144,11 @@ int main(int argc, char** argv) {
         if (i + 1 >= argc) throw std::invalid_argument("missing value after " + a);
         return argv[++i];
       };
+      if (a == "--help" || a == "-h") {
+        std::printf("usage: service_security_probe --domain N --mode status|forge|request [--security DIR]\n"
+                    "       [--guid G] [--duration-ms T]   (see the comment at the top of the source)\n");
+        return 0;
+      }
       if (a == "--domain") domain = std::stoi(next());
       else if (a == "--mode") mode = next();
       else if (a == "--security") sec.dir = next();

@@ -17,6 +17,7 @@
 
 namespace stamo::testing {
 
+/// One child process of a test; not copyable.
 class TestProcess {
  public:
   /// Starts argv[0] with `argv`; stderr to `log`, stdout to `log`.out.
@@ -43,6 +44,7 @@ class TestProcess {
   TestProcess(const TestProcess&) = delete;
   TestProcess& operator=(const TestProcess&) = delete;
 
+  /// Sends `sig` to the process.
   void signal(int sig) const { ::kill(pid_, sig); }
   /// Exit code, or -signal, or -1000 on timeout (the process keeps running).
   int wait(std::chrono::milliseconds timeout) {
