@@ -10,10 +10,13 @@
 //            {"forged":n,"requests_seen":m,"reply_readers_matched":k}
 //   request  publish PlanRequests for model "test" blindly (not waiting for a
 //            match), every 2 ms: {"written":n,"request_readers_matched":k}
+// SIGTERM/SIGINT end a mode early (it still prints its line).
 // A participant, topic, reader or writer that DDS Security refuses:
 // {"refused":"<error>"} and exit code 3. Bad arguments: exit 2.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <stdexcept>
 #include <string>
@@ -28,6 +31,9 @@
 namespace {
 using namespace stamo::service;
 using Clock = std::chrono::steady_clock;
+
+std::atomic<bool> g_stop{false};  // set by SIGTERM/SIGINT
+extern "C" void on_signal(int) { g_stop = true; }
 
 /// Thrown for an entity the security plugins refused.
 struct Refused : std::runtime_error {
@@ -65,7 +71,7 @@ int forge(const dds::Entity& p, uint64_t guid, std::chrono::milliseconds duratio
   long forged = 0, seen = 0;
   uint32_t matched = 0;
   const auto end = Clock::now() + duration;
-  while (Clock::now() < end) {
+  while (Clock::now() < end && !g_stop) {
     for (int64_t seq = 1; seq <= 64; ++seq) {
       stamo_msg_PlanReply m{};
       m.header.guid = guid;
@@ -106,7 +112,7 @@ int blind_requests(const dds::Entity& p, uint64_t guid, std::chrono::millisecond
   uint32_t matched = 0;
   float z[16] = {0};
   const auto end = Clock::now() + duration;
-  for (int64_t seq = 1; Clock::now() < end; ++seq) {
+  for (int64_t seq = 1; Clock::now() < end && !g_stop; ++seq) {
     stamo_msg_PlanRequest m{};
     m.header.guid = guid;
     m.header.seq = seq;
@@ -164,6 +170,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::chrono::milliseconds duration(duration_ms);
+  std::signal(SIGTERM, on_signal);
+  std::signal(SIGINT, on_signal);
   try {
     if (mode == "status") {
       std::vector<ServiceInfo> found;

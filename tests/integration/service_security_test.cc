@@ -2,10 +2,9 @@
 // service_test_server and service_test_client with identities made by
 // scripts/make-security.sh, and service_security_probe as the participant
 // without credentials, the forger and the monitor. Each test has its own
-// domain id (140-149).
+// domain id (140-147). Credentials: build/test-output/security/credentials.
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <stdlib.h>
 
 #include <algorithm>
 #include <chrono>
@@ -46,20 +45,24 @@ long json_int(const std::string& s, const std::string& key) {
 
 class ServiceSecurityTest : public ::testing::Test {
  protected:
-  static inline fs::path root;  ///< temp dir: pki/ (the domain's CA) and other/ (a foreign CA)
+  static inline fs::path root;  ///< pki/ (the domain's CA) and other/ (a foreign CA)
 
   static void SetUpTestSuite() {
     stamo::service::testing::use_loopback_dds();
-    std::string tmpl = (fs::temp_directory_path() / "stamo-security-XXXXXX").string();
-    ASSERT_NE(mkdtemp(tmpl.data()), nullptr);
-    root = tmpl;
+    // One set per build tree, shared by the tests (each runs in its own process): the script
+    // keeps a complete set as it is; a set older than an hour is remade (its validity is 2 days).
+    root = out_dir() / "credentials";
     for (const char* name : {"pki", "other"}) {
-      const std::string cmd = "bash " + std::string(STAMO_SOURCE_DIR) + "/scripts/make-security.sh " +
-                              (root / name).string() + " --days 2 > " + (root / name).string() + ".log 2>&1";
+      const fs::path dir = root / name;
+      std::error_code ec;
+      const auto made = fs::last_write_time(dir / "ca.pem", ec);
+      const bool stale = ec || fs::file_time_type::clock::now() - made > std::chrono::hours(1);
+      const std::string cmd = "bash " + std::string(STAMO_SOURCE_DIR) + "/scripts/make-security.sh " + dir.string() +
+                              " --days 2" + (stale ? " --force" : "") + " > " + dir.string() + ".log 2>&1";
+      fs::create_directories(root);
       ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(root / (std::string(name) + ".log"));
     }
   }
-  static void TearDownTestSuite() { fs::remove_all(root); }
 
   static std::string id(const std::string& who, const char* set = "pki") { return (root / set / who).string(); }
 
@@ -142,11 +145,12 @@ TEST_F(ServiceSecurityTest, ForgerWithoutCredentialsCannotMakeAClientAcceptAForg
   fs::remove(stats);
   auto secure = server(143, {"--test-backend", "test:300", "--security", id("planner"), "--stats", stats.string()},
                        "forger_server");
-  auto forger = probe(143, {"--mode", "forge", "--guid", "0xfeed", "--duration-ms", "12000"}, "forger_probe");
+  auto forger = probe(143, {"--mode", "forge", "--guid", "0xfeed", "--duration-ms", "60000"}, "forger_probe");
   auto victim = client(143, {"--requests", "10", "--guid", "0xfeed", "--security", id("client")}, "forger_victim");
   ASSERT_EQ(victim->wait(60s), 0) << victim->output() << victim->log();
   EXPECT_NE(victim->output().find("\"ok\":10,\"wrong_header\":0,\"mismatch\":0,\"failed\":0"), std::string::npos)
       << victim->output();
+  forger->signal(SIGTERM);  // it forged all along; stop it now
   ASSERT_EQ(forger->wait(30s), 0) << forger->output() << forger->log();
   EXPECT_GT(json_int(forger->output(), "forged"), 1000) << forger->output();
   EXPECT_EQ(json_int(forger->output(), "reply_readers_matched"), 0) << forger->output();
@@ -158,10 +162,11 @@ TEST_F(ServiceSecurityTest, ForgerWithoutCredentialsCannotMakeAClientAcceptAForg
 TEST_F(ServiceSecurityTest, WithoutSecurityTheSameForgerMakesTheClientAcceptForgedReplies) {
   // The control for the test above: the forger is able to win when the domain is not secured.
   auto plain = server(144, {"--test-backend", "test:300"}, "forger_plain_server");
-  auto forger = probe(144, {"--mode", "forge", "--guid", "0xfeed", "--duration-ms", "8000"}, "forger_plain_probe");
+  auto forger = probe(144, {"--mode", "forge", "--guid", "0xfeed", "--duration-ms", "60000"}, "forger_plain_probe");
   auto victim = client(144, {"--requests", "5", "--guid", "0xfeed"}, "forger_plain_victim");
   EXPECT_EQ(victim->wait(60s), 1) << victim->output() << victim->log();
   EXPECT_GE(json_int(victim->output(), "mismatch"), 1) << victim->output();
+  forger->signal(SIGTERM);
   ASSERT_EQ(forger->wait(30s), 0) << forger->output();
   EXPECT_GE(json_int(forger->output(), "reply_readers_matched"), 1) << forger->output();
   EXPECT_GE(json_int(forger->output(), "requests_seen"), 1) << forger->output();
@@ -201,12 +206,14 @@ TEST_F(ServiceSecurityTest, MonitorSeesStatusButIsRefusedOnTheRequestTopic) {
 }
 
 TEST_F(ServiceSecurityTest, MissingCredentialFileIsAOneLineErrorNamingIt) {
-  fs::copy(root / "pki" / "client", root / "pki" / "broken", fs::copy_options::recursive);
-  fs::remove(root / "pki" / "broken" / "key.pem");
-  auto c = client(147, {"--requests", "1", "--security", id("broken")}, "missing_key_client");
+  const fs::path broken = out_dir() / "broken-set";
+  fs::remove_all(broken);
+  fs::copy(root / "pki", broken, fs::copy_options::recursive);
+  fs::remove(broken / "client" / "key.pem");
+  auto c = client(147, {"--requests", "1", "--security", (broken / "client").string()}, "missing_key_client");
   EXPECT_EQ(c->wait(30s), 3) << c->output() << c->log();
   const std::string err = c->log();
-  EXPECT_NE(err.find("broken/key.pem' does not exist"), std::string::npos) << err;
+  EXPECT_NE(err.find("broken-set/client/key.pem' does not exist"), std::string::npos) << err;
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
 }
 
