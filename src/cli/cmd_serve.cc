@@ -21,6 +21,7 @@ struct ServeArgs {
   std::string models_dir;
   std::vector<std::string> test_backends;
   std::string config;
+  std::string security;
   int domain = -1;
   int workers = -1;
   int queue = -1;
@@ -61,6 +62,7 @@ void apply_config(const std::string& path, service::ServerOptions& o) {
       else if (k == "dedup_bytes") o.dedup_bytes = v.get<size_t>();
       else if (k == "service_id") o.service_id = v.get<std::string>();
       else if (k == "log_requests") o.log_requests = v.get<bool>();
+      else if (k == "security") o.security.dir = v.get<std::string>();
       else throw UsageError("config file '" + path + "': unknown key '" + service::printable(k) + "'");
     } catch (const nlohmann::json::exception& e) {
       throw UsageError("config file '" + path + "': bad value for '" + k + "': " + e.what());
@@ -104,6 +106,14 @@ void run_serve(const ServeArgs& a) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
+  if (!a.security.empty()) opt.security.dir = a.security;
+  if (opt.security.enabled()) {  // a bad identity directory is the user's error (exit 2), named
+    try {
+      service::resolve_security_files(opt.security);
+    } catch (const std::runtime_error& e) {
+      throw UsageError(e.what());
+    }
+  }
 
   service::BackendRegistry registry;
   if (!a.models_dir.empty()) registry = service::load_bundle_backends(a.models_dir);
@@ -138,7 +148,7 @@ void add_serve_command(CLI::App& app, GlobalOptions&) {
   c->add_option("--config", a->config,
                 "JSON file with server options: domain, workers, queue_capacity, the limits below by their "
                 "snake_case names (max_plan_ms, max_request_bytes, ...), max_sample_bytes, max_clients, "
-                "reply_queue_capacity, dedup_capacity, dedup_bytes, service_id, log_requests; flags override it");
+                "reply_queue_capacity, dedup_capacity, dedup_bytes, service_id, log_requests, security; flags override it");
   // Limits (docs/service.md): each checked before the work it protects; a request over one
   // is answered INVALID_REQUEST naming it.
   c->add_option("--max-plan-ms", a->max_plan_ms,
@@ -171,6 +181,8 @@ void add_serve_command(CLI::App& app, GlobalOptions&) {
                 "Client reply writers kept (one per client partition, least recently used dropped; default " +
                     std::to_string(dso.max_clients) + ")")
       ->check(CLI::PositiveNumber);
+  c->add_option("--security", a->security,
+                "DDS Security identity directory (e.g. OUT_DIR/planner of scripts/make-security.sh; docs/security.md)");
   c->add_flag("--quiet", a->quiet, "No log line per request");
   a->given = [c](const char* flag) { return c->count(flag) > 0; };
   c->callback([a] { run_serve(*a); });

@@ -735,7 +735,8 @@ PlanServer::PlanServer(BackendRegistry registry, ServerOptions options) : impl_(
                  "(max_sample_bytes {} not applied)",
                  domain_id, options.max_sample_bytes);
   }
-  s.participant = dds::make_participant(domain_id);
+  s.participant = dds::make_participant(domain_id, &options.security);
+  if (options.security.enabled()) spdlog::info("DDS security on: identity {}", options.security.dir);
   s.req_topic = dds::make_topic(s.participant, &stamo_msg_PlanRequest_desc, kRequestTopic);
   s.rep_topic = dds::make_topic(s.participant, &stamo_msg_PlanReply_desc, kReplyTopic);
   s.status_topic = dds::make_topic(s.participant, &stamo_msg_ServiceStatus_desc, kStatusTopic);

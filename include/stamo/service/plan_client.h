@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "stamo/service/messages.h"
+#include "stamo/service/security.h"
 
 namespace stamo::service {
 
@@ -23,6 +24,8 @@ struct ClientOptions {
   /// 0: random. Otherwise the guid of this client's request headers (unique
   /// per client on a domain: it names the client's reply partition).
   uint64_t guid = 0;
+  /// DDS Security identity (docs/security.md); default: off.
+  SecurityOptions security;
 };
 
 /// Client of the DDS planning service. plan() is thread-safe: several

@@ -6,6 +6,7 @@
 
 #include "stamo/service/plan_backend.h"
 #include "stamo/service/service_limits.h"
+#include "stamo/service/security.h"
 
 namespace stamo::service {
 
@@ -35,6 +36,7 @@ struct ServerOptions {
   int reply_queue_capacity = 4096;
   std::string service_id;       ///< "" : "<hostname>/<pid>/<random>"
   bool log_requests = true;     ///< one spdlog line per request with its timings
+  SecurityOptions security;     ///< DDS Security identity (docs/security.md); default: off
 };
 
 /// Counters since start (thread-safe snapshot).
