@@ -43,6 +43,10 @@ void add_status_command(CLI::App& app, GlobalOptions& g) {
         j.push_back({{"service_id", s.service_id}, {"hostname", s.hostname}, {"pid", s.pid},
                      {"workers", s.workers}, {"queue_capacity", s.queue_capacity},
                      {"started_unix_ms", s.started_unix_ms}, {"models", m},
+                     {"request_partition", s.request_partition},
+                     {"load",
+                      {{"queue_depth", s.queue_depth}, {"in_flight", s.in_flight}, {"received", s.received},
+                       {"planned", s.planned}}},
                      {"limits",
                       {{"max_request_bytes", l.max_request_bytes}, {"max_image_side", l.max_image_side},
                        {"max_waypoints", l.max_waypoints}, {"max_string_bytes", l.max_string_bytes},
@@ -56,6 +60,9 @@ void add_status_command(CLI::App& app, GlobalOptions& g) {
     for (const auto& s : services) {
       std::printf("%s  host %s pid %d  workers %d queue %d\n", s.service_id.c_str(), s.hostname.c_str(), s.pid,
                   s.workers, s.queue_capacity);
+      std::printf("  load: %d queued, %d in flight, %llu received, %llu planned; requests in partition %s\n",
+                  s.queue_depth, s.in_flight, static_cast<unsigned long long>(s.received),
+                  static_cast<unsigned long long>(s.planned), s.request_partition.c_str());
       const auto& l = s.limits;
       std::printf("  limits: request %zu B, image side %d, waypoints %d, strings %zu B, |latent| %g, plan %g ms\n",
                   l.max_request_bytes, l.max_image_side, l.max_waypoints, l.max_string_bytes, l.max_latent_abs,

@@ -7,6 +7,8 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "stamo/service/service_limits.h"
+
 namespace stamo::service {
 
 const char* to_string(ReplyStatus s) {
@@ -20,6 +22,19 @@ const char* to_string(ReplyStatus s) {
     case ReplyStatus::kTimeout: return "timeout";
   }
   return "unknown";
+}
+
+std::string request_partition(const std::string& service_id) {
+  if (service_id.empty() || service_id.size() > 200) {
+    throw std::invalid_argument("service id must be 1..200 bytes, got " + std::to_string(service_id.size()));
+  }
+  for (const char ch : service_id) {
+    if (ch < 0x20 || ch > 0x7e || ch == '*' || ch == '?' || ch == '[' || ch == ']' || ch == '\\') {
+      throw std::invalid_argument("service id '" + printable(service_id, 64) +
+                                  "' holds a character that a DDS partition name cannot (control, non-ASCII or *?[]\\)");
+    }
+  }
+  return kRequestPartitionPrefix + service_id;
 }
 
 std::string reply_partition(uint64_t guid) {

@@ -34,6 +34,8 @@ using Key = std::pair<uint64_t, int64_t>;
 
 /// Longest reply message (after escaping); longer ones are cut.
 constexpr size_t kMaxMessageBytes = 1024;
+/// The status (with the load) is republished on change at most this often (5 Hz).
+constexpr std::chrono::milliseconds kStatusPeriod{200};
 /// Wire bounds of PlanReply's sequences (idl/plan.idl).
 constexpr size_t kMaxWireActions = 4194304, kMaxWireWaypointValues = 16777216;
 
@@ -157,6 +159,17 @@ struct PlanServer::Impl {
 
   dds::Entity domain;  // only if this server created the domain (then MaxSampleSize applies)
   dds::Entity participant, req_topic, rep_topic, status_topic, reader, status_writer, readcond;
+  // Requests addressed to this replica are read in its own partition (reader);
+  // shared_reader reads the default partition (clients that do not pick a replica).
+  dds::Entity req_subscriber, shared_reader, shared_readcond;
+  std::string req_partition;
+  struct Load {
+    uint32_t queue_depth = 0, in_flight = 0;
+    uint64_t received = 0, planned = 0;
+    bool operator==(const Load&) const = default;
+  };
+  Load published;                       // the writer thread's
+  Clock::time_point published_at{};
   dds::Entity sub_reader, sub_readcond;  // built-in DCPSSubscription: clients' reply readers
   std::unique_ptr<dds::WaitSet> waitset;
   std::unique_ptr<detail::ReplyRouter> router;  // the writer thread's (and stop()'s after it ended)
@@ -262,8 +275,10 @@ struct PlanServer::Impl {
             stop = true;
             break;
           }
-          if (watch.empty()) ocv.wait(lk);
-          else ocv.wait_until(lk, watch.top().first);
+          // Wake at least every status period to republish a changed load.
+          const auto tick = now + kStatusPeriod;
+          ocv.wait_until(lk, watch.empty() ? tick : std::min(tick, watch.top().first));
+          if (Clock::now() >= tick) break;
         }
         batch.swap(out);
       }
@@ -292,8 +307,43 @@ struct PlanServer::Impl {
           spdlog::error("writer thread: {}", e2.what());
         }
       }
+      maybe_publish_load();
       if (stop) return;
     }
+  }
+
+  Load load() {
+    Load l;
+    {
+      std::lock_guard lk(qmu);
+      l.queue_depth = static_cast<uint32_t>(queue.size());
+    }
+    {
+      std::lock_guard lk(dmu);
+      l.in_flight = static_cast<uint32_t>(in_flight.size());
+    }
+    {
+      std::lock_guard lk(smu);
+      l.received = stats.received;
+      l.planned = stats.planned;
+    }
+    return l;
+  }
+
+  /// Writer thread: republishes the status when the load changed, at most
+  /// once per kStatusPeriod.
+  void maybe_publish_load() {
+    const auto now = Clock::now();
+    if (now - published_at < kStatusPeriod) return;
+    const Load l = load();
+    if (l == published) return;
+    try {
+      publish_status(l);
+    } catch (const std::exception& e) {
+      spdlog::warn("status not published: {}", e.what());
+    }
+    published = l;
+    published_at = now;
   }
 
   // ---- replies ------------------------------------------------------------
@@ -382,8 +432,17 @@ struct PlanServer::Impl {
   // ---- receive thread -------------------------------------------------------
 
   /// One request sample: duplicate/conflict detection, the limits, then a job.
-  void on_sample(const stamo_msg_PlanRequest& m) {
+  void on_sample(const stamo_msg_PlanRequest& m, bool shared) {
     const auto arrived = Clock::now();
+    if (shared) {
+      // The default partition is shared by every replica: answer only what
+      // this one can plan (another replica may serve the model).
+      const char* model_c = m.model ? m.model : "";
+      if (std::strlen(model_c) > opt.limits.max_string_bytes || !registry.find(model_c)) {
+        count(&ServerStats::not_served);
+        return;
+      }
+    }
     const Key k{m.header.guid, m.header.seq};
     const uint64_t digest = detail::request_digest(m);
     std::shared_ptr<const WireReply> again;
@@ -531,9 +590,6 @@ struct PlanServer::Impl {
   }
 
   void receive_loop() {
-    constexpr int kMax = 32;
-    void* samples[kMax];
-    dds_sample_info_t infos[kMax];
     while (!recv_stop) {
       try {
         waitset->wait(std::chrono::milliseconds(200));
@@ -546,21 +602,29 @@ struct PlanServer::Impl {
       } catch (const std::exception& e) {
         spdlog::error("client discovery: {}", e.what());
       }
-      for (;;) {
-        std::fill(std::begin(samples), std::end(samples), nullptr);
-        const int n = dds_take(reader.get(), samples, infos, kMax, kMax);
-        if (n <= 0) break;
-        for (int i = 0; i < n; ++i) {
-          if (!infos[i].valid_data) continue;
-          try {
-            on_sample(*static_cast<const stamo_msg_PlanRequest*>(samples[i]));
-          } catch (const std::exception& e) {
-            spdlog::error("request handling failed: {}", e.what());
-          }
+      take_requests(reader, false);
+      if (shared_reader) take_requests(shared_reader, true);
+    }
+  }
+
+  void take_requests(const dds::Entity& rd, bool shared) {
+    constexpr int kMax = 32;
+    void* samples[kMax];
+    dds_sample_info_t infos[kMax];
+    for (;;) {
+      std::fill(std::begin(samples), std::end(samples), nullptr);
+      const int n = dds_take(rd.get(), samples, infos, kMax, kMax);
+      if (n <= 0) break;
+      for (int i = 0; i < n; ++i) {
+        if (!infos[i].valid_data) continue;
+        try {
+          on_sample(*static_cast<const stamo_msg_PlanRequest*>(samples[i]), shared);
+        } catch (const std::exception& e) {
+          spdlog::error("request handling failed: {}", e.what());
         }
-        dds_return_loan(reader.get(), samples, n);
-        if (n < kMax) break;
       }
+      dds_return_loan(rd.get(), samples, n);
+      if (n < kMax) break;
     }
   }
 
@@ -616,6 +680,7 @@ struct PlanServer::Impl {
     // The backend gets what is left of the budget.
     in.options.deadline_ms = std::max(0.01, budget - ms_between(f->arrived, t1));
     PlanResult res;
+    count(&ServerStats::planned);
     try {
       res = f->backend->plan(in);
     } catch (const std::invalid_argument& e) {
@@ -656,7 +721,7 @@ struct PlanServer::Impl {
 
   // ---- status -----------------------------------------------------------------
 
-  void publish_status() {
+  void publish_status(const Load& ld) {
     std::vector<ModelDescription> models = registry.descriptions();
     std::vector<stamo_msg_ModelInfo> infos(models.size());
     for (size_t i = 0; i < models.size(); ++i) {
@@ -688,6 +753,11 @@ struct PlanServer::Impl {
     st.max_string_bytes = static_cast<uint32_t>(l.max_string_bytes);
     st.max_latent_abs = l.max_latent_abs;
     st.max_plan_ms = l.max_plan_ms;
+    st.request_partition = const_cast<char*>(req_partition.c_str());
+    st.queue_depth = ld.queue_depth;
+    st.in_flight = ld.in_flight;
+    st.received = ld.received;
+    st.planned = ld.planned;
     dds::check(dds_write(status_writer.get(), &st), "dds_write(service status)");
   }
 
@@ -695,6 +765,7 @@ struct PlanServer::Impl {
     stamo_msg_ServiceStatus st{};
     st.service_id = const_cast<char*>(id.c_str());
     st.hostname = const_cast<char*>("");
+    st.request_partition = const_cast<char*>("");
     dds_writedispose(status_writer.get(), &st);
   }
 };
@@ -724,6 +795,7 @@ PlanServer::PlanServer(BackendRegistry registry, ServerOptions options) : impl_(
   s.registry = std::move(registry);
   s.opt = options;
   s.id = options.service_id.empty() ? default_service_id() : options.service_id;
+  s.req_partition = request_partition(s.id);  // checks the id
 
   // The DDS-level sample cap: only settable when this process creates the domain.
   const int domain_id = options.domain < 0 ? dds::default_domain_id() : options.domain;
@@ -744,7 +816,11 @@ PlanServer::PlanServer(BackendRegistry registry, ServerOptions options) : impl_(
   rq.reliable().keep_last(kHistoryDepth).volatile_durability();
   dds::Qos sq;
   sq.reliable().keep_last(1).transient_local();
-  s.reader = dds::make_reader(s.participant, s.req_topic, rq);
+  dds::Qos pq;
+  pq.partition(s.req_partition);
+  s.req_subscriber = dds::make_subscriber(s.participant, pq);
+  s.reader = dds::make_reader(s.req_subscriber, s.req_topic, rq);
+  if (options.read_default_partition) s.shared_reader = dds::make_reader(s.participant, s.req_topic, rq);
   s.status_writer = dds::make_writer(s.participant, s.status_topic, sq);
   s.router = std::make_unique<detail::ReplyRouter>(s.participant, s.rep_topic, options.max_clients, kHistoryDepth,
                                                    std::chrono::milliseconds(20));
@@ -755,7 +831,12 @@ PlanServer::PlanServer(BackendRegistry registry, ServerOptions options) : impl_(
   s.waitset = std::make_unique<dds::WaitSet>(s.participant);
   s.waitset->attach(s.readcond, 1);
   s.waitset->attach(s.sub_readcond, 2);
-  s.publish_status();
+  if (s.shared_reader) {
+    s.shared_readcond =
+        dds::Entity(dds_create_readcondition(s.shared_reader.get(), DDS_ANY_STATE), "dds_create_readcondition");
+    s.waitset->attach(s.shared_readcond, 3);
+  }
+  s.publish_status(s.load());
 
   s.writer_thread = std::thread([&s] { s.writer_loop(); });
   for (int i = 0; i < s.opt.workers; ++i) s.workers.emplace_back([&s] { s.worker_loop(); });
@@ -763,9 +844,9 @@ PlanServer::PlanServer(BackendRegistry registry, ServerOptions options) : impl_(
   std::string names;
   for (const auto& n : s.registry.names()) names += (names.empty() ? "" : ", ") + n;
   const ServiceLimits& l = s.opt.limits;
-  spdlog::info("service {} on domain {}: {} workers, queue {}, models: {}; limits: request {} B (DDS sample {} B), "
+  spdlog::info("service {} on domain {} (requests in partition {}{}): {} workers, queue {}, models: {}; limits: request {} B (DDS sample {} B), "
                "image side {}, waypoints {}, strings {} B, |latent| {}, plan {} ms",
-               s.id, domain_id, s.opt.workers, s.opt.queue_capacity, names, l.max_request_bytes,
+               s.id, domain_id, s.req_partition, s.shared_reader ? " and the default one" : "", s.opt.workers, s.opt.queue_capacity, names, l.max_request_bytes,
                s.opt.max_sample_bytes, l.max_image_side, l.max_waypoints, l.max_string_bytes, l.max_latent_abs,
                l.max_plan_ms);
 }
@@ -799,14 +880,17 @@ void PlanServer::stop() {
       st = s.stats;
     }
     spdlog::info("service {} stopped: {} requests ({} ok, {} busy, {} invalid, {} deadline, {} no path, {} internal), "
-                 "{} duplicates, {} conflicts, {} overruns, {} unsent",
+                 "{} duplicates, {} conflicts, {} overruns, {} unsent, {} planned, {} not served",
                  s.id, st.received, st.ok, st.busy, st.invalid, st.deadline, st.no_path, st.internal, st.duplicates,
-                 st.conflicts, st.overruns, st.unsent);
+                 st.conflicts, st.overruns, st.unsent, st.planned, st.not_served);
     s.waitset.reset();
     s.sub_readcond.reset();
     s.sub_reader.reset();
     s.readcond.reset();
     s.reader.reset();
+    s.shared_readcond.reset();
+    s.shared_reader.reset();
+    s.req_subscriber.reset();
     s.status_writer.reset();
     s.router.reset();
     s.clients = 0;

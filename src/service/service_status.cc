@@ -40,6 +40,11 @@ std::vector<ServiceInfo> discover_services(int domain, std::chrono::milliseconds
     si.limits.max_string_bytes = s.max_string_bytes;
     si.limits.max_latent_abs = s.max_latent_abs;
     si.limits.max_plan_ms = s.max_plan_ms;
+    si.request_partition = s.request_partition ? s.request_partition : "";
+    si.queue_depth = static_cast<int>(s.queue_depth);
+    si.in_flight = static_cast<int>(s.in_flight);
+    si.received = s.received;
+    si.planned = s.planned;
     for (uint32_t k = 0; k < s.models._length; ++k) {
       const auto& m = s.models._buffer[k];
       ModelDescription d;

@@ -14,6 +14,14 @@ add_dependencies(service_bench service_test_server)
 target_link_options(service_bench PRIVATE LINKER:--as-needed)
 stamo_warnings(service_bench)
 
+# --- replicas: throughput and p50/p99 with 1, 2, 4 `stamo serve` replicas (build `stamo` yourself)
+add_executable(replica_bench replica_bench.cc)
+target_link_libraries(replica_bench PRIVATE stamo_service opencv_imgcodecs opencv_imgproc)
+target_compile_definitions(replica_bench PRIVATE
+  STAMO_CLI="${PROJECT_BINARY_DIR}/src/cli/stamo"
+  STAMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+stamo_warnings(replica_bench)
+
 # --- security: DDS Security round-trip overhead, on vs off (tests/integration's service_test_server)
 add_executable(security_bench security_bench.cc)
 target_link_libraries(security_bench PRIVATE stamo_service benchmark::benchmark)

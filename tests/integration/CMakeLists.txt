@@ -20,6 +20,14 @@ target_compile_definitions(service_process_test PRIVATE
   STAMO_TEST_SERVER="$<TARGET_FILE:service_test_server>")
 add_dependencies(service_process_test service_test_client service_test_server)
 
+# Replicas in one domain: each request planned once, by a replica serving its model; failover.
+stamo_test(service_replica_test SOURCES service_replica_test.cc SERIAL
+  LIBS stamo_service nlohmann_json::nlohmann_json LABELS integration service TIMEOUT 180)
+target_compile_definitions(service_replica_test PRIVATE
+  STAMO_TEST_CLIENT="$<TARGET_FILE:service_test_client>"
+  STAMO_TEST_SERVER="$<TARGET_FILE:service_test_server>")
+add_dependencies(service_replica_test service_test_client service_test_server)
+
 # The same server with the bundle backends of `stamo serve --models DIR`.
 add_executable(service_bundle_server service_test_server.cc)
 target_compile_definitions(service_bundle_server PRIVATE STAMO_WITH_BUNDLES)

@@ -4,14 +4,20 @@
 // bit, and prints one JSON line with the counts (foreign: replies carrying
 // another client's guid, 0 when the routing works). Usage:
 //   service_test_client --domain N --requests R [--model NAME] [--timeout-ms T]
-//                       [--security DIR] [--guid G] [--digest]
+//                       [--security DIR] [--guid G] [--digest] [--models A,B,...]
+// --models: request i asks for model i mod n of the list (instead of --model);
+// the line then has "by": {"<service_id>:<model>": replies, ...} (who answered what)
+// and "failovers" (requests moved to another replica).
 // --digest adds "digest": a hash of every reply's actions, waypoints and
 // confidence bytes (to compare plans across runs). A client that cannot be
 // created (e.g. refused by DDS Security) prints one error line, exit code 3.
 #include <cstdio>
+#include <map>
+#include <sstream>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "stamo/service/plan_backend.h"
 #include "stamo/service/plan_client.h"
@@ -35,6 +41,7 @@ int main(int argc, char** argv) {
   using namespace stamo::service;
   int domain = -1, requests = 1, timeout_ms = 20000;
   std::string model = "test";
+  std::vector<std::string> models;
   ClientOptions co;
   bool digest = false;
   for (int i = 1; i < argc; ++i) {
@@ -48,6 +55,10 @@ int main(int argc, char** argv) {
     if (a == "--domain") domain = std::stoi(v);
     else if (a == "--requests") requests = std::stoi(v);
     else if (a == "--model") model = v;
+    else if (a == "--models") {
+      std::stringstream ss(v);
+      for (std::string m; std::getline(ss, m, ',');) models.push_back(m);
+    }
     else if (a == "--timeout-ms") timeout_ms = std::stoi(v);
     else if (a == "--security") co.security.dir = v;
     else if (a == "--guid") co.guid = std::stoull(v, nullptr, 0);
@@ -64,15 +75,19 @@ int main(int argc, char** argv) {
   }
   PlanClient& client = *owned;
   uint64_t hash = 1469598103934665603ull;
-  auto local = make_test_backend({.name = model});
+  if (models.empty()) models.push_back(model);
+  std::map<std::string, std::shared_ptr<const PlanBackend>> local;
+  for (const auto& m : models) local[m] = make_test_backend({.name = m});
+  std::map<std::string, int> by;
   int ok = 0, wrong_header = 0, mismatch = 0, failed = 0;
   for (int i = 0; i < requests; ++i) {
     PlanRequestData q;
-    q.model = model;
+    q.model = models[static_cast<size_t>(i) % models.size()];
     const cv::Mat s = gradient(i % 13), g = gradient(20 + i % 7);
     q.start = ImageData::png(s);
     q.goal = ImageData::png(g);
     const PlanReplyData r = client.plan(q);
+    ++by[r.service_id + ":" + q.model];
     if (r.guid != client.guid() || r.seq != i + 1) ++wrong_header;
     if (digest && r.status == ReplyStatus::kOk) {
       fnv(hash, r.result.actions.data(), sizeof(double) * static_cast<size_t>(r.result.actions.size()));
@@ -90,7 +105,7 @@ int main(int argc, char** argv) {
     PlanInput in;
     in.start_image = s;
     in.goal_image = g;
-    const stamo::PlanResult want = local->plan(in);
+    const stamo::PlanResult want = local[q.model]->plan(in);
     if (want.actions.rows() != r.result.actions.rows() || !(want.actions.array() == r.result.actions.array()).all()) {
       ++mismatch;
     } else {
@@ -102,6 +117,13 @@ int main(int argc, char** argv) {
               ok, wrong_header, mismatch, failed, static_cast<unsigned long long>(client.resends()),
               static_cast<unsigned long long>(client.unmatched_replies()),
               static_cast<unsigned long long>(client.foreign_replies()));
+  std::printf(",\"failovers\":%llu,\"by\":{", static_cast<unsigned long long>(client.failovers()));
+  bool first = true;
+  for (const auto& [k, n] : by) {
+    std::printf("%s\"%s\":%d", first ? "" : ",", k.c_str(), n);
+    first = false;
+  }
+  std::printf("}");
   if (digest) std::printf(",\"digest\":\"%016llx\"", static_cast<unsigned long long>(hash));
   std::printf("}\n");
   return (ok == requests) ? 0 : 1;

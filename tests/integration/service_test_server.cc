@@ -4,7 +4,8 @@
 //   service_test_server --domain N [--workers W] [--queue Q] [--stats FILE]
 //                       [--max-plan-ms MS] [--max-waypoints K] [--max-string-bytes B]
 //                       [--max-request-bytes B] [--max-image-side S] [--max-latent-abs V]
-//                       [--max-sample-bytes B] [--security DIR]
+//                       [--max-sample-bytes B] [--security DIR] [--service-id ID]
+//                       [--no-default-partition]
 //                       [--models DIR] [--test-backend NAME[:DELAY_MS[:stubborn]]] ...
 // (--models only in service_bundle_server, built with STAMO_WITH_BUNDLES.)
 // SIGINT/SIGTERM: drain, write the stats file, exit 0.
@@ -47,6 +48,8 @@ int main(int argc, char** argv) {
       else if (a == "--queue") o.queue_capacity = std::stoi(next());
       else if (a == "--stats") stats_file = next();
       else if (a == "--quiet") o.log_requests = false;
+      else if (a == "--service-id") o.service_id = next();
+      else if (a == "--no-default-partition") o.read_default_partition = false;
       else if (a == "--max-plan-ms") o.limits.max_plan_ms = std::stod(next());
       else if (a == "--max-waypoints") o.limits.max_waypoints = std::stoi(next());
       else if (a == "--max-string-bytes") o.limits.max_string_bytes = std::stoul(next());
@@ -74,7 +77,8 @@ int main(int argc, char** argv) {
       f << "{\"received\":" << s.received << ",\"duplicates\":" << s.duplicates << ",\"ok\":" << s.ok
         << ",\"busy\":" << s.busy << ",\"invalid\":" << s.invalid << ",\"deadline\":" << s.deadline
         << ",\"internal\":" << s.internal << ",\"conflicts\":" << s.conflicts << ",\"overruns\":" << s.overruns
-        << ",\"unsent\":" << s.unsent << "}\n";
+        << ",\"unsent\":" << s.unsent << ",\"planned\":" << s.planned << ",\"not_served\":" << s.not_served
+        << "}\n";
     }
     return 0;
   } catch (const std::invalid_argument& e) {

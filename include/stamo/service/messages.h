@@ -27,8 +27,16 @@ inline constexpr int kHistoryDepth = 64;
 /// in the DDS partition kReplyPartitionPrefix + 16 lowercase hex digits of the
 /// guid; a client's reply reader must be in that partition (its subscriber's
 /// partition QoS) to receive them, and receives no other client's replies.
-/// Requests are written in the default partition.
+/// Requests are written in a replica's request partition (below), or, by
+/// clients that do not read the status topic, in the default partition.
 inline constexpr const char* kReplyPartitionPrefix = "stamo.reply.";
+/// A service reads the requests addressed to it in the partition
+/// kRequestPartitionPrefix + its service id (announced in its ServiceStatus).
+inline constexpr const char* kRequestPartitionPrefix = "stamo.request.";
+/// "stamo.request.<service_id>". Throws std::invalid_argument if the id is
+/// empty, over 200 bytes, or holds a character outside printable ASCII or one
+/// of the partition wildcards `*?[]\`.
+std::string request_partition(const std::string& service_id);
 /// "stamo.reply.00000000000002a7" for guid 0x2a7.
 std::string reply_partition(uint64_t guid);
 /// The guid named by a reply partition, or 0 if `partition` is not one

@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <string>
+#include <vector>
 
 #include "stamo/service/messages.h"
 #include "stamo/service/security.h"
@@ -24,11 +26,23 @@ struct ClientOptions {
   /// 0: random. Otherwise the guid of this client's request headers (unique
   /// per client on a domain: it names the client's reply partition).
   uint64_t guid = 0;
+  /// A request goes to another replica when its replica's status is disposed
+  /// or lost, or when no reply came within the replica's budget (the
+  /// request's deadline, capped at the replica's max_plan_ms) x 1.1 + this.
+  std::chrono::milliseconds failover_margin{250};
   /// DDS Security identity (docs/security.md); default: off.
   SecurityOptions security;
 };
 
-/// Client of the DDS planning service. plan() is thread-safe: several
+/// Client of the DDS planning service, one or several replicas in a domain
+/// (docs/service.md, Replicas): reads the replicas' ServiceStatus (models,
+/// request partition, load) and writes each request in the partition of one
+/// replica that serves its model, the least loaded (within 2 requests per
+/// worker; then by a hash of the header, so clients spread); re-sends go to
+/// the same replica until it is disposed, lost or silent past its budget,
+/// then to another. The first reply per request is taken; later ones count
+/// as unmatched. With no replica announced (a service that publishes no
+/// status), requests go to the default partition. plan() is thread-safe: several
 /// threads may have requests in flight at once; replies are correlated by
 /// header {guid, seq}. One participant and one receive thread per client;
 /// its reply reader is in the partition reply_partition(guid()), where the
@@ -64,6 +78,10 @@ class PlanClient {
   /// Replies received that carry another client's guid (0 unless the reply
   /// routing is broken: replies are written only to their requester's partition).
   uint64_t foreign_replies() const;
+  /// Requests moved to another replica (its replica died or stayed silent).
+  uint64_t failovers() const;
+  /// Service ids of the replicas announced and alive now.
+  std::vector<std::string> replicas() const;
 
  private:
   struct Impl;

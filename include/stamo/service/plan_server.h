@@ -34,7 +34,15 @@ struct ServerOptions {
   /// Replies waiting for the writer thread; beyond this a reply is not written
   /// now but stays cached, and the client's re-send fetches it.
   int reply_queue_capacity = 4096;
-  std::string service_id;       ///< "" : "<hostname>/<pid>/<random>"
+  /// "" : "<hostname>/<pid>/<random>". Names the request partition
+  /// "stamo.request.<service_id>" (printable ASCII without *?[]\, at most 200
+  /// bytes; otherwise the constructor throws std::invalid_argument).
+  std::string service_id;
+  /// Also read requests in the default partition (clients that do not pick a
+  /// replica, e.g. raw DDS clients). There a request for a model this service
+  /// does not serve is ignored (another replica may serve it; counted as
+  /// not_served); requests in this service's own partition are all answered.
+  bool read_default_partition = true;
   bool log_requests = true;     ///< one spdlog line per request with its timings
   SecurityOptions security;     ///< DDS Security identity (docs/security.md); default: off
 };
@@ -47,6 +55,8 @@ struct ServerStats {
   uint64_t conflicts = 0;   ///< repeated headers with other content (answered INVALID_REQUEST, not cached)
   uint64_t overruns = 0;    ///< answered DEADLINE_EXCEEDED by the deadline watch while the backend still ran
   uint64_t unsent = 0;      ///< reply writes that failed or were deferred (the reply stays cached)
+  uint64_t planned = 0;     ///< requests handed to a backend (each distinct request at most once)
+  uint64_t not_served = 0;  ///< default-partition requests for a model not served here (ignored)
 };
 
 /// The DDS planning service: takes PlanRequests from rq/stamo/planRequest,

@@ -21,6 +21,12 @@ struct ServiceInfo {
   int64_t started_unix_ms = 0;
   std::vector<ModelDescription> models;
   ServiceLimits limits;  ///< what the service accepts (docs/service.md)
+  std::string request_partition;  ///< where requests addressed to it are written
+  /// Load when the status was last published (on change, at most 5 Hz).
+  int queue_depth = 0;   ///< requests waiting for a worker
+  int in_flight = 0;     ///< accepted, not answered yet
+  uint64_t received = 0; ///< distinct requests since start
+  uint64_t planned = 0;  ///< requests handed to a backend since start
 };
 
 /// Lists the services alive in `domain` (-1: the CYCLONEDDS_URI default):

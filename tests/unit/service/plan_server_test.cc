@@ -186,6 +186,56 @@ TEST_F(PlanServerTest, RepeatedHeaderIsPlannedOnceAndItsReplyResent) {
   EXPECT_EQ(st.ok, 1u);
 }
 
+// Replicas (docs/service.md): in the shared default partition a service
+// ignores a request for a model it does not serve (another replica may serve
+// it); addressed to its own partition, the same request is answered.
+TEST_F(PlanServerTest, DefaultPartitionRequestForAnotherModelIsIgnoredButAnsweredInOwnPartition) {
+  ServerOptions o;
+  o.service_id = "replica-x";
+  start(o);
+  testing::RawPeer peer(kDomain, 780);
+  ASSERT_TRUE(peer.matched());
+  peer.send(image_request("other-model"), 780, 1);
+  EXPECT_TRUE(peer.take(1, 500ms).empty()) << "answered a request for a model it does not serve";
+  EXPECT_EQ(server_->stats().not_served, 1u);
+  EXPECT_EQ(server_->stats().received, 0u);
+  // The same raw client, writing in the replica's request partition.
+  dds::Qos pq;
+  pq.partition(request_partition("replica-x"));
+  dds::Entity pub = dds::make_publisher(peer.p, pq);
+  dds::Qos q;
+  q.reliable().keep_last(kHistoryDepth);
+  dds::Entity w = dds::make_writer(pub, peer.rq, q);
+  for (int i = 0; i < 500 && dds::matched_readers(w) == 0; ++i) std::this_thread::sleep_for(10ms);
+  stamo_msg_PlanRequest msg;
+  detail::request_to_msg(image_request("other-model"), 780, 2, msg);
+  ASSERT_GE(dds_write(w.get(), &msg), 0);
+  const auto got = peer.take(1);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].status, ReplyStatus::kInvalidRequest);
+  EXPECT_NE(got[0].message.find("unknown model 'other-model'"), std::string::npos) << got[0].message;
+  // And PlanClient finds the replica in the status and addresses it.
+  const auto ids = client_->replicas();
+  ASSERT_EQ(ids.size(), 1u);
+  EXPECT_EQ(ids[0], "replica-x");
+  EXPECT_EQ(client_->plan(image_request()).status, ReplyStatus::kOk);
+  EXPECT_EQ(server_->stats().planned, 1u);
+}
+
+TEST(RequestPartitionTest, NamesTheServiceAndRefusesWildcardsAndControlCharacters) {
+  EXPECT_EQ(request_partition("host/12/ab"), "stamo.request.host/12/ab");
+  EXPECT_THROW(request_partition(""), std::invalid_argument);
+  EXPECT_THROW(request_partition("a*"), std::invalid_argument);
+  EXPECT_THROW(request_partition("a?b"), std::invalid_argument);
+  EXPECT_THROW(request_partition("x\nz"), std::invalid_argument);
+  EXPECT_THROW(request_partition(std::string(201, 'a')), std::invalid_argument);
+  ServerOptions o;
+  o.service_id = "bad*id";
+  BackendRegistry reg;
+  reg.add(make_test_backend());
+  EXPECT_THROW(PlanServer(std::move(reg), o), std::invalid_argument);
+}
+
 TEST_F(PlanServerTest, AReusedHeaderWithOtherContentIsInvalidAndTheFirstReplyStaysCached) {
   start();
   testing::RawPeer peer(kDomain, 778);
