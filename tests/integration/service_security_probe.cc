@@ -6,7 +6,10 @@
 // Modes:
 //   status   read stamo/serviceStatus: {"services":n}
 //   forge    publish PlanReplies with the header {G, seq} for seq 1..64, OK
-//            status and actions [9, 9, 9], every 2 ms, and read requests:
+//            status and actions [9, 9, 9], every 2 ms, in the victim's reply
+//            partition (stamo.reply.<G>: it follows the routing), and read
+//            requests in the default and every replica's partition
+//            (stamo.request.*, a wildcard):
 //            {"forged":n,"requests_seen":m,"reply_readers_matched":k}
 //   request  publish PlanRequests for model "test" blindly (not waiting for a
 //            match), every 2 ms: {"written":n,"request_readers_matched":k}
@@ -64,9 +67,16 @@ int forge(const dds::Entity& p, uint64_t guid, std::chrono::milliseconds duratio
   dds::Entity rep_topic = entity([&] { return dds::make_topic(p, &stamo_msg_PlanReply_desc, kReplyTopic); });
   dds::Qos q;
   q.reliable().keep_last(kHistoryDepth).volatile_durability();
-  dds::Entity writer = entity([&] { return dds::make_writer(p, rep_topic, q); });
+  dds::Qos pq;
+  pq.partition(reply_partition(guid));
+  dds::Entity pub = entity([&] { return dds::make_publisher(p, pq); });
+  dds::Entity writer = entity([&] { return dds::make_writer(pub, rep_topic, q); });
   dds::Entity req_topic = entity([&] { return dds::make_topic(p, &stamo_msg_PlanRequest_desc, kRequestTopic); });
   dds::Entity reader = entity([&] { return dds::make_reader(p, req_topic, q); });
+  dds::Qos sq;
+  sq.partition(std::string(kRequestPartitionPrefix) + "*");
+  dds::Entity sub = entity([&] { return dds::make_subscriber(p, sq); });
+  dds::Entity replica_reader = entity([&] { return dds::make_reader(sub, req_topic, q); });
   double actions[3] = {9, 9, 9};
   long forged = 0, seen = 0;
   uint32_t matched = 0;
@@ -89,12 +99,14 @@ int forge(const dds::Entity& p, uint64_t guid, std::chrono::milliseconds duratio
       m.service_id = const_cast<char*>("forger");
       if (dds_write(writer.get(), &m) >= 0) ++forged;
     }
-    void* samples[16] = {nullptr};
-    dds_sample_info_t infos[16];
-    const int n = dds_take(reader.get(), samples, infos, 16, 16);
-    if (n > 0) {
-      for (int i = 0; i < n; ++i) seen += infos[i].valid_data ? 1 : 0;
-      dds_return_loan(reader.get(), samples, n);
+    for (const dds::Entity* rd : {&reader, &replica_reader}) {
+      void* samples[16] = {nullptr};
+      dds_sample_info_t infos[16];
+      const int n = dds_take(rd->get(), samples, infos, 16, 16);
+      if (n > 0) {
+        for (int i = 0; i < n; ++i) seen += infos[i].valid_data ? 1 : 0;
+        dds_return_loan(rd->get(), samples, n);
+      }
     }
     matched = std::max(matched, dds::matched_readers(writer));
     std::this_thread::sleep_for(std::chrono::milliseconds(2));

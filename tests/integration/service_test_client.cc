@@ -113,11 +113,10 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("{\"ok\":%d,\"wrong_header\":%d,\"mismatch\":%d,\"failed\":%d,\"resends\":%llu,\"unmatched\":%llu,"
-              "\"foreign\":%llu",
+              "\"failovers\":%llu,\"by\":{",
               ok, wrong_header, mismatch, failed, static_cast<unsigned long long>(client.resends()),
               static_cast<unsigned long long>(client.unmatched_replies()),
-              static_cast<unsigned long long>(client.foreign_replies()));
-  std::printf(",\"failovers\":%llu,\"by\":{", static_cast<unsigned long long>(client.failovers()));
+              static_cast<unsigned long long>(client.failovers()));
   bool first = true;
   for (const auto& [k, n] : by) {
     std::printf("%s\"%s\":%d", first ? "" : ",", k.c_str(), n);
@@ -125,6 +124,7 @@ int main(int argc, char** argv) {
   }
   std::printf("}");
   if (digest) std::printf(",\"digest\":\"%016llx\"", static_cast<unsigned long long>(hash));
-  std::printf("}\n");
+  // "foreign" last: tests look for "foreign":0}
+  std::printf(",\"foreign\":%llu}\n", static_cast<unsigned long long>(client.foreign_replies()));
   return (ok == requests) ? 0 : 1;
 }
