@@ -3,6 +3,7 @@
 # deterministic test backend.
 add_library(stamo_service STATIC
   dds.cc
+  security.cc
   codec.cc
   image_header.cc
   request_limits.cc

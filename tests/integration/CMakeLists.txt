@@ -20,6 +20,14 @@ target_compile_definitions(service_process_test PRIVATE
   STAMO_TEST_SERVER="$<TARGET_FILE:service_test_server>")
 add_dependencies(service_process_test service_test_client service_test_server)
 
+# Replicas in one domain: each request planned once, by a replica serving its model; failover.
+stamo_test(service_replica_test SOURCES service_replica_test.cc SERIAL
+  LIBS stamo_service nlohmann_json::nlohmann_json LABELS integration service TIMEOUT 180)
+target_compile_definitions(service_replica_test PRIVATE
+  STAMO_TEST_CLIENT="$<TARGET_FILE:service_test_client>"
+  STAMO_TEST_SERVER="$<TARGET_FILE:service_test_server>")
+add_dependencies(service_replica_test service_test_client service_test_server)
+
 # The same server with the bundle backends of `stamo serve --models DIR`.
 add_executable(service_bundle_server service_test_server.cc)
 target_compile_definitions(service_bundle_server PRIVATE STAMO_WITH_BUNDLES)
@@ -36,6 +44,24 @@ stamo_test(service_cli_test SOURCES service_cli_test.cc SERIAL
   LIBS stamo_service nlohmann_json::nlohmann_json opencv_imgcodecs LABELS integration TIMEOUT 300)
 target_compile_definitions(service_cli_test PRIVATE STAMO_CLI="$<TARGET_FILE:stamo>")
 add_dependencies(service_cli_test stamo)
+endif()
+
+# Security part: DDS Security across processes (credentials from scripts/make-security.sh).
+if(TARGET service_test_server)
+add_executable(service_security_probe service_security_probe.cc)
+target_link_libraries(service_security_probe PRIVATE stamo_service)
+stamo_warnings(service_security_probe)
+stamo_test(service_security_test SOURCES service_security_test.cc SERIAL
+  LIBS stamo_service LABELS integration security TIMEOUT 180)
+target_compile_definitions(service_security_test PRIVATE
+  STAMO_TEST_CLIENT="$<TARGET_FILE:service_test_client>"
+  STAMO_TEST_SERVER="$<TARGET_FILE:service_test_server>"
+  STAMO_TEST_PROBE="$<TARGET_FILE:service_security_probe>")
+add_dependencies(service_security_test service_test_client service_test_server service_security_probe)
+stamo_test(service_security_cli_test SOURCES service_security_cli_test.cc SERIAL
+  LIBS stamo_service nlohmann_json::nlohmann_json opencv_imgcodecs LABELS integration security TIMEOUT 180)
+target_compile_definitions(service_security_cli_test PRIVATE STAMO_CLI="$<TARGET_FILE:stamo>")
+add_dependencies(service_security_cli_test stamo)
 endif()
 
 # Data part: `stamo collect` and `stamo dataset` end to end through the built binary.

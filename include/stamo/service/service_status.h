@@ -7,6 +7,7 @@
 
 #include "stamo/service/plan_backend.h"
 #include "stamo/service/service_limits.h"
+#include "stamo/service/security.h"
 
 namespace stamo::service {
 
@@ -20,12 +21,20 @@ struct ServiceInfo {
   int64_t started_unix_ms = 0;
   std::vector<ModelDescription> models;
   ServiceLimits limits;  ///< what the service accepts (docs/service.md)
+  std::string request_partition;  ///< where requests addressed to it are written
+  /// Load when the status was last published (on change, at most 5 Hz).
+  int queue_depth = 0;   ///< requests waiting for a worker
+  int in_flight = 0;     ///< accepted, not answered yet
+  uint64_t received = 0; ///< distinct requests since start
+  uint64_t planned = 0;  ///< requests handed to a backend since start
 };
 
 /// Lists the services alive in `domain` (-1: the CYCLONEDDS_URI default):
 /// joins the domain, waits `wait` for discovery and the transient-local
 /// status samples, and returns the services whose status instance is alive
 /// (a stopped service disposes it; a killed one drops out after its lease).
-std::vector<ServiceInfo> discover_services(int domain, std::chrono::milliseconds wait);
+/// With `security` enabled, joins with that DDS Security identity.
+std::vector<ServiceInfo> discover_services(int domain, std::chrono::milliseconds wait,
+                                           const SecurityOptions& security = {});
 
 }  // namespace stamo::service

@@ -11,3 +11,5 @@ stamo_test(service_image_header_test SOURCES image_header_test.cc
 stamo_test(service_request_limits_test SOURCES request_limits_test.cc
   LIBS stamo_service opencv_imgcodecs LABELS service TIMEOUT 60)
 target_include_directories(service_request_limits_test PRIVATE ${PROJECT_SOURCE_DIR}/src/service)
+stamo_test(service_security_unit_test SOURCES security_test.cc
+  LIBS stamo_service LABELS service security TIMEOUT 120)
