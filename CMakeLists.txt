@@ -23,6 +23,7 @@ endif()
 include(cmake/Dependencies.cmake)
 include(cmake/StamoTarget.cmake)
 
+add_subdirectory(common)
 add_subdirectory(idl)
 add_subdirectory(src/sim)
 add_subdirectory(src/data)

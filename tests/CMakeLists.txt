@@ -1,5 +1,5 @@
 # Each part owns one folder below; folders are added once they exist.
-foreach(dir unit/sim unit/data unit/latent unit/planner unit/service integration comparison)
+foreach(dir unit/common unit/sim unit/data unit/latent unit/planner unit/service integration comparison)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
