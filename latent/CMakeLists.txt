@@ -2,15 +2,15 @@
 add_library(stamo_latent STATIC
   latent_state.cc
   encoder.cc
-  hash.cc
   bundle.cc
+  bundle_update.cc
   torchscript_encoder.cc
   stamo_encoder.cc
   encoder_training.cc
   image_metrics.cc
   encoder_report.cc
 )
-target_link_libraries(stamo_latent PUBLIC stamo_headers Threads::Threads
+target_link_libraries(stamo_latent PUBLIC stamo_common stamo_headers Threads::Threads
   PRIVATE stamo_torch spdlog::spdlog nlohmann_json::nlohmann_json)
 if(TARGET stamo_data)
   target_link_libraries(stamo_latent PUBLIC stamo_data)

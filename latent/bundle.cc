@@ -1,9 +1,12 @@
 #include "stamo/latent/bundle.h"
 
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
+
+#include "stamo/common/atomic_file.h"
+#include "stamo/common/json_text.h"
+#include "stamo/common/text.h"
 
 #include "stamo/latent/stamo_encoder.h"
 #include "stamo/latent/torchscript_encoder.h"
@@ -52,6 +55,41 @@ json parse_object(const std::string& text, const std::string& origin, const std:
   return j;
 }
 
+/// Throws unless `value` (the manifest key `key`) is a plain file name inside the bundle.
+void check_name(const std::string& origin, const std::string& key, const std::string& value,
+                bool allow_empty) {
+  if (value.empty() && allow_empty) return;
+  const std::string problem = plain_file_name_problem(value);
+  if (!problem.empty())
+    fail(origin, "key '" + key + "' = '" + escape_for_message(value, 300) + "' " + problem +
+                     ": a bundle lists plain file names inside its folder");
+}
+
+/// Throws unless `value` (the manifest key `key`) is "", a SHA-256 or a legacy FNV-1a hex digest.
+void check_hash(const std::string& origin, const std::string& key, const std::string& value) {
+  if (value.empty() || is_hex_digest(value, kSha256HexDigits) || is_hex_digest(value, kLegacyHashDigits))
+    return;
+  fail(origin, "key '" + key + "' = '" + escape_for_message(value, 120) +
+                   "' is not a content hash (64 lowercase hex digits of SHA-256)");
+}
+
+/// Every file name and hash of a manifest, checked (from_json, write_manifest, check_files).
+void check_names_and_hashes(const Manifest& m, const std::string& origin) {
+  check_name(origin, "encoder.file", m.encoder.file, false);
+  check_name(origin, "encoder.sidecar", m.encoder.sidecar, true);
+  check_hash(origin, "encoder.hash", m.encoder.hash);
+  check_hash(origin, "encoder.sidecar_hash", m.encoder.sidecar_hash);
+  check_hash(origin, "encoder.id", m.encoder.id);
+  for (const auto& [name, part] : m.parts) {
+    if (name.empty() || has_control_char(name) || name.size() > 128)
+      fail(origin, "part name '" + escape_for_message(name, 120) +
+                       "' is empty, longer than 128 bytes or holds a control character");
+    check_name(origin, "parts." + name + ".file", part.file, true);
+    check_hash(origin, "parts." + name + ".hash", part.hash);
+    check_hash(origin, "parts." + name + ".encoder_hash", part.encoder_hash);
+  }
+}
+
 std::string join_vec(const std::vector<double>& v) {
   std::ostringstream s;
   s << "[";
@@ -71,6 +109,7 @@ std::string Manifest::to_json() const {
                   {"dim", encoder.dim},         {"file", encoder.file},
                   {"hash", encoder.hash},       {"sidecar", encoder.sidecar},
                   {"sidecar_hash", encoder.sidecar_hash}};
+  if (!encoder.id.empty() && encoder.id != encoder.hash) j["encoder"]["id"] = encoder.id;
   j["action"] = {{"dim", action.dim},
                  {"low", action.low},
                  {"high", action.high},
@@ -89,6 +128,7 @@ std::string Manifest::to_json() const {
 }
 
 Manifest Manifest::from_json(const std::string& text, const std::string& origin) {
+  check_json_text(text, {kMaxManifestBytes, kMaxManifestDepth}, origin, "manifest");
   json j = parse_object(text, origin, "manifest");
   Manifest m;
   m.schema_version = get<int>(j, "schema_version", origin, "");
@@ -114,6 +154,8 @@ Manifest Manifest::from_json(const std::string& text, const std::string& origin)
   m.encoder.hash = get_or<std::string>(en, "hash", "", origin, "encoder.");
   m.encoder.sidecar = get_or<std::string>(en, "sidecar", "", origin, "encoder.");
   m.encoder.sidecar_hash = get_or<std::string>(en, "sidecar_hash", "", origin, "encoder.");
+  m.encoder.id = get_or<std::string>(en, "id", "", origin, "encoder.");
+  if (m.encoder.id.empty()) m.encoder.id = m.encoder.hash;
   if (m.encoder.tokens <= 0 || m.encoder.dim <= 0)
     fail(origin, "encoder shape " + std::to_string(m.encoder.tokens) + "x" +
                      std::to_string(m.encoder.dim) + " is not positive");
@@ -159,6 +201,7 @@ Manifest Manifest::from_json(const std::string& text, const std::string& origin)
   for (const char* k : {"schema_version", "env", "image", "encoder", "action", "chunk", "parts"})
     rest.erase(k);
   m.extra = rest.dump();
+  check_names_and_hashes(m, origin);
   return m;
 }
 
@@ -175,32 +218,23 @@ const PartSpec& Manifest::part(const std::string& name) const {
 
 Manifest read_manifest(const fs::path& dir) {
   const fs::path file = dir / kManifestFileName;
-  std::ifstream in(file, std::ios::binary);
-  if (!in) {
-    if (!fs::exists(dir)) throw std::runtime_error("bundle directory '" + dir.string() + "' does not exist");
-    throw std::runtime_error("cannot read '" + file.string() + "'");
+  std::error_code ec;
+  if (!fs::exists(file, ec)) {
+    if (!fs::exists(dir, ec)) throw std::runtime_error("bundle directory '" + dir.string() + "' does not exist");
+    throw std::runtime_error("cannot read '" + file.string() + "': it does not exist");
   }
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return Manifest::from_json(ss.str(), file.string());
+  return Manifest::from_json(read_file_capped(file, kMaxManifestBytes, "manifest"), file.string());
 }
 
 void write_manifest(const fs::path& dir, const Manifest& m) {
-  const std::string text = m.to_json();
-  fs::create_directories(dir);
-  const fs::path file = dir / kManifestFileName;
-  const fs::path tmp = file.string() + ".partial";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write '" + tmp.string() + "'");
-    out << text;
-    out.flush();
-    if (!out) throw std::runtime_error("cannot write '" + tmp.string() + "'");
-  }
-  fs::rename(tmp, file);
+  check_names_and_hashes(m, (dir / kManifestFileName).string());
+  AtomicWriteOptions o;
+  o.force = true;  // replacing the manifest is the commit point of a bundle change
+  write_file_atomic(dir / kManifestFileName, m.to_json(), o);
 }
 
 std::vector<FileCheck> check_files(const fs::path& dir, const Manifest& m) {
+  check_names_and_hashes(m, (dir / kManifestFileName).string());
   std::vector<FileCheck> out;
   auto add = [&](const std::string& role, const std::string& file, const std::string& expected) {
     FileCheck c;
@@ -228,6 +262,10 @@ void throw_if_bad(const fs::path& dir, const FileCheck& c) {
   const fs::path p = dir / c.file;
   if (!c.exists)
     throw std::runtime_error("bundle file '" + p.string() + "' (" + c.role + ") is missing");
+  if (c.legacy())
+    throw std::runtime_error("bundle file '" + p.string() + "' (" + c.role + ") has the legacy FNV-1a hash " +
+                             c.expected + " in the manifest (its SHA-256 is " + c.actual +
+                             "); run `stamo bundle rehash " + dir.string() + "` once to move the bundle to SHA-256");
   throw std::runtime_error("bundle file '" + p.string() + "' (" + c.role +
                            ") has content hash " + c.actual + " but the manifest expects " +
                            c.expected);
@@ -240,10 +278,11 @@ void verify(const fs::path& dir, const Manifest& m) {
 
 void check_part(const Manifest& m, const std::string& name) {
   const PartSpec& p = m.part(name);
-  if (!p.encoder_hash.empty() && p.encoder_hash != m.encoder.hash)
+  const std::string& id = m.encoder.id.empty() ? m.encoder.hash : m.encoder.id;
+  if (!p.encoder_hash.empty() && p.encoder_hash != id)
     throw std::runtime_error("part '" + name + "' (" + p.file + ") was trained for encoder " +
                              p.encoder_hash + " but the bundle's encoder (" + m.encoder.file +
-                             ") is " + m.encoder.hash);
+                             ") is " + id);
 }
 
 void check_encoder(const Manifest& m, const EncoderInfo& info) {
@@ -286,6 +325,8 @@ std::unique_ptr<Encoder> load_encoder(const fs::path& dir, const Manifest& m) {
 
 void set_encoder(const fs::path& dir, Manifest& m, const EncoderInfo& info,
                  const std::string& file, const std::string& sidecar) {
+  check_name("set_encoder", "encoder.file", file, false);
+  check_name("set_encoder", "encoder.sidecar", sidecar, true);
   m.encoder.kind = info.kind;
   m.encoder.tokens = info.tokens;
   m.encoder.dim = info.dim;
@@ -293,16 +334,18 @@ void set_encoder(const fs::path& dir, Manifest& m, const EncoderInfo& info,
   m.encoder.hash = file_hash(dir / file);
   m.encoder.sidecar = sidecar;
   m.encoder.sidecar_hash = sidecar.empty() ? "" : file_hash(dir / sidecar);
+  m.encoder.id = m.encoder.hash;
   m.image.width = info.width;
   m.image.height = info.height;
 }
 
 void add_part(const fs::path& dir, Manifest& m, const std::string& name, const std::string& file,
               const std::string& extra_json) {
+  check_name("add_part", "parts." + name + ".file", file, true);
   PartSpec p;
   p.file = file;
   p.hash = file.empty() ? "" : file_hash(dir / file);
-  p.encoder_hash = m.encoder.hash;
+  p.encoder_hash = m.encoder.id.empty() ? m.encoder.hash : m.encoder.id;
   p.extra = parse_object(extra_json.empty() ? "{}" : extra_json, "part '" + name + "'", "extra")
                 .dump();
   m.parts[name] = std::move(p);

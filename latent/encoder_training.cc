@@ -8,6 +8,7 @@
 #include <random>
 #include <stdexcept>
 
+#include "stamo/common/atomic_file.h"
 #include "stamo_net.h"
 
 namespace stamo {
@@ -128,10 +129,9 @@ TrainingResult train_stamo_encoder(const std::vector<cv::Mat>& frames, const Enc
     ar.write("training_key", c10::IValue(key));
     ar.write("step", c10::IValue(static_cast<int64_t>(step)));
     ar.write("loss_ema", c10::IValue(static_cast<double>(ema)));
-    if (checkpoint.has_parent_path()) std::filesystem::create_directories(checkpoint.parent_path());
-    const auto tmp = checkpoint.string() + ".tmp";
-    ar.save_to(tmp);
-    std::filesystem::rename(tmp, checkpoint);
+    AtomicWriteOptions replace;
+    replace.force = true;  // the checkpoint of this run, replaced every checkpoint_every steps
+    write_file_atomic_with(checkpoint, [&](const std::filesystem::path& tmp) { ar.save_to(tmp.string()); }, replace);
   };
 
   net->train();

@@ -12,6 +12,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "stamo/common/atomic_file.h"
+#include "stamo/common/hash.h"
 #include "stamo_net.h"
 
 namespace stamo {
@@ -309,9 +311,9 @@ void StamoEncoder::save(const std::filesystem::path& dir_or_file) const {
   impl_->net->save(ar);
   ar.write("stamo_kind", c10::IValue(std::string("stamo-builtin")));
   ar.write("stamo_options", c10::IValue(options_to_json(impl_->opt)));
-  const auto tmp = file.string() + ".tmp";
-  ar.save_to(tmp);
-  std::filesystem::rename(tmp, file);
+  AtomicWriteOptions replace;
+  replace.force = true;  // save() replaces: the commands decide (--force, BundleUpdate) before calling it
+  write_file_atomic_with(file, [&](const std::filesystem::path& tmp) { ar.save_to(tmp.string()); }, replace);
 }
 
 EncoderInfo StamoEncoder::info() const {
@@ -324,22 +326,18 @@ EncoderInfo StamoEncoder::info() const {
                     std::to_string(impl_->opt.image_size);
   i.dense_tokens = impl_->opt.grid * impl_->opt.grid;
   i.dense_dim = impl_->opt.feature_dim;
-  // FNV-1a 64 over every parameter and buffer, in registration order.
+  // FNV-1a 64 over every parameter and buffer, in registration order: a fingerprint of the weights
+  // that head files record (not tamper evidence: the bundle's SHA-256 file hashes are that). Its start
+  // value is 1469598103934665603, not FNV's offset basis 14695981039346656037 (a digit short): kept,
+  // because the shipped head files record fingerprints computed from it.
   uint64_t h = 1469598103934665603ull;
   auto mix = [&](const torch::Tensor& t) {
     auto c = t.detach().to(torch::kFloat32).contiguous();
-    const auto* p = static_cast<const unsigned char*>(c.data_ptr());
-    const size_t n = size_t(c.numel()) * sizeof(float);
-    for (size_t k = 0; k < n; ++k) {
-      h ^= p[k];
-      h *= 1099511628211ull;
-    }
+    h = fnv1a64(c.data_ptr(), size_t(c.numel()) * sizeof(float), h);
   };
   for (const auto& p : impl_->net->parameters()) mix(p);
   for (const auto& b : impl_->net->buffers()) mix(b);
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
-  i.hash = buf;
+  i.hash = hash_hex(h);
   return i;
 }
 

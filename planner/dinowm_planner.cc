@@ -282,9 +282,9 @@ DinoWmPlanner load_dinowm_planner(const std::string& bundle_dir) {
     throw std::runtime_error("predictor file " + file.string() + " has hash " + file_hash(file) +
                              " but the manifest lists " + part.hash);
   auto predictor = std::shared_ptr<const DinoWmPredictor>(DinoWmPredictor::load(file));
-  if (!predictor->encoder_hash().empty() && predictor->encoder_hash() != m.encoder.hash)
+  if (!predictor->encoder_hash().empty() && predictor->encoder_hash() != m.encoder.id)
     throw std::runtime_error("predictor " + file.string() + " was trained for encoder " + predictor->encoder_hash() +
-                             " but bundle " + bundle_dir + " has encoder " + m.encoder.hash);
+                             " but bundle " + bundle_dir + " has encoder " + m.encoder.id);
   auto encoder = std::shared_ptr<const Encoder>(load_encoder(bundle_dir, m));
   const auto info = encoder->info();
   const auto& o = predictor->options();

@@ -194,9 +194,9 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
     check_part(m, kLatentPredictorPart);
     const fs::path f = dir / m.part(kLatentPredictorPart).file;
     auto lp = std::shared_ptr<const DinoWmPredictor>(DinoWmPredictor::load(f));
-    if (!lp->encoder_hash().empty() && lp->encoder_hash() != m.encoder.hash)
+    if (!lp->encoder_hash().empty() && lp->encoder_hash() != m.encoder.id)
       throw std::runtime_error(src + ": latent predictor " + f.string() + " was trained for encoder " +
-                               lp->encoder_hash() + " but the bundle's encoder is " + m.encoder.hash);
+                               lp->encoder_hash() + " but the bundle's encoder is " + m.encoder.id);
     p.latent_predictor = std::move(lp);
   }
   const auto planner_cfg = top.is_object() && top.contains("planner") ? top["planner"] : nlohmann::json();

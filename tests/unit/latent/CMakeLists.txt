@@ -38,3 +38,8 @@ stamo_test(image_metrics_test
   SOURCES image_metrics_test.cc
   LIBS stamo_latent
   LABELS unit latent)
+
+stamo_test(bundle_update_test
+  SOURCES bundle_update_test.cc
+  LIBS stamo_latent nlohmann_json::nlohmann_json
+  LABELS unit latent)

@@ -64,30 +64,29 @@ Manifest make_torchscript_bundle(const fs::path& dir) {
   return m;
 }
 
-TEST(ContentHash, IsFnv1a64WithKnownValuesAndPiecewiseEqualsWhole) {
-  EXPECT_EQ(bytes_hash(""), "cbf29ce484222325");
-  EXPECT_EQ(bytes_hash("a"), "af63dc4c8601ec8c");
-  EXPECT_EQ(bytes_hash("foobar"), "85944171f73967e8");
-  const std::string s = "piecewise hashing of a longer string";
-  EXPECT_EQ(hash_hex(fnv1a64(s.data() + 10, s.size() - 10, fnv1a64(s.data(), 10))), bytes_hash(s));
+/// A fake SHA-256 hex digest made of one repeated digit.
+std::string h64(char c) { return std::string(64, c); }
+
+TEST(ContentHash, BundleHashesAreSha256OfTheFileContent) {
   const fs::path dir = scratch("hash");
-  std::string big(200000, 'x');  // larger than the 64 KiB read buffer
-  for (size_t i = 0; i < big.size(); ++i) big[i] = static_cast<char>(i * 31 % 251);
-  write_text(dir / "f.bin", big);
-  EXPECT_EQ(file_hash(dir / "f.bin"), bytes_hash(big));
-  const std::string msg = error_of([&] { file_hash(dir / "none.bin"); });
-  EXPECT_TRUE(contains(msg, "none.bin")) << msg;
+  write_text(dir / "f.bin", "abc");
+  EXPECT_EQ(file_hash(dir / "f.bin"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  const fs::path b = scratch("hash_bundle");
+  const Manifest m = make_torchscript_bundle(b);
+  EXPECT_EQ(m.encoder.hash.size(), 64u);
+  EXPECT_EQ(m.encoder.id, m.encoder.hash) << "a new bundle's encoder id is its hash";
+  EXPECT_EQ(m.part("head").hash, file_hash(b / "head.json"));
 }
 
 TEST(Manifest, RoundTripsThroughJsonKeepingPartsAndUnknownKeys) {
   Manifest m;
   m.env = "wall";
   m.image = {128, 96, "overhead"};
-  m.encoder = {"torchscript", 2, 1024, "encoder.pt", "00000000000000aa", "enc.json", "bb"};
+  m.encoder = {"torchscript", 2, 1024, "encoder.pt", h64('a'), "enc.json", h64('b'), "00000000000000aa"};
   m.action = {3, {-1, -2, -3}, {1, 2, 3}, "delta xyz"};
   m.chunk = 8;
-  m.parts["head"] = {"head.json", "1234", "00000000000000aa", R"({"kind":"mlp"})"};
-  m.parts["predictor"] = {"predictor.pt", "5678", "", "{}"};
+  m.parts["head"] = {"head.json", h64('1'), "00000000000000aa", R"({"kind":"mlp"})"};
+  m.parts["predictor"] = {"predictor.pt", h64('5'), "", "{}"};
   m.extra = R"({"created_by":"stamo train-encoder --seed 1"})";
   const Manifest r = Manifest::from_json(m.to_json());
   EXPECT_EQ(r.schema_version, kManifestSchemaVersion);
@@ -99,9 +98,10 @@ TEST(Manifest, RoundTripsThroughJsonKeepingPartsAndUnknownKeys) {
   EXPECT_EQ(r.encoder.tokens, 2);
   EXPECT_EQ(r.encoder.dim, 1024);
   EXPECT_EQ(r.encoder.file, "encoder.pt");
-  EXPECT_EQ(r.encoder.hash, "00000000000000aa");
+  EXPECT_EQ(r.encoder.hash, h64('a'));
+  EXPECT_EQ(r.encoder.id, "00000000000000aa");
   EXPECT_EQ(r.encoder.sidecar, "enc.json");
-  EXPECT_EQ(r.encoder.sidecar_hash, "bb");
+  EXPECT_EQ(r.encoder.sidecar_hash, h64('b'));
   EXPECT_EQ(r.action.dim, 3);
   EXPECT_EQ(r.action.low, (std::vector<double>{-1, -2, -3}));
   EXPECT_EQ(r.action.high, (std::vector<double>{1, 2, 3}));
@@ -109,7 +109,7 @@ TEST(Manifest, RoundTripsThroughJsonKeepingPartsAndUnknownKeys) {
   EXPECT_EQ(r.chunk, 8);
   ASSERT_EQ(r.parts.size(), 2u);
   EXPECT_EQ(r.part("head").file, "head.json");
-  EXPECT_EQ(r.part("head").hash, "1234");
+  EXPECT_EQ(r.part("head").hash, h64('1'));
   EXPECT_EQ(r.part("head").encoder_hash, "00000000000000aa");
   EXPECT_EQ(nlohmann::json::parse(r.part("head").extra), nlohmann::json::parse(R"({"kind":"mlp"})"));
   EXPECT_EQ(nlohmann::json::parse(r.extra).at("created_by"), "stamo train-encoder --seed 1");
@@ -123,13 +123,17 @@ TEST(Manifest, WriteIsAtomicAndReadBackEqual) {
   const fs::path dir = scratch("write") / "new" / "bundle";  // created by write_manifest
   Manifest m;
   m.env = "reach";
-  m.encoder = {"stamo-builtin", 2, 32, "encoder.pt", "abc", "", ""};
+  m.encoder = {"stamo-builtin", 2, 32, "encoder.pt", h64('c'), "", "", h64('c')};
   m.action = {2, {-1, -1}, {1, 1}, ""};
   write_manifest(dir, m);
+  write_manifest(dir, m);  // the manifest is replaced (the commit point of bundle changes)
   EXPECT_TRUE(fs::exists(dir / "manifest.json"));
-  EXPECT_FALSE(fs::exists(dir / "manifest.json.partial"));
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(dir)) files += e.path().filename() != "manifest.json" ? 1 : 0;
+  EXPECT_EQ(files, 0) << "a temporary file was left";
   const Manifest r = read_manifest(dir);
   EXPECT_EQ(r.to_json(), m.to_json());
+  EXPECT_EQ(nlohmann::json::parse(r.to_json())["encoder"].count("id"), 0u) << "id is written only when it differs";
 }
 
 TEST(Manifest, MalformedManifestsAreRefusedNamingTheFileAndTheKey) {
@@ -141,7 +145,7 @@ TEST(Manifest, MalformedManifestsAreRefusedNamingTheFileAndTheKey) {
 
   Manifest good;
   good.env = "reach";
-  good.encoder = {"stamo-builtin", 2, 32, "encoder.pt", "abc", "", ""};
+  good.encoder = {"stamo-builtin", 2, 32, "encoder.pt", h64('a'), "", "", h64('a')};
   good.action = {2, {-1, -1}, {1, 1}, ""};
   auto with = [&](const std::function<void(nlohmann::json&)>& edit) {
     auto j = nlohmann::json::parse(good.to_json());
@@ -162,6 +166,20 @@ TEST(Manifest, MalformedManifestsAreRefusedNamingTheFileAndTheKey) {
       {[](auto& j) { j["chunk"] = 0; }, "chunk"},
       {[](auto& j) { j["image"]["width"] = -4; }, "image size"},
       {[](auto& j) { j["parts"] = {{"head", 3}}; }, "head"},
+      // File names are plain names inside the bundle folder; the key and the (escaped) value are named.
+      {[](auto& j) { j["encoder"]["file"] = "../../x.pt"; }, "'encoder.file' = '../../x.pt'"},
+      {[](auto& j) { j["encoder"]["file"] = "/etc/passwd"; }, "'encoder.file' = '/etc/passwd'"},
+      {[](auto& j) { j["encoder"]["file"] = ""; }, "'encoder.file' = ''"},
+      {[](auto& j) { j["encoder"]["file"] = ".."; }, "'encoder.file' = '..'"},
+      {[](auto& j) { j["encoder"]["sidecar"] = "sub/enc.json"; }, "'encoder.sidecar' = 'sub/enc.json'"},
+      {[](auto& j) { j["encoder"]["file"] = "enc\n.pt"; }, "'encoder.file' = 'enc\\n.pt'"},
+      {[](auto& j) { j["encoder"]["file"] = std::string("enc\0.pt", 7); }, "'encoder.file' = 'enc\\x00.pt'"},
+      {[](auto& j) { j["parts"] = {{"head", {{"file", "../head.json"}}}}; }, "'parts.head.file' = '../head.json'"},
+      {[](auto& j) { j["parts"] = {{"head", {{"file", "/tmp/head.json"}}}}; }, "'parts.head.file'"},
+      {[](auto& j) { j["parts"] = {{std::string("he\x1b" "ad"), {{"file", "h.json"}}}}; }, "part name 'he\\x1bad'"},
+      // Hashes are SHA-256 (or the legacy FNV-1a of older bundles).
+      {[](auto& j) { j["encoder"]["hash"] = "abc"; }, "'encoder.hash' = 'abc'"},
+      {[](auto& j) { j["parts"] = {{"head", {{"file", "h.json"}, {"hash", "XYZ"}}}}; }, "'parts.head.hash'"},
   };
   for (const auto& c : cases) {
     msg = with(c.edit);
@@ -171,6 +189,33 @@ TEST(Manifest, MalformedManifestsAreRefusedNamingTheFileAndTheKey) {
   write_text(dir / "manifest.json", "{\"schema_version\": 1,");
   msg = error_of([&] { read_manifest(dir); });
   EXPECT_TRUE(contains(msg, "manifest.json") && contains(msg, "not valid JSON")) << msg;
+}
+
+TEST(Manifest, OversizedOrDeepManifestsAreRefusedBeforeParsing) {
+  const fs::path dir = scratch("caps");
+  write_text(dir / "manifest.json", std::string(kMaxManifestBytes + 1, ' '));
+  std::string msg = error_of([&] { read_manifest(dir); });
+  EXPECT_TRUE(contains(msg, "manifest.json") && contains(msg, std::to_string(kMaxManifestBytes))) << msg;
+  EXPECT_FALSE(contains(msg, "\n")) << msg;
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  msg = error_of([&] { (void)Manifest::from_json("{\"x\": " + deep + "}", "m.json"); });
+  EXPECT_TRUE(contains(msg, "m.json") && contains(msg, "deeper than the limit")) << msg;
+  msg = error_of([&] { (void)Manifest::from_json(std::string(kMaxManifestBytes + 1, ' '), "m.json"); });
+  EXPECT_TRUE(contains(msg, "more than the limit")) << msg;
+}
+
+TEST(Bundle, WritingAManifestWithABadFileNameIsRefused) {
+  const fs::path dir = scratch("write_bad_name");
+  Manifest m;
+  m.env = "reach";
+  m.encoder = {"stamo-builtin", 2, 32, "../encoder.pt", h64('a'), "", "", h64('a')};
+  m.action = {2, {-1, -1}, {1, 1}, ""};
+  EXPECT_THROW(write_manifest(dir, m), std::runtime_error);
+  EXPECT_FALSE(fs::exists(dir / "manifest.json"));
+  m.encoder.file = "encoder.pt";
+  write_text(dir / "x", "x");
+  EXPECT_THROW(add_part(dir, m, "head", "../x"), std::runtime_error);
+  EXPECT_THROW(add_part(dir, m, "head", "/abs/x"), std::runtime_error);
 }
 
 TEST(Bundle, VerifyAcceptsAnIntactBundleAndNamesFileAndBothHashesWhenChanged) {
