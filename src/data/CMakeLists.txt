@@ -6,6 +6,6 @@ add_library(stamo_data STATIC
   contact_sheet.cc
 )
 target_link_libraries(stamo_data
-  PUBLIC stamo_headers
+  PUBLIC stamo_headers stamo_common
   PRIVATE stamo_hdf5 spdlog::spdlog nlohmann_json::nlohmann_json)
 stamo_warnings(stamo_data)

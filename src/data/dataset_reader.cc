@@ -10,6 +10,7 @@
 
 #include "h5_util.h"
 #include "split.h"
+#include "stamo/common/json_text.h"
 #include "stamo/data/dataset.h"
 
 namespace stamo::data {
@@ -28,10 +29,13 @@ std::string join(const std::vector<std::string>& v) {
 bool natural_less(const std::string& a, const std::string& b) {
   auto num = [](const std::string& s) -> long {
     const auto pos = s.find_last_of('_');
-    if (pos == std::string::npos || pos + 1 >= s.size()) return -1;
-    for (size_t i = pos + 1; i < s.size(); ++i)
+    if (pos == std::string::npos || pos + 1 >= s.size() || s.size() - pos - 1 > 15) return -1;
+    long v = 0;
+    for (size_t i = pos + 1; i < s.size(); ++i) {
       if (s[i] < '0' || s[i] > '9') return -1;
-    return std::stol(s.substr(pos + 1));
+      v = v * 10 + (s[i] - '0');
+    }
+    return v;
   };
   const long na = num(a), nb = num(b);
   if (na >= 0 && nb >= 0 && na != nb) return na < nb;
@@ -53,6 +57,8 @@ Eigen::VectorXf to_eigen(const std::vector<double>& v) {
 
 struct Dataset::Impl {
   fs::path path;
+  DatasetLimits limits;
+  h5::ReadCaps caps;
   std::string obs_key;
   DatasetMeta meta;
   std::vector<std::string> demos;
@@ -78,15 +84,38 @@ struct Dataset::Impl {
                               " out of range [0, " + std::to_string(demos.size()) + ")");
   }
   MatrixRowF read_matrix(const H5::Group& demo, const std::string& key, int rows) const;
+  /// Throws unless `value` (what `what` declares) is <= `cap` (`cap_name` in DatasetLimits).
+  void check_cap(const std::string& what, uint64_t value, uint64_t cap, const char* cap_name) const {
+    if (value > cap)
+      fail(what + " is " + std::to_string(value) + ", more than the limit " + std::to_string(cap) + " (" +
+           cap_name + ")");
+  }
+  /// Element type and storage chunk of a dataset the reader loads.
+  void check_storage(const H5::DataSet& ds, const std::string& at, bool image) const;
 };
+
+void Dataset::Impl::check_storage(const H5::DataSet& ds, const std::string& at, bool image) const {
+  const H5T_class_t c = ds.getTypeClass();
+  const size_t size = ds.getDataType().getSize();
+  if (image) {
+    if (c != H5T_INTEGER || size != 1)
+      fail(at + " is not an 8-bit integer (uint8) image array");
+  } else if ((c != H5T_INTEGER && c != H5T_FLOAT) || size > 8) {
+    fail(at + " is not a numeric (float or integer) array");
+  }
+  check_cap(at + ": one storage chunk", h5::chunk_bytes(ds), limits.max_chunk_bytes, "max_chunk_bytes");
+}
 
 void Dataset::Impl::read_meta(const H5::Group& data) {
   nlohmann::json env_args;
-  if (auto s = h5::read_string_attr(data, "env_args")) {
+  if (auto s = h5::read_string_attr(data, "env_args", caps)) {
     try {
+      check_json_text(*s, {limits.max_string_bytes, 32}, where(), "attribute data/env_args");
       env_args = nlohmann::json::parse(*s);
     } catch (const nlohmann::json::exception&) {
       spdlog::warn("{}: attribute data/env_args is not JSON; ignored", where());
+    } catch (const std::runtime_error& e) {
+      spdlog::warn("{}; ignored", e.what());
     }
   }
   const nlohmann::json kw = env_args.is_object() && env_args.contains("env_kwargs") &&
@@ -113,24 +142,24 @@ void Dataset::Impl::read_meta(const H5::Group& data) {
     return out;
   };
 
-  if (auto v = h5::read_string_attr(data, "env"))
+  if (auto v = h5::read_string_attr(data, "env", caps))
     meta.env = *v;
   else if (env_args.is_object() && env_args.contains("env_name") && env_args["env_name"].is_string())
     meta.env = env_args["env_name"].get<std::string>();
   meta.action_meaning =
-      h5::read_string_list_attr(data, "action_meaning").value_or(kw_strings("action_meaning"));
+      h5::read_string_list_attr(data, "action_meaning", caps).value_or(kw_strings("action_meaning"));
   meta.state_names =
-      h5::read_string_list_attr(data, "state_names").value_or(kw_strings("state_names"));
-  meta.action_low = to_eigen(h5::read_number_array_attr(data, "action_low").value_or(kw_floats("action_low")));
+      h5::read_string_list_attr(data, "state_names", caps).value_or(kw_strings("state_names"));
+  meta.action_low = to_eigen(h5::read_number_array_attr(data, "action_low", caps).value_or(kw_floats("action_low")));
   meta.action_high =
-      to_eigen(h5::read_number_array_attr(data, "action_high").value_or(kw_floats("action_high")));
-  if (auto v = h5::read_number_attr(data, "control_hz"))
+      to_eigen(h5::read_number_array_attr(data, "action_high", caps).value_or(kw_floats("action_high")));
+  if (auto v = h5::read_number_attr(data, "control_hz", caps))
     meta.control_hz = *v;
   else if (auto k = kw_number({"control_hz", "control_freq"}))
     meta.control_hz = *k;
-  if (auto v = h5::read_string_attr(data, "policy")) meta.policy = *v;
+  if (auto v = h5::read_string_attr(data, "policy", caps)) meta.policy = *v;
   if (auto v = h5::read_uint_attr(data, "seed")) meta.seed = *v;
-  if (auto v = h5::read_string_attr(data, "camera")) meta.camera = *v;
+  if (auto v = h5::read_string_attr(data, "camera", caps)) meta.camera = *v;
   else meta.camera.clear();
   // Extra keys of our own env_args (everything not already a field).
   nlohmann::json extra = nlohmann::json::object();
@@ -160,10 +189,12 @@ void Dataset::Impl::open(const std::string& requested_key) {
   if (!h5::has_group(file, "data"))
     fail("no 'data' group (top-level keys: " + join(h5::member_names(file)) + ")");
   const H5::Group data = file.openGroup("data");
+  check_cap("the number of links under data/", data.getNumObjs(), limits.max_episodes + 16, "max_episodes");
   for (const auto& name : h5::member_names(data))
     if (h5::has_group(data, name)) demos.push_back(name);
   std::sort(demos.begin(), demos.end(), natural_less);
   if (demos.empty()) fail("no demos under data/");
+  check_cap("the number of demos", demos.size(), limits.max_episodes, "max_episodes");
   read_meta(data);
 
   // Resolve the image key on the first demo.
@@ -205,15 +236,22 @@ void Dataset::Impl::open(const std::string& requested_key) {
     if (!ends_with(obs_key, "_image") && !ends_with(obs_key, "_rgb")) meta.camera = obs_key;
   }
 
-  // Check every demo: actions [T,A], obs/<key> [T,H,W,3], states [T,S] (optional).
-  int H = -1, W = -1;
+  // Check every demo: actions [T,A], obs/<key> [T,H,W,3], states [T,S] (optional), every
+  // dimension in 64 bits against the limits before anything is sized from it.
+  uint64_t H = 0, W = 0, A = 0, S = 0, total_steps = 0, total_bytes = 0;
   for (const auto& name : demos) {
     const std::string at = "data/" + name;
     const H5::Group demo = data.openGroup(name);
     if (!h5::has_dataset(demo, "actions"))
       fail(at + " has no 'actions' (keys: " + join(h5::member_names(demo)) + ")");
-    const auto adims = h5::dims_of(demo.openDataSet("actions"));
+    const H5::DataSet act = demo.openDataSet("actions");
+    const auto adims = h5::dims_of(act);
     if (adims.size() != 2) fail(at + "/actions has shape " + h5::dims_str(adims) + ", expected [T,A]");
+    check_storage(act, at + "/actions", false);
+    const uint64_t T = adims[0];
+    check_cap(at + ": the episode length T", T, limits.max_steps, "max_steps");
+    check_cap(at + "/actions: the action dimension", adims[1], limits.max_action_dim, "max_action_dim");
+    if (adims[1] == 0) fail(at + "/actions has shape " + h5::dims_str(adims) + ": no action dimensions");
     if (!h5::has_group(demo, "obs"))
       fail(at + " has no 'obs' group (keys: " + join(h5::member_names(demo)) + ")");
     const H5::Group obs = demo.openGroup("obs");
@@ -223,45 +261,65 @@ void Dataset::Impl::open(const std::string& requested_key) {
     const auto idims = h5::dims_of(img);
     if (idims.size() != 4 || idims[3] != 3)
       fail(at + "/obs/" + obs_key + " has shape " + h5::dims_str(idims) + ", expected [T,H,W,3]");
-    if (img.getTypeClass() != H5T_INTEGER)
-      fail(at + "/obs/" + obs_key + " is not an integer (uint8) image array");
-    if (H < 0) {
-      H = static_cast<int>(idims[1]);
-      W = static_cast<int>(idims[2]);
-    } else if (static_cast<int>(idims[1]) != H || static_cast<int>(idims[2]) != W) {
+    check_storage(img, at + "/obs/" + obs_key, true);
+    check_cap(at + "/obs/" + obs_key + ": the image height", idims[1], limits.max_image_side, "max_image_side");
+    check_cap(at + "/obs/" + obs_key + ": the image width", idims[2], limits.max_image_side, "max_image_side");
+    if (idims[1] == 0 || idims[2] == 0)
+      fail(at + "/obs/" + obs_key + " has shape " + h5::dims_str(idims) + ": empty images");
+    if (H == 0) {
+      H = idims[1];
+      W = idims[2];
+    } else if (idims[1] != H || idims[2] != W) {
       fail(at + "/obs/" + obs_key + " has shape " + h5::dims_str(idims) + ", other demos have " +
            std::to_string(H) + "x" + std::to_string(W) + " images");
     }
-    if (idims[0] != adims[0])
+    if (idims[0] != T)
       fail(at + ": length mismatch, actions " + h5::dims_str(adims) + " vs obs/" + obs_key + " " +
            h5::dims_str(idims));
-    if (action_dim == 0 && demos.front() == name) action_dim = static_cast<int>(adims[1]);
-    if (static_cast<int>(adims[1]) != action_dim)
-      fail(at + "/actions has shape " + h5::dims_str(adims) + ", other demos have " +
-           std::to_string(action_dim) + "-D actions");
+    if (A == 0) A = adims[1];
+    if (adims[1] != A)
+      fail(at + "/actions has shape " + h5::dims_str(adims) + ", other demos have " + std::to_string(A) +
+           "-D actions");
     std::string skey;
     for (const char* k : {"states", "robot_states"})
       if (h5::has_dataset(demo, k)) {
         skey = k;
         break;
       }
+    uint64_t s_here = 0;
     if (!skey.empty()) {
-      const auto sdims = h5::dims_of(demo.openDataSet(skey));
-      if (sdims.size() != 2 || sdims[0] != adims[0])
-        fail(at + "/" + skey + " has shape " + h5::dims_str(sdims) + ", expected [" +
-             std::to_string(adims[0]) + ",S]");
-      if (name == demos.front()) state_dim = static_cast<int>(sdims[1]);
-      if (static_cast<int>(sdims[1]) != state_dim)
-        fail(at + "/" + skey + " has shape " + h5::dims_str(sdims) + ", other demos have " +
-             std::to_string(state_dim) + "-D states");
-    } else if (name != demos.front() && state_dim != 0) {
+      const H5::DataSet st = demo.openDataSet(skey);
+      const auto sdims = h5::dims_of(st);
+      if (sdims.size() != 2 || sdims[0] != T)
+        fail(at + "/" + skey + " has shape " + h5::dims_str(sdims) + ", expected [" + std::to_string(T) + ",S]");
+      check_storage(st, at + "/" + skey, false);
+      check_cap(at + "/" + skey + ": the state dimension", sdims[1], limits.max_state_dim, "max_state_dim");
+      if (name == demos.front()) S = sdims[1];
+      if (sdims[1] != S)
+        fail(at + "/" + skey + " has shape " + h5::dims_str(sdims) + ", other demos have " + std::to_string(S) +
+             "-D states");
+      s_here = sdims[1];
+    } else if (name != demos.front() && S != 0) {
       fail(at + " has no 'states', other demos have them");
     }
+    // Bytes one episode takes in memory: images (uint8) + actions and states (float).
+    const uint64_t step_bytes = h5::mul_sat(h5::mul_sat(H, W), 3) + 4 * A + 4 * s_here;
+    const uint64_t episode_bytes = h5::mul_sat(T, step_bytes);
+    check_cap(at + ": the episode's size in memory (bytes)", episode_bytes, limits.max_episode_bytes,
+              "max_episode_bytes");
+    total_steps += T;
+    total_bytes += episode_bytes;  // each term <= max_episode_bytes, at most max_episodes terms: no overflow
+    check_cap("the number of steps of all episodes", total_steps, limits.max_total_steps, "max_total_steps");
+    check_cap("the size of all episodes in memory (bytes)", total_bytes, limits.max_total_bytes, "max_total_bytes");
     state_keys.push_back(skey);
-    lengths.push_back(static_cast<int>(adims[0]));
+    lengths.push_back(static_cast<int>(T));
   }
-  meta.width = W;
-  meta.height = H;
+  action_dim = static_cast<int>(A);
+  state_dim = static_cast<int>(S);
+  // The caps above keep every narrowing below exact.
+  static_assert(sizeof(int) >= 4);
+  meta.width = static_cast<int>(W);
+  meta.height = static_cast<int>(H);
   read_split();
 }
 
@@ -273,7 +331,9 @@ void Dataset::Impl::read_split() {
       std::map<std::string, int> index;
       for (int i = 0; i < n; ++i) index[demos[static_cast<size_t>(i)]] = i;
       auto load = [&](const char* key, std::vector<int>& out) {
-        for (const auto& name : h5::read_string_dataset(mask.openDataSet(key))) {
+        h5::ReadCaps mask_caps = caps;
+        mask_caps.max_values = limits.max_episodes;
+        for (const auto& name : h5::read_string_dataset(mask.openDataSet(key), mask_caps)) {
           auto it = index.find(name);
           if (it == index.end())
             fail("mask/" + std::string(key) + " names '" + name + "', which is not under data/");
@@ -298,15 +358,28 @@ MatrixRowF Dataset::Impl::read_matrix(const H5::Group& demo, const std::string& 
   return m;
 }
 
-Dataset::Dataset(const fs::path& path, const std::string& obs_key)
+Dataset::Dataset(const fs::path& path, const std::string& obs_key, const DatasetLimits& limits)
     : impl_(std::make_unique<Impl>()) {
   h5::silence_errors();
   impl_->path = path;
+  impl_->limits = limits;
+  impl_->caps.max_values = limits.max_attribute_values;
+  impl_->caps.max_string_bytes = limits.max_string_bytes;
   try {
     impl_->open(obs_key);
   } catch (const H5::Exception& e) {
     impl_->fail("HDF5 error: " + h5::describe(e));
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    if (what.rfind(impl_->where(), 0) == 0) throw;
+    impl_->fail(what);  // a cap of h5_util's readers: name the file
   }
+}
+
+DatasetSummary check_dataset_file(const fs::path& path, const DatasetLimits& limits) {
+  const Dataset ds(path, "", limits);
+  for (int i = 0; i < ds.num_episodes(); ++i) (void)ds.episode(i);
+  return ds.summary();
 }
 
 Dataset::~Dataset() = default;
@@ -355,13 +428,17 @@ Episode Dataset::episode(int index) const {
       ep.states = MatrixRowF(T, 0);
     cv::Mat all(T * H, W, CV_8UC3);
     demo.openGroup("obs").openDataSet(d.obs_key).read(all.data, H5::PredType::NATIVE_UINT8);
-    if (auto g = h5::read_number_array_attr(demo, "goal")) ep.goal = to_eigen(*g);
-    if (auto v = h5::read_number_attr(demo, "success")) ep.success = *v != 0;
+    if (auto g = h5::read_number_array_attr(demo, "goal", d.caps)) ep.goal = to_eigen(*g);
+    if (auto v = h5::read_number_attr(demo, "success", d.caps)) ep.success = *v != 0;
     if (auto v = h5::read_uint_attr(demo, "seed")) ep.seed = *v;
     ep.images.reserve(static_cast<size_t>(T));
     for (int t = 0; t < T; ++t) ep.images.push_back(all.rowRange(t * H, (t + 1) * H));
   } catch (const H5::Exception& e) {
     d.fail("reading " + d.demos[i] + ": " + h5::describe(e));
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    if (what.rfind(d.where(), 0) == 0) throw;
+    d.fail("reading " + d.demos[i] + ": " + what);
   }
   return ep;
 }
@@ -404,7 +481,7 @@ DatasetSummary Dataset::summary() const {
     std::lock_guard lock(d.mutex);
     try {
       for (const auto& name : d.demos) {
-        const auto v = h5::read_number_attr(d.file.openGroup("data/" + name), "success");
+        const auto v = h5::read_number_attr(d.file.openGroup("data/" + name), "success", d.caps);
         if (!v) {
           s.successes = -1;
           break;

@@ -1,8 +1,10 @@
-// DatasetWriter: robomimic/LIBERO-layout HDF5, written to "<path>.partial" and renamed by finish().
+// DatasetWriter: robomimic/LIBERO-layout HDF5, written under a unique temporary name (AtomicFile) and
+// renamed onto its path by finish().
 #include <spdlog/spdlog.h>
 
 #include <cstring>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <system_error>
 
@@ -16,7 +18,8 @@ namespace fs = std::filesystem;
 
 struct DatasetWriter::Impl {
   fs::path path;
-  fs::path partial;
+  fs::path partial;  ///< the AtomicFile's temporary path
+  std::optional<AtomicFile> out;
   DatasetMeta meta;
   H5::H5File file;
   H5::Group data;
@@ -40,8 +43,7 @@ struct DatasetWriter::Impl {
       }
     } catch (...) {
     }
-    std::error_code ec;
-    fs::remove(partial, ec);
+    out.reset();  // removes the temporary file
   }
 };
 
@@ -79,12 +81,11 @@ std::string env_args_json(const DatasetMeta& m) {
 
 }  // namespace
 
-DatasetWriter::DatasetWriter(const fs::path& path, const DatasetMeta& meta)
+DatasetWriter::DatasetWriter(const fs::path& path, const DatasetMeta& meta, const AtomicWriteOptions& write)
     : impl_(std::make_unique<Impl>()) {
   h5::silence_errors();
   Impl& d = *impl_;
   d.path = path;
-  d.partial = path.string() + ".partial";
   d.meta = meta;
   if (meta.width <= 0 || meta.height <= 0)
     throw std::invalid_argument("DatasetWriter: image size " + std::to_string(meta.width) + "x" +
@@ -96,7 +97,8 @@ DatasetWriter::DatasetWriter(const fs::path& path, const DatasetMeta& meta)
                                 std::to_string(meta.action_high.size()));
   if (meta.action_low.size() > 0) d.action_dim = meta.action_low.size();
   const std::string env_args = env_args_json(meta);
-  if (path.has_parent_path()) fs::create_directories(path.parent_path());
+  d.out.emplace(path, write);  // refuses an existing file unless write.force
+  d.partial = d.out->temp_path();
   try {
     d.file = H5::H5File(d.partial.string(), H5F_ACC_TRUNC);
     d.open = true;
@@ -225,11 +227,7 @@ void DatasetWriter::finish(int valid_every) {
   } catch (const H5::Exception& e) {
     d.fail(e);
   }
-  std::error_code ec;
-  fs::rename(d.partial, d.path, ec);
-  if (ec)
-    throw std::runtime_error("cannot rename '" + d.partial.string() + "' to '" + d.path.string() +
-                             "': " + ec.message());
+  d.out->commit();  // fsync, rename into place (refusing an existing file unless forced), fsync the folder
   d.finished = true;
 }
 

@@ -1,7 +1,9 @@
 #include "h5_util.h"
 
+#include <cstdint>
 #include <cstring>
 #include <mutex>
+#include <stdexcept>
 
 namespace stamo::data::h5 {
 
@@ -106,10 +108,20 @@ namespace {
 
 /// Reads `count` strings stored with type `t` through `read(mem_type, buffer)`.
 template <typename ReadFn>
-std::vector<std::string> read_strings(const H5::DataType& file_type, size_t count, ReadFn read) {
+std::vector<std::string> read_strings(const H5::DataType& file_type, uint64_t count, const ReadCaps& caps,
+                                      const std::string& what, ReadFn read) {
   std::vector<std::string> out;
   if (count == 0) return out;
+  if (count > caps.max_values)
+    throw std::runtime_error(what + " holds " + std::to_string(count) + " strings, more than the limit " +
+                             std::to_string(caps.max_values));
   const H5::StrType st(file_type.getId());
+  if (!st.isVariableStr() && st.getSize() > caps.max_string_bytes)
+    throw std::runtime_error(what + " has strings of " + std::to_string(st.getSize()) +
+                             " bytes, more than the limit " + std::to_string(caps.max_string_bytes));
+  if (!st.isVariableStr() && mul_sat(count, st.getSize()) > caps.max_total_bytes)
+    throw std::runtime_error(what + " holds " + std::to_string(count) + " strings of " + std::to_string(st.getSize()) +
+                             " bytes, more than the limit of " + std::to_string(caps.max_total_bytes) + " bytes");
   if (st.isVariableStr()) {
     std::vector<char*> ptrs(count, nullptr);
     read(st, static_cast<void*>(ptrs.data()));
@@ -129,31 +141,41 @@ std::vector<std::string> read_strings(const H5::DataType& file_type, size_t coun
   return out;
 }
 
-size_t npoints(const H5::DataSpace& space) {
+uint64_t npoints(const H5::DataSpace& space) {
   if (space.getSimpleExtentType() == H5S_NULL) return 0;
-  return static_cast<size_t>(space.getSimpleExtentNpoints());
+  const hssize_t n = space.getSimpleExtentNpoints();
+  return n < 0 ? 0 : static_cast<uint64_t>(n);
+}
+
+void check_values(uint64_t n, const ReadCaps& caps, const std::string& what) {
+  if (n > caps.max_values)
+    throw std::runtime_error(what + " holds " + std::to_string(n) + " values, more than the limit " +
+                             std::to_string(caps.max_values));
 }
 
 }  // namespace
 
-std::optional<std::string> read_string_attr(const H5::H5Object& obj, const std::string& name) {
-  auto list = read_string_list_attr(obj, name);
+std::optional<std::string> read_string_attr(const H5::H5Object& obj, const std::string& name,
+                                            const ReadCaps& caps) {
+  auto list = read_string_list_attr(obj, name, caps);
   if (!list || list->size() != 1) return std::nullopt;
   return (*list)[0];
 }
 
 std::optional<std::vector<std::string>> read_string_list_attr(const H5::H5Object& obj,
-                                                              const std::string& name) {
+                                                              const std::string& name,
+                                                              const ReadCaps& caps) {
   if (!has_attr(obj, name)) return std::nullopt;
   H5::Attribute a = obj.openAttribute(name);
   if (a.getTypeClass() != H5T_STRING) return std::nullopt;
   const H5::DataType t = a.getDataType();
-  return read_strings(t, npoints(a.getSpace()),
+  return read_strings(t, npoints(a.getSpace()), caps, "attribute '" + name + "'",
                       [&](const H5::DataType& mem, void* buf) { a.read(mem, buf); });
 }
 
-std::optional<double> read_number_attr(const H5::H5Object& obj, const std::string& name) {
-  auto v = read_number_array_attr(obj, name);
+std::optional<double> read_number_attr(const H5::H5Object& obj, const std::string& name,
+                                       const ReadCaps& caps) {
+  auto v = read_number_array_attr(obj, name, caps);
   if (!v || v->size() != 1) return std::nullopt;
   return (*v)[0];
 }
@@ -168,28 +190,50 @@ std::optional<uint64_t> read_uint_attr(const H5::H5Object& obj, const std::strin
 }
 
 std::optional<std::vector<double>> read_number_array_attr(const H5::H5Object& obj,
-                                                          const std::string& name) {
+                                                          const std::string& name,
+                                                          const ReadCaps& caps) {
   if (!has_attr(obj, name)) return std::nullopt;
   H5::Attribute a = obj.openAttribute(name);
   const H5T_class_t c = a.getTypeClass();
   if (c != H5T_INTEGER && c != H5T_FLOAT) return std::nullopt;
-  std::vector<double> v(npoints(a.getSpace()));
+  const uint64_t n = npoints(a.getSpace());
+  check_values(n, caps, "attribute '" + name + "'");
+  std::vector<double> v(static_cast<size_t>(n));
   if (!v.empty()) a.read(H5::PredType::NATIVE_DOUBLE, v.data());
   return v;
 }
 
-std::vector<std::string> read_string_dataset(const H5::DataSet& ds) {
+std::vector<std::string> read_string_dataset(const H5::DataSet& ds, const ReadCaps& caps) {
   if (ds.getTypeClass() != H5T_STRING)
     throw std::runtime_error("dataset " + ds.getObjName() + " is not a string array");
   const H5::DataType t = ds.getDataType();
-  return read_strings(t, npoints(ds.getSpace()),
+  return read_strings(t, npoints(ds.getSpace()), caps, "dataset " + ds.getObjName(),
                       [&](const H5::DataType& mem, void* buf) { ds.read(buf, mem); });
+}
+
+uint64_t mul_sat(uint64_t a, uint64_t b) {
+  if (a != 0 && b > UINT64_MAX / a) return UINT64_MAX;
+  return a * b;
+}
+
+uint64_t chunk_bytes(const H5::DataSet& ds) {
+  const H5::DSetCreatPropList plist = ds.getCreatePlist();
+  if (plist.getLayout() != H5D_CHUNKED) return 0;
+  const int rank = plist.getChunk(0, nullptr);
+  if (rank <= 0 || rank > 32) return UINT64_MAX;
+  std::vector<hsize_t> dims(static_cast<size_t>(rank));
+  plist.getChunk(rank, dims.data());
+  uint64_t bytes = ds.getDataType().getSize();
+  for (hsize_t d : dims) bytes = mul_sat(bytes, d);
+  return bytes;
 }
 
 std::vector<hsize_t> dims_of(const H5::DataSet& ds) {
   const H5::DataSpace space = ds.getSpace();
   if (space.getSimpleExtentType() != H5S_SIMPLE) return {};
-  std::vector<hsize_t> dims(static_cast<size_t>(space.getSimpleExtentNdims()));
+  const int rank = space.getSimpleExtentNdims();
+  if (rank <= 0 || rank > H5S_MAX_RANK) return {};
+  std::vector<hsize_t> dims(static_cast<size_t>(rank));
   if (!dims.empty()) space.getSimpleExtentDims(dims.data());
   return dims;
 }

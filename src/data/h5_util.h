@@ -32,20 +32,38 @@ void write_float_array_attr(H5::H5Object& obj, const std::string& name,
 void write_string_dataset(H5::Group& group, const std::string& name,
                           const std::vector<std::string>& values);
 
+/// Bounds on what the attribute/string readers below allocate from a file's declarations;
+/// exceeding one throws std::runtime_error naming the object.
+struct ReadCaps {
+  uint64_t max_values = 1 << 16;        ///< entries of one attribute or string dataset
+  uint64_t max_string_bytes = 1 << 16;  ///< width of a fixed-length string
+  uint64_t max_total_bytes = 16 << 20;  ///< all fixed-length strings of one attribute or dataset
+};
+
 /// Reads a string attribute (fixed or variable length); nullopt when absent or not a string.
-std::optional<std::string> read_string_attr(const H5::H5Object& obj, const std::string& name);
+std::optional<std::string> read_string_attr(const H5::H5Object& obj, const std::string& name,
+                                            const ReadCaps& caps = {});
 /// Reads a string-list attribute (1-D array of strings, or one string); nullopt when absent.
 std::optional<std::vector<std::string>> read_string_list_attr(const H5::H5Object& obj,
-                                                              const std::string& name);
+                                                              const std::string& name,
+                                                              const ReadCaps& caps = {});
 /// Reads a numeric scalar attribute (any numeric type); nullopt when absent.
-std::optional<double> read_number_attr(const H5::H5Object& obj, const std::string& name);
+std::optional<double> read_number_attr(const H5::H5Object& obj, const std::string& name,
+                                       const ReadCaps& caps = {});
 /// Reads an integer scalar attribute exactly as uint64; nullopt when absent or not an integer.
 std::optional<uint64_t> read_uint_attr(const H5::H5Object& obj, const std::string& name);
 /// Reads a numeric 1-D attribute; nullopt when absent.
 std::optional<std::vector<double>> read_number_array_attr(const H5::H5Object& obj,
-                                                          const std::string& name);
+                                                          const std::string& name,
+                                                          const ReadCaps& caps = {});
 /// Reads a 1-D dataset of strings (fixed or variable length).
-std::vector<std::string> read_string_dataset(const H5::DataSet& ds);
+std::vector<std::string> read_string_dataset(const H5::DataSet& ds, const ReadCaps& caps = {});
+
+/// Bytes of one storage chunk of a chunked dataset (0 for other layouts), in 64 bits
+/// (saturating at UINT64_MAX).
+uint64_t chunk_bytes(const H5::DataSet& ds);
+/// a * b, saturating at UINT64_MAX (sizes declared by a file, checked against caps).
+uint64_t mul_sat(uint64_t a, uint64_t b);
 
 /// Dimensions of a dataset's dataspace.
 std::vector<hsize_t> dims_of(const H5::DataSet& ds);

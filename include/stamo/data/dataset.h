@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "stamo/common/atomic_file.h"
+
 namespace stamo::data {
 
 /// Row-major float matrix: one row per time step.
@@ -42,11 +44,14 @@ struct DatasetMeta {
 };
 
 /// Writes a robomimic/LIBERO-layout HDF5 file crash-safely: everything goes
-/// to "<path>.partial" and is renamed onto `path` only by finish().
-/// Destroying an unfinished writer removes the partial file.
+/// to a unique temporary file next to `path` (AtomicFile) that finish() syncs
+/// and renames onto `path`. Destroying an unfinished writer removes it.
 class DatasetWriter {
  public:
-  DatasetWriter(const std::filesystem::path& path, const DatasetMeta& meta);
+  /// Throws OutputExistsError if `path` exists and !write.force (checked here,
+  /// before any episode is produced, and again at the rename).
+  DatasetWriter(const std::filesystem::path& path, const DatasetMeta& meta,
+                const AtomicWriteOptions& write = {});
   ~DatasetWriter();
   DatasetWriter(const DatasetWriter&) = delete;
   DatasetWriter& operator=(const DatasetWriter&) = delete;
@@ -59,6 +64,23 @@ class DatasetWriter {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+};
+
+/// Caps on what a dataset file may declare, each checked in 64 bits when the file
+/// is opened, before anything is allocated from it (a crafted or truncated file is
+/// a one-line std::runtime_error, never an allocation sized by the file).
+struct DatasetLimits {
+  uint64_t max_episodes = 100000;           ///< demos under data/
+  uint64_t max_steps = 100000;              ///< steps T of one episode
+  uint64_t max_total_steps = 100000000;     ///< steps of all episodes together
+  uint64_t max_image_side = 4096;           ///< image height and width (pixels)
+  uint64_t max_action_dim = 256;            ///< A
+  uint64_t max_state_dim = 4096;            ///< S
+  uint64_t max_episode_bytes = 1ULL << 30;  ///< one episode in memory: T x (H x W x 3 + 4 A + 4 S)
+  uint64_t max_total_bytes = 1ULL << 40;    ///< all episodes in memory together
+  uint64_t max_chunk_bytes = 64ULL << 20;   ///< one HDF5 storage chunk, decompressed
+  uint64_t max_attribute_values = 1 << 16;  ///< entries of one attribute (bounds, names, goal)
+  uint64_t max_string_bytes = 1 << 16;      ///< one fixed-length string (attributes, mask entries)
 };
 
 /// Summary statistics of a dataset, as `stamo dataset info` prints.
@@ -74,13 +96,19 @@ struct DatasetSummary {
 };
 
 /// Reads a robomimic/LIBERO-layout HDF5 file. Also reads real LIBERO files
-/// (obs keys such as "agentview_rgb"; the camera key is selectable). Throws
-/// std::runtime_error naming the file and the missing key or wrong shape.
+/// (obs keys such as "agentview_rgb"; the camera key is selectable). Opening
+/// validates the whole layout: every demo's ranks, element types (numeric
+/// actions/states, 8-bit integer images) and dimensions against DatasetLimits.
+/// Throws std::runtime_error (one line) naming the file and the missing key,
+/// wrong shape, wrong type or exceeded limit; a truncated file is refused by
+/// HDF5 at open. Torch-free: the fuzzing entry point for HDF5 files (with
+/// check_dataset_file).
 class Dataset {
  public:
   /// `obs_key`: the image dataset under obs/ ("" = "<meta.camera>_image", or
   /// the first *_image / *_rgb key found).
-  explicit Dataset(const std::filesystem::path& path, const std::string& obs_key = "");
+  explicit Dataset(const std::filesystem::path& path, const std::string& obs_key = "",
+                   const DatasetLimits& limits = {});
   ~Dataset();
   Dataset(Dataset&&) noexcept;
   Dataset& operator=(Dataset&&) noexcept;
@@ -105,5 +133,11 @@ class Dataset {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Opens `path` as a Dataset (default image key) under `limits` and reads every
+/// episode once, so that every byte the reader would use is checked; returns the
+/// summary. Throws std::runtime_error (one line) for any problem. The HDF5 fuzz
+/// target's entry point (`stamo dataset info --check FILE` does the same).
+DatasetSummary check_dataset_file(const std::filesystem::path& path, const DatasetLimits& limits = {});
 
 }  // namespace stamo::data

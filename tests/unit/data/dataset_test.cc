@@ -394,7 +394,9 @@ TEST(DatasetCrashSafety, UnfinishedWriterLeavesNothingAtTheDestination) {
   try {
     DatasetWriter w(out, test_meta());
     w.append(random_episode(rng, 4));
-    EXPECT_TRUE(fs::exists(out.string() + ".partial"));
+    int temps = 0;  // the file being written: one temporary file next to the destination
+    for (const auto& e : fs::directory_iterator(dir)) temps += stamo::is_atomic_temp_name(e.path().filename().string());
+    EXPECT_EQ(temps, 1);
     EXPECT_FALSE(fs::exists(out));
     throw std::runtime_error("simulated failure during collection");
   } catch (const std::runtime_error&) {
@@ -413,13 +415,41 @@ TEST(DatasetCrashSafety, InterruptedRewriteKeepsThePreviousFileIntact) {
     w.finish();
   }
   {
-    DatasetWriter w(out, test_meta());
+    stamo::AtomicWriteOptions replace;
+    replace.force = true;
+    DatasetWriter w(out, test_meta(), replace);
     w.append(random_episode(rng, 7));
     // destroyed without finish()
   }
   const Dataset ds(out);
   EXPECT_EQ(ds.num_episodes(), 1);
   EXPECT_EQ(ds.episode_length(0), 2);
+  EXPECT_EQ(std::distance(fs::directory_iterator(out.parent_path()), fs::directory_iterator()), 1);
+}
+
+TEST(DatasetCrashSafety, AnExistingFileIsReplacedOnlyWhenForced) {
+  const fs::path out = temp_dir() / "keep.hdf5";
+  std::mt19937_64 rng(5);
+  {
+    DatasetWriter w(out, test_meta());
+    w.append(random_episode(rng, 2));
+    w.finish();
+  }
+  try {
+    DatasetWriter w(out, test_meta());
+    FAIL() << "an existing dataset was opened for replacing without force";
+  } catch (const stamo::OutputExistsError& e) {
+    EXPECT_NE(std::string(e.what()).find(out.string()), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(Dataset(out).episode_length(0), 2);
+  {
+    stamo::AtomicWriteOptions replace;
+    replace.force = true;
+    DatasetWriter w(out, test_meta(), replace);
+    w.append(random_episode(rng, 5));
+    w.finish();
+  }
+  EXPECT_EQ(Dataset(out).episode_length(0), 5);
 }
 
 TEST(ContactSheet, HasOneRowPerEpisodeAndOneColumnPerFrame) {
