@@ -29,15 +29,16 @@ for e in "${envs[@]}"; do
   "$B" init-bundle --model "models/$e" --env "$e" --chunk 4 --force
   "$B" build-manifold --model "models/$e" --data "data/$e.hdf5" --scale "$(scale_of "$e")"
   "$B" train-head --model "models/$e" --data "data/$e.hdf5" --horizon 4 --seed 0 --max-seconds 30
-  python3 scripts/set-planner-config.py "models/$e" "{\"refiner\": {\"w_goal\": $(w_goal_of "$e")}, \"path_time_limit_s\": $(time_of "$e"), \"path_fallback_time_limit_s\": $(fallback_of "$e")}"
+  "$B" bundle set "models/$e" "refiner.w_goal=$(w_goal_of "$e")" "path_time_limit_s=$(time_of "$e")" \
+    "path_fallback_time_limit_s=$(fallback_of "$e")"
   "$B" train-predictor --model "models/$e" --data "data/$e.hdf5" --steps 3000 --seed 0 --threads 1 \
-    --viz "models/$e/predictor_nn.png"
+    --viz "models/$e/predictor_nn.png" --force
   if [ "$e" = push_cube ]; then
     # Learned latent dynamics for the planner's CEM search (contact: the effector must go around the
     # cube, which no latent interpolation says); settings chosen on tuning seed 1, 40 episodes (README).
     "$B" train-predictor --model "models/$e" --data "data/$e.hdf5" --features latent --steps 10000 --seed 0 \
-      --threads 2 --viz "models/$e/latent_predictor_nn.png"
-    python3 scripts/set-planner-config.py "models/$e" \
-      '{"search": "cem", "search_options": {"horizon": 5, "samples": 200, "topk": 20, "iterations": 12, "init_std": 0.5}}'
+      --threads 2 --viz "models/$e/latent_predictor_nn.png" --force
+    "$B" bundle set "models/$e" search=cem \
+      --json '{"search_options": {"horizon": 5, "samples": 200, "topk": 20, "iterations": 12, "init_std": 0.5}}'
   fi
 done

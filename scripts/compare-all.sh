@@ -13,6 +13,6 @@ O=${DINOWM_OBJECTIVE:-last}; OUT=${COMPARE_OUT:-out/compare}
 mkdir -p "$OUT"
 for e in "${envs[@]}"; do
   "$B" -v compare --env "$e" --episodes "$N" --seed "$S" --methods "$M" --dinowm-objective "$O" \
-    --data "data/$e.hdf5" --out "$OUT/$e.png" --md "$OUT/$e.md" --json-out "$OUT/$e.json" > "$OUT/$e.log" 2>&1
+    --data "data/$e.hdf5" --out "$OUT/$e.png" --md "$OUT/$e.md" --json-out "$OUT/$e.json" --force > "$OUT/$e.log" 2>&1
   cat "$OUT/$e.md"
 done

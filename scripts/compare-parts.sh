@@ -69,7 +69,7 @@ while (( k < N )); do
   base="$OUT/$e.e$k-$((k + n - 1))"
   echo "compare-parts: $e episodes $k..$((k + n - 1)) -> $base.json ($(date +%T))"
   "$B" -v compare --env "$e" --episodes "$n" --first-episode "$k" --seed "$S" --methods "$M" \
-    --dinowm-objective "$O" --data "data/$e.hdf5" --md "$base.md.tmp" --json-out "$base.json.tmp" \
+    --dinowm-objective "$O" --data "data/$e.hdf5" --md "$base.md.tmp" --json-out "$base.json.tmp" --force \
     > "$base.log" 2>&1
   mv "$base.md.tmp" "$base.md"; mv "$base.json.tmp" "$base.json"   # a part is there whole or not at all
   release; k=$(( k + n ))
@@ -93,12 +93,12 @@ drop_firsts() {  # remove the environment's first<M> merges other than first$1 (
 if (( k == N )); then
   drop_firsts ""
   python3 scripts/merge-compare.py "$OUT/$e.json" "${parts[@]}" | tee "$OUT/$e.md"
-  "$B" compare --chart-from "$OUT/$e.json" --out "$OUT/$e.png"
+  "$B" compare --chart-from "$OUT/$e.json" --out "$OUT/$e.png" --force
 elif (( k > 0 )); then
   echo "compare-parts: episode $k of $e is not there yet (another driver, or a failed part): merging the first $k"
   drop_firsts "$k"
   python3 scripts/merge-compare.py "$OUT/$e.first$k.json" "${parts[@]}" | tee "$OUT/$e.first$k.md"
-  "$B" compare --chart-from "$OUT/$e.first$k.json" --out "$OUT/$e.first$k.png"
+  "$B" compare --chart-from "$OUT/$e.first$k.json" --out "$OUT/$e.first$k.png" --force
 else
   echo "compare-parts: episode 0 of $e is not there yet: nothing to merge"
 fi

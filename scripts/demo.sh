@@ -16,5 +16,5 @@ cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release
 cmake --build "$BUILD" -j "$JOBS" --target stamo
 STAMO="$BUILD/src/cli/stamo"
 mkdir -p out
-"$STAMO" plan --model "$MODEL" --start "$START" --goal "$GOAL" --viz out/plan.png
+"$STAMO" plan --model "$MODEL" --start "$START" --goal "$GOAL" --viz out/plan.png --force
 echo "[demo] wrote out/plan.png"

@@ -15,7 +15,7 @@ for e in ${EVAL_ENVS:-reach wall point_maze push_cube}; do
     tag="${e}_$(echo "$v" | tr -d ' -')"
     args=(); [ "$v" = default ] || read -r -a args <<< "$v"
     "$B" eval --env "$e" --model "models/$e" --episodes "$N" --seed "$S" --mode mpc "${args[@]}" \
-      --out "out/eval/$tag.json" > "out/eval/$tag.md" 2> "out/eval/$tag.log"
+      --out "out/eval/$tag.json" --force > "out/eval/$tag.md" 2> "out/eval/$tag.log"
     tail -1 "out/eval/$tag.md"
   done
 done

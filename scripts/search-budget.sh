@@ -8,9 +8,9 @@ cd "$(dirname "$0")/.."
 [ $# -eq 4 ] || [ $# -eq 5 ] || { sed -n 2,5p "$0" | sed 's/^# \{0,1\}//'; exit 2; }
 B=${STAMO_BIN:-build/src/cli/stamo}; n=$1; O=out/search-budget
 mkdir -p "$O"; rm -rf "$O/b_$n"; cp -r models/push_cube "$O/b_$n"
-python3 scripts/set-planner-config.py "$O/b_$n" \
-  "{\"search_options\": {\"samples\": $2, \"topk\": $3, \"iterations\": $4${5:+, \"init_std\": $5}}}" > /dev/null
+"$B" bundle set "$O/b_$n" "search_options.samples=$2" "search_options.topk=$3" "search_options.iterations=$4" \
+  ${5:+"search_options.init_std=$5"} > /dev/null
 OMP_NUM_THREADS=1 "$B" eval --env push_cube --model "$O/b_$n" --episodes "${EPISODES:-40}" --seed "${SEED:-1}" \
-  --mode mpc --out "$O/eval_$n.json" > "$O/eval_$n.log" 2>&1
+  --mode mpc --out "$O/eval_$n.json" --force > "$O/eval_$n.log" 2>&1
 python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(sys.argv[2], d['successes'], d['success_rate'], round(d['mean_plan_ms'], 1))" \
   "$O/eval_$n.json" "$n"

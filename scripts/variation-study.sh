@@ -18,7 +18,7 @@ for e in "${envs[@]}"; do
     --batch 16 --lr 0.001 --threads 2 --compressor attention --fg-weight 10 --freeze-at 0.6 \
     --checkpoint-every 500 --decoder-grid 16 --background episode
   cp "$m/train_encoder_command.txt" "${r}_train_encoder_command.txt"
-  "$B" encoder-report --model "$m" --data "$d" --background episode --out "${r}_encoder_report.json" \
+  "$B" encoder-report --model "$m" --data "$d" --background episode --out "${r}_encoder_report.json" --force \
     | tee "${r}_encoder_report.md"
-  "$B" reconstruct --model "$m" --data "$d" --out "${r}_recon.png"
+  "$B" reconstruct --model "$m" --data "$d" --out "${r}_recon.png" --force
 done

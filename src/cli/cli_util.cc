@@ -8,6 +8,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "commands.h"
+#include "stamo/common/atomic_file.h"
+#include "stamo/latent/bundle.h"
 
 namespace stamo::cli {
 
@@ -54,15 +56,21 @@ cv::Mat read_rgb(const std::filesystem::path& path) {
   return rgb;
 }
 
-void write_rgb(const std::filesystem::path& path, const cv::Mat& rgb) {
+void write_rgb(const std::filesystem::path& path, const cv::Mat& rgb, bool force) {
   if (rgb.empty() || rgb.type() != CV_8UC3) throw std::runtime_error("write_rgb: not an RGB image");
   cv::Mat bgr;
   cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
-  const std::filesystem::path tmp = path.string() + ".partial" + path.extension().string();
-  if (!cv::imwrite(tmp.string(), bgr))
-    throw UsageError("cannot write image '" + path.string() + "'");
-  std::filesystem::rename(tmp, path);
+  AtomicWriteOptions o;
+  o.force = force;
+  AtomicFile f(path, o);  // the temporary name keeps the extension: imwrite picks the format by it
+  bool ok = false;
+  try {
+    ok = cv::imwrite(f.temp_path().string(), bgr);
+  } catch (const cv::Exception&) {
+    ok = false;
+  }
+  if (!ok) throw UsageError("cannot write image '" + path.string() + "' (a .png or .jpg name in a writable folder?)");
+  f.commit();
 }
 
 void require_file(const std::filesystem::path& path, const std::string& what) {
@@ -70,16 +78,36 @@ void require_file(const std::filesystem::path& path, const std::string& what) {
     throw UsageError(what + " '" + path.string() + "' does not exist");
 }
 
+void write_text_atomic(const std::filesystem::path& path, const std::string& text, bool force) {
+  AtomicWriteOptions o;
+  o.force = force;
+  write_file_atomic(path, text, o);
+}
+
 void write_text_atomic(const std::filesystem::path& path, const std::string& text) {
-  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
-  const std::filesystem::path tmp = path.string() + ".partial";
-  {
-    std::ofstream out(tmp);
-    if (!out) throw UsageError("cannot write '" + path.string() + "'");
-    out << text;
-    if (!out) throw UsageError("cannot write '" + path.string() + "'");
+  write_text_atomic(path, text, true);
+}
+
+void add_force_flag(CLI::App* cmd, bool& force) {
+  cmd->add_flag("--force", force, "Replace existing output files (without it an existing output is an error)");
+}
+
+void check_outputs(std::initializer_list<std::filesystem::path> outputs, bool force) {
+  for (const auto& p : outputs)
+    if (!p.empty()) check_output(p, force);
+}
+
+void check_new_part(const std::filesystem::path& dir, const std::string& part, bool force) {
+  if (force) return;
+  Manifest m;
+  try {
+    m = read_manifest(dir);
+  } catch (const std::runtime_error& e) {
+    throw UsageError(e.what());
   }
-  std::filesystem::rename(tmp, path);
+  if (m.has_part(part))
+    throw UsageError("bundle '" + dir.string() + "' has a part '" + part + "' (" + m.part(part).file +
+                     ") already (use --force to replace it)");
 }
 
 }  // namespace stamo::cli

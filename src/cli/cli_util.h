@@ -1,7 +1,9 @@
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <filesystem>
+#include <initializer_list>
 #include <opencv2/core.hpp>
 #include <string>
 
@@ -26,12 +28,27 @@ class ProgressBar {
 
 /// Reads an image file as RGB CV_8UC3; throws UsageError naming the file.
 cv::Mat read_rgb(const std::filesystem::path& path);
-/// Writes an RGB CV_8UC3 image (PNG/JPEG by extension) atomically (tmp + rename);
-/// throws UsageError naming the file.
-void write_rgb(const std::filesystem::path& path, const cv::Mat& rgb);
+/// Writes an RGB CV_8UC3 image (PNG/JPEG by extension) atomically (AtomicFile: unique
+/// temporary name, fsync, rename); an existing file is replaced only with `force`
+/// (else OutputExistsError naming the file and --force). Throws UsageError naming the
+/// file if it cannot be encoded.
+void write_rgb(const std::filesystem::path& path, const cv::Mat& rgb, bool force);
 /// Throws UsageError if `path` does not exist, naming `what` and the path.
 void require_file(const std::filesystem::path& path, const std::string& what);
-/// Writes text to `path` atomically.
+/// Writes text to `path` atomically; an existing file is replaced only with `force`.
+void write_text_atomic(const std::filesystem::path& path, const std::string& text, bool force);
+/// Writes text to `path` atomically, replacing an existing file (kept for `stamo request --out`
+/// until it takes --force; new callers pass `force`).
 void write_text_atomic(const std::filesystem::path& path, const std::string& text);
+
+/// Adds the `--force` flag ("Replace existing output files") to a command.
+void add_force_flag(CLI::App* cmd, bool& force);
+/// Refuses (OutputExistsError: one line naming the file and --force, exit 2) every
+/// non-empty path in `outputs` that exists, unless `force`. Commands call it before
+/// their work, so a refusal costs nothing; the atomic writes check again.
+void check_outputs(std::initializer_list<std::filesystem::path> outputs, bool force);
+/// Refuses (UsageError naming the bundle, the part and --force) to replace a part the
+/// bundle in `dir` lists already, unless `force`.
+void check_new_part(const std::filesystem::path& dir, const std::string& part, bool force);
 
 }  // namespace stamo::cli

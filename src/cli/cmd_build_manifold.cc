@@ -12,6 +12,7 @@
 #include "commands.h"
 #include "stamo/data/dataset.h"
 #include "stamo/latent/bundle.h"
+#include "stamo/latent/bundle_update.h"
 #include "stamo/planner/manifold.h"
 #include "stamo/planner/planner.h"
 
@@ -26,6 +27,7 @@ struct ManifoldArgs {
   double quantile = 0.95;
   double scale = 1.5;
   uint64_t seed = 1;
+  bool force = false;
 };
 
 }  // namespace
@@ -42,9 +44,11 @@ void add_build_manifold_command(CLI::App& app, GlobalOptions& g) {
       ->check(CLI::Range(0.01, 1.0));
   c->add_option("--scale", a->scale, "Radius multiplier")->check(CLI::PositiveNumber);
   c->add_option("--seed", a->seed, "Subsampling seed");
+  c->add_flag("--force", a->force, "Replace the bundle's manifold if it has one");
   c->add_flag("--json", g.json, "Print the result as JSON");
   c->callback([a, &g] {
     require_file(a->data, "dataset");
+    check_new_part(a->model, kLatentsPart, a->force);
     Manifest m;
     std::unique_ptr<Encoder> enc;
     try {
@@ -81,19 +85,24 @@ void add_build_manifold_command(CLI::App& app, GlobalOptions& g) {
     o.radius_scale = a->scale;
     std::mt19937_64 rng(a->seed);
     const LatentManifold man = LatentManifold::build(all, o, rng, m.chunk, motion);
-    man.save(std::filesystem::path(a->model) / kManifoldFile);
+    BundleUpdate up(a->model);
+    const StagedFile file = up.stage(kManifoldFile, [&](const std::filesystem::path& p) { man.save(p); });
     const nlohmann::json extra = {{"points", man.size()},     {"k", man.k()},
                                   {"radius", man.radius()},   {"quantile", man.quantile()},
                                   {"scale", a->scale},        {"motion_length", motion},
                                   {"chunk", m.chunk},         {"data", a->data},
                                   {"frames", all.size()}};
-    add_part(a->model, m, kLatentsPart, kManifoldFile, extra.dump());
-    write_manifest(a->model, m);
+    up.commit([&](Manifest& cur) {  // re-read under the bundle's lock
+      if (cur.encoder.id != m.encoder.id)
+        throw std::runtime_error("the encoder of bundle '" + a->model + "' changed while building (" +
+                                 m.encoder.id + " -> " + cur.encoder.id + "); nothing written");
+      add_part(a->model, cur, kLatentsPart, file.name, extra.dump());
+    });
     if (g.json) {
       std::printf("%s\n", extra.dump(2).c_str());
     } else {
       std::printf("manifold    %s/%s: %d of %zu latents, k %d, radius %.5g (q%.2f x %.2f), motion length %.5g per %d steps\n",
-                  a->model.c_str(), kManifoldFile, man.size(), all.size(), man.k(), man.radius(), a->quantile,
+                  a->model.c_str(), file.name.c_str(), man.size(), all.size(), man.k(), man.radius(), a->quantile,
                   a->scale, motion, m.chunk);
     }
   });

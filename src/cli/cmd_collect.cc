@@ -71,6 +71,7 @@ struct CollectArgs {
   int threads = 0;
   bool full_episodes = false;
   int valid_every = 10;
+  bool force = false;
 };
 
 constexpr uint64_t kSeedMultiplier = 1000003ull;
@@ -178,7 +179,9 @@ CollectResult run_collect(const CollectArgs& a, int threads) {
 
   std::optional<data::DatasetWriter> writer_slot;
   try {
-    writer_slot.emplace(a.out, meta);
+    AtomicWriteOptions wo;
+    wo.force = a.force;
+    writer_slot.emplace(a.out, meta, wo);
   } catch (const std::runtime_error& e) {
     throw UsageError(e.what());  // e.g. an unwritable destination folder
   }
@@ -294,8 +297,10 @@ void add_collect_command(CLI::App& app, GlobalOptions& g) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 10.0));
   cmd->add_option("--seed", a->seed, "Base seed")->capture_default_str();
-  cmd->add_option("--out,-o", a->out, "Output HDF5 file (written to <out>.partial, then renamed)")
+  cmd->add_option("--out,-o", a->out,
+                  "Output HDF5 file (written under a temporary name in its folder, renamed when complete)")
       ->required();
+  add_force_flag(cmd, a->force);
   cmd->add_option("--size", a->size, "Image width = height [px]")
       ->capture_default_str()
       ->check(CLI::Range(8, 1024));
@@ -331,6 +336,7 @@ void add_collect_command(CLI::App& app, GlobalOptions& g) {
     const std::filesystem::path out(a->out);
     if (out.empty() || std::filesystem::is_directory(out))
       throw UsageError("--out '" + a->out + "' must be a file path");
+    check_outputs({out}, a->force);  // before any episode is rolled out
     int threads = a->threads;
     if (threads == 0)
       threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 2u));

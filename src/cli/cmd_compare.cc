@@ -49,6 +49,7 @@ struct CompareArgs {
   std::string out;    // chart PNG
   std::string md;     // Markdown report file
   std::string json_out;
+  bool force = false;  // replace existing output files
   std::string methods = "stamo-open,stamo-mpc,dinowm-open,dinowm-mpc";
   std::string goals = "dset";
   int budget = 0;         // 0: the environment's max_episode_steps
@@ -250,7 +251,8 @@ void chart_from_report(const CompareArgs& a) {
     write_rgb(a.out, chart(chart_title(j.at("env").get<std::string>(), j.at("episodes").get<int>(),
                                        j.value("stamo_path", std::string("rrtconnect")),
                                        d.value("method", std::string("cem")), d.value("objective", std::string("last"))),
-                           names, stats));
+                           names, stats),
+              a.force);
   } catch (const nlohmann::json::exception& e) {
     throw UsageError("--chart-from: " + a.chart_from + ": " + e.what());
   }
@@ -400,7 +402,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
     pred_json["valid_nn_state_error_5_step"] = nn;
     pred_json["valid_copy_state_error_5_step"] = cp;
     pred_json["recomputed_on"] = a.data;
-    if (!a.nn_out.empty()) write_rgb(a.nn_out, pic);
+    if (!a.nn_out.empty()) write_rgb(a.nn_out, pic, a.force);
   }
 
   nlohmann::json j;
@@ -482,10 +484,11 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
 
   if (!a.out.empty()) {
     std::vector<std::string> names = methods;
-    write_rgb(a.out, chart(chart_title(a.env, a.episodes, a.stamo_path, dopt.method, dopt.objective), names, stats));
+    write_rgb(a.out, chart(chart_title(a.env, a.episodes, a.stamo_path, dopt.method, dopt.objective), names, stats),
+              a.force);
   }
-  if (!a.md.empty()) write_text_atomic(a.md, md.str());
-  if (!a.json_out.empty()) write_text_atomic(a.json_out, j.dump(2) + "\n");
+  if (!a.md.empty()) write_text_atomic(a.md, md.str(), a.force);
+  if (!a.json_out.empty()) write_text_atomic(a.json_out, j.dump(2) + "\n", a.force);
   if (g.json)
     std::cout << j.dump(2) << "\n";
   else
@@ -507,6 +510,7 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--out", a->out, "Chart (PNG)");
   c->add_option("--md", a->md, "Also write the Markdown report here");
   c->add_option("--json-out", a->json_out, "Also write the JSON report here");
+  add_force_flag(c, a->force);
   c->add_option("--methods", a->methods, "Comma list of stamo-open, stamo-mpc, dinowm-open, dinowm-mpc");
   c->add_option("--goals", a->goals, "dset (end of an expert segment) or random");
   c->add_option("--budget", a->budget, "Environment step budget per episode (0: env default)");
@@ -524,7 +528,10 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--nn-out", a->nn_out, "With --data: write the nearest-neighbour picture (PNG)");
   c->add_option("--chart-from", a->chart_from,
                 "Run nothing: draw the chart (--out) of a report JSON (--json-out, or merged by scripts/merge-compare.py)");
-  c->callback([a, &g] { run(*a, g); });
+  c->callback([a, &g] {
+    check_outputs({a->out, a->md, a->json_out, a->nn_out}, a->force);
+    run(*a, g);
+  });
 }
 
 }  // namespace stamo::cli

@@ -110,6 +110,7 @@ void add_dataset_command(CLI::App& app, GlobalOptions& g) {
 
   struct InfoArgs {
     std::string file, obs_key;
+    bool check = false;
   };
   auto info = std::make_shared<InfoArgs>();
   CLI::App* icmd = cmd->add_subcommand(
@@ -118,10 +119,14 @@ void add_dataset_command(CLI::App& app, GlobalOptions& g) {
   icmd->add_option("--obs-key", info->obs_key,
                    "Image key under obs/ (or a camera name; default <camera>_image or the first "
                    "*_image / *_rgb key)");
+  icmd->add_flag("--check", info->check,
+                 "Also read every episode (images included) once: a damaged file is an error here, not later");
   icmd->callback([info, &g] {
     const data::Dataset ds = open_dataset(info->file, info->obs_key);
     data::DatasetSummary s;
     try {
+      if (info->check)
+        for (int i = 0; i < ds.num_episodes(); ++i) (void)ds.episode(i);
       s = ds.summary();
     } catch (const std::runtime_error& e) {
       throw UsageError(e.what());
@@ -135,12 +140,14 @@ void add_dataset_command(CLI::App& app, GlobalOptions& g) {
   struct SheetArgs {
     std::string file, obs_key, out;
     data::ContactSheetOptions options;
+    bool force = false;
   };
   auto sheet = std::make_shared<SheetArgs>();
   CLI::App* scmd = cmd->add_subcommand(
       "sheet", "Contact sheet PNG: rows = episodes (spread over the file), columns = evenly spaced frames");
   scmd->add_option("file", sheet->file, "HDF5 dataset")->required();
   scmd->add_option("--out,-o", sheet->out, "Output image (.png or .jpg)")->required();
+  add_force_flag(scmd, sheet->force);
   scmd->add_option("--episodes", sheet->options.episodes, "Rows")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
@@ -153,6 +160,7 @@ void add_dataset_command(CLI::App& app, GlobalOptions& g) {
   scmd->add_flag("!--no-labels", sheet->options.labels, "Omit episode and step labels");
   scmd->add_option("--obs-key", sheet->obs_key, "Image key under obs/ (or a camera name)");
   scmd->callback([sheet, &g] {
+    check_outputs({sheet->out}, sheet->force);
     const data::Dataset ds = open_dataset(sheet->file, sheet->obs_key);
     cv::Mat img;
     try {
@@ -160,7 +168,7 @@ void add_dataset_command(CLI::App& app, GlobalOptions& g) {
     } catch (const std::runtime_error& e) {
       throw UsageError(e.what());
     }
-    write_rgb(sheet->out, img);
+    write_rgb(sheet->out, img, sheet->force);
     const int rows = std::min(sheet->options.episodes, ds.num_episodes());
     if (g.json) {
       const nlohmann::json j = {{"out", sheet->out},     {"width", img.cols},

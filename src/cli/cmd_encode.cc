@@ -17,6 +17,7 @@ namespace fs = std::filesystem;
 struct EncodeArgs {
   std::string image, model, out;
   bool dense = false;
+  bool force = false;
 };
 
 /// A bundle directory (manifest.json), a folder with a built-in encoder.pt
@@ -81,7 +82,7 @@ void run_encode(const EncodeArgs& a, const GlobalOptions& g) {
     const MatrixRowF f = enc->dense_features(img);
     j["dense"] = {{"tokens", f.rows()}, {"dim", f.cols()}, {"features", matrix_json(f)}};
   }
-  if (!a.out.empty()) write_text_atomic(a.out, j.dump(2) + "\n");
+  if (!a.out.empty()) write_text_atomic(a.out, j.dump(2) + "\n", a.force);
   if (g.json) {
     std::printf("%s\n", j.dump().c_str());
     return;
@@ -114,7 +115,11 @@ void add_encode_command(CLI::App& app, GlobalOptions& g) {
       ->required();
   c->add_flag("--dense", a->dense, "Also output the dense patch features (N x d)");
   c->add_option("--out", a->out, "Also write the JSON result to this file (atomically)");
-  c->callback([a, &g] { run_encode(*a, g); });
+  add_force_flag(c, a->force);
+  c->callback([a, &g] {
+    check_outputs({a->out}, a->force);
+    run_encode(*a, g);
+  });
 }
 
 }  // namespace stamo::cli

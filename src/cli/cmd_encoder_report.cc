@@ -18,6 +18,7 @@ struct ReportArgs {
   std::string model, data, out, obs_key, states, background = "dataset";
   int max_train = 200, max_valid = 40;
   uint64_t seed = 0;
+  bool force = false;
 };
 
 nlohmann::json readout_json(const Readout& r) {
@@ -107,7 +108,7 @@ void run(const ReportArgs& a, const GlobalOptions& g) {
     if (!g.json || g.verbosity > 0) std::fprintf(stderr, "encoder-report: %s\n", s.c_str());
   });
   const auto j = report_json(r);
-  if (!a.out.empty()) write_text_atomic(a.out, j.dump(2) + "\n");
+  if (!a.out.empty()) write_text_atomic(a.out, j.dump(2) + "\n", a.force);
   if (g.json)
     std::printf("%s\n", j.dump(2).c_str());
   else
@@ -133,8 +134,12 @@ void add_encoder_report_command(CLI::App& app, GlobalOptions& g) {
       ->check(CLI::IsMember({"dataset", "episode"}))
       ->capture_default_str();
   cmd->add_option("--out", a->out, "Also write the JSON report to this file");
+  add_force_flag(cmd, a->force);
   cmd->add_option("--obs-key", a->obs_key, "Image key under obs/");
-  cmd->callback([a, &g] { run(*a, g); });
+  cmd->callback([a, &g] {
+    check_outputs({a->out}, a->force);
+    run(*a, g);
+  });
 }
 
 }  // namespace stamo::cli

@@ -34,6 +34,7 @@ struct EvalArgs {
   int max_waypoints = 32;
   std::string viz;
   int viz_episodes = 6;
+  bool force = false;
 };
 
 /// One row per episode: what the planner saw at up to `cols` evenly spaced planning calls, the
@@ -101,8 +102,10 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--out", a->out, "Also write the JSON report to this file");
   c->add_option("--viz", a->viz, "Write a PNG of the first --viz-episodes episodes (frames at planning calls, goal)");
   c->add_option("--viz-episodes", a->viz_episodes, "Episodes in the --viz picture")->check(CLI::PositiveNumber);
+  add_force_flag(c, a->force);
   c->add_flag("--json", g.json, "Print the report as JSON");
   c->callback([a, &g] {
+    check_outputs({a->out, a->viz}, a->force);
     configure_ompl(a->seed, g.verbosity > 0);
     std::unique_ptr<sim::Environment> env;
     try {
@@ -202,8 +205,8 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
                         {"success_threshold", env->success_threshold()},
                         {"seconds", seconds},
                         {"per_episode", episodes}};
-    if (!a->out.empty()) write_text_atomic(a->out, j.dump(2) + "\n");
-    if (!a->viz.empty()) write_rgb(a->viz, episodes_picture(viz_rows));
+    if (!a->out.empty()) write_text_atomic(a->out, j.dump(2) + "\n", a->force);
+    if (!a->viz.empty()) write_rgb(a->viz, episodes_picture(viz_rows), a->force);
     if (g.json) {
       std::printf("%s\n", j.dump(2).c_str());
     } else {

@@ -9,7 +9,9 @@
 
 #include "cli_util.h"
 #include "commands.h"
+#include "stamo/common/atomic_file.h"
 #include "stamo/latent/bundle.h"
+#include "stamo/latent/bundle_update.h"
 #include "stamo/latent/stamo_encoder.h"
 #include "stamo/sim/environment.h"
 
@@ -31,7 +33,8 @@ void add_init_bundle_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--env", a->env, "Built-in environment the bundle is for")->required();
   c->add_option("--chunk", a->chunk, "k: actions per latent motion (action chunk length)")
       ->check(CLI::Range(1, 64));
-  c->add_flag("--force", a->force, "Overwrite an existing manifest.json (drops its parts)");
+  c->add_flag("--force", a->force,
+              "Replace an existing manifest.json (drops its parts and deletes the files they listed)");
   c->callback([a, &g] {
     namespace fs = std::filesystem;
     const fs::path dir(a->model);
@@ -58,7 +61,15 @@ void add_init_bundle_command(CLI::App& app, GlobalOptions& g) {
       m.action.meaning += (i ? ", " : "") + spec.meaning[i];
     }
     m.chunk = a->chunk;
-    write_manifest(dir, m);
+    std::vector<std::string> removed;
+    if (fs::exists(dir / kManifestFileName)) {
+      // --force on a bundle: one all-or-nothing change; the files of the dropped parts are deleted after it.
+      BundleUpdate up(dir);
+      removed = up.commit([&](Manifest& cur) { cur = m; }).removed;
+    } else {
+      write_file_atomic(dir / kManifestFileName, m.to_json());  // refuses a manifest that appeared meanwhile
+    }
+    for (const auto& f : removed) spdlog::info("init-bundle: removed {} (listed by the old manifest)", f);
     if (g.json) {
       std::printf("%s\n", m.to_json().c_str());
     } else {

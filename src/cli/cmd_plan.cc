@@ -24,6 +24,7 @@ namespace {
 struct PlanArgs {
   std::string model, start, goal, viz, head, path = PlanOptions{}.path_planner, search;
   bool no_refine = false;
+  bool force = false;
   int max_waypoints = 32;
   double deadline_ms = 0;
   unsigned long long seed = 1;
@@ -104,8 +105,10 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--deadline-ms", a->deadline_ms, "Planning deadline in ms (0: none)");
   c->add_option("--seed", a->seed, "Seed for OMPL");
   c->add_option("--viz", a->viz, "Write a picture of the plan (PNG)");
+  add_force_flag(c, a->force);
   c->add_flag("--json", g.json, "Print the plan as JSON");
   c->callback([a, &g] {
+    check_outputs({a->viz}, a->force);
     configure_ompl(a->seed, g.verbosity > 0);
     cv::Mat start = read_rgb(a->start), goal = read_rgb(a->goal);
     std::unique_ptr<Planner> planner;
@@ -134,7 +137,7 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
     o.deadline_ms = a->deadline_ms;
     o.seed = a->seed;
     const PlanResult r = planner->plan(start, goal, o);
-    if (!a->viz.empty() && r) write_rgb(a->viz, render_plan_picture(*planner, start, goal, r));
+    if (!a->viz.empty() && r) write_rgb(a->viz, render_plan_picture(*planner, start, goal, r), a->force);
     if (g.json) {
       nlohmann::json j = plan_json(r, *planner);
       j["head"] = a->head.empty() ? planner->default_head() : a->head;

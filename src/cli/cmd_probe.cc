@@ -24,7 +24,7 @@ namespace fs = std::filesystem;
 
 struct ProbeArgs {
   std::string model, data, obs_key, out, horizons = "1,2,4,8";
-  bool with_state = false, no_mlp = false, no_dense = false;
+  bool with_state = false, no_mlp = false, no_dense = false, force = false;
   uint64_t seed = 0;
   int max_epochs = 200, max_episodes = 0;
   double max_seconds = 120;
@@ -58,6 +58,7 @@ void run(const ProbeArgs& a, const GlobalOptions& g) {
     const auto ext = fs::path(a.out).extension().string();
     if (ext != ".png" && ext != ".jpg" && ext != ".jpeg")
       throw UsageError("--out " + a.out + ": expected a .png or .jpg file name");
+    check_outputs({a.out}, a.force);
   }
   Manifest m;
   std::unique_ptr<Encoder> enc;
@@ -131,7 +132,7 @@ void run(const ProbeArgs& a, const GlobalOptions& g) {
   const std::string title = "Linear probing, " + (m.env.empty() ? a.model : m.env) +
                             " (" + std::to_string(info.tokens) + "x" + std::to_string(info.dim) +
                             " latent), held-out episodes";
-  if (!a.out.empty()) write_rgb(a.out, plot_probe(report, title, units));
+  if (!a.out.empty()) write_rgb(a.out, plot_probe(report, title, units), a.force);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   if (g.json) {
     nlohmann::json j = report.to_json();
@@ -172,6 +173,7 @@ void add_probe_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--data", a->data, "Dataset (HDF5, robomimic layout)")->required();
   c->add_option("--horizons", a->horizons, "Comma-separated horizons k")->default_val("1,2,4,8");
   c->add_option("--out", a->out, "Write the plot (PNG)");
+  add_force_flag(c, a->force);
   c->add_flag("--with-state", a->with_state, "Head input [dz, z] instead of dz");
   c->add_flag("--no-mlp", a->no_mlp, "Fit only the linear (ridge) head");
   c->add_flag("--no-dense", a->no_dense, "Skip the dense feature row");

@@ -45,6 +45,7 @@ cv::Mat hconcat_all(const std::vector<cv::Mat>& v) {
 
 struct ReconArgs {
   std::string model, data, out, obs_key;
+  bool force = false;
   int count = 8;
 };
 
@@ -89,7 +90,7 @@ void run_reconstruct(const ReconArgs& a, const GlobalOptions& g) {
   }
   cv::Mat sheet;
   cv::vconcat(hconcat_all(top), hconcat_all(bottom), sheet);
-  write_rgb(a.out, sheet);
+  write_rgb(a.out, sheet, a.force);
   nlohmann::json j = {{"out", a.out},   {"model", a.model}, {"data", a.data},
                       {"mean_psnr", mp}, {"mean_ssim", ms}, {"frames", frames}};
   if (g.json)
@@ -101,6 +102,7 @@ void run_reconstruct(const ReconArgs& a, const GlobalOptions& g) {
 
 struct InterpArgs {
   std::string model, start, goal, out;
+  bool force = false;
   int steps = 8;
 };
 
@@ -124,7 +126,7 @@ void run_interpolate(const InterpArgs& a, const GlobalOptions& g) {
     row.push_back(cell(dec[i], 2, 16, cap));
   }
   row.push_back(cell(fit(e), 2, 16, "goal"));
-  write_rgb(a.out, hconcat_all(row));
+  write_rgb(a.out, hconcat_all(row), a.force);
   const double dist = zs.distance(ze);
   if (g.json) {
     nlohmann::json j = {{"out", a.out}, {"steps", a.steps}, {"latent_distance", dist},
@@ -147,7 +149,11 @@ void add_reconstruct_command(CLI::App& app, GlobalOptions& g) {
   cmd->add_option("--out", a->out, "Output picture (.png)")->required();
   cmd->add_option("--count", a->count, "Number of frames")->capture_default_str();
   cmd->add_option("--obs-key", a->obs_key, "Image key under obs/");
-  cmd->callback([a, &g] { run_reconstruct(*a, g); });
+  add_force_flag(cmd, a->force);
+  cmd->callback([a, &g] {
+    check_outputs({a->out}, a->force);
+    run_reconstruct(*a, g);
+  });
 }
 
 void add_interpolate_command(CLI::App& app, GlobalOptions& g) {
@@ -160,7 +166,11 @@ void add_interpolate_command(CLI::App& app, GlobalOptions& g) {
   cmd->add_option("--steps", a->steps, "Segments K (K+1 decoded latents, both endpoints included)")
       ->capture_default_str();
   cmd->add_option("--out", a->out, "Output picture (.png)")->required();
-  cmd->callback([a, &g] { run_interpolate(*a, g); });
+  add_force_flag(cmd, a->force);
+  cmd->callback([a, &g] {
+    check_outputs({a->out}, a->force);
+    run_interpolate(*a, g);
+  });
 }
 
 }  // namespace stamo::cli

@@ -17,6 +17,7 @@ struct RenderArgs {
   uint64_t seed = 1;
   int size = 64;
   int segment_steps = 0;
+  bool force = false;
 };
 
 }  // namespace
@@ -28,6 +29,7 @@ void add_render_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--seed", a->seed, "Episode seed (env.reset; stamo eval uses seed * 1000003 + i for episode i)");
   c->add_option("--out", a->out, "Start image (PNG)")->required();
   c->add_option("--goal-out", a->goal_out, "Also write the episode's goal image (PNG)");
+  add_force_flag(c, a->force);
   c->add_option("--goals", a->goals, "Goal kind: dset or random (as stamo eval)")
       ->check(CLI::IsMember({"dset", "random"}));
   c->add_option("--segment-steps", a->segment_steps, "dset goals: expert steps (0: max steps / 2)");
@@ -35,6 +37,7 @@ void add_render_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--camera", a->camera, "Camera");
   c->add_flag("--json", g.json, "Print states as JSON");
   c->callback([a, &g] {
+    check_outputs({a->out, a->goal_out}, a->force);
     std::unique_ptr<sim::Environment> env;
     try {
       env = sim::make_environment(a->env);
@@ -48,8 +51,8 @@ void add_render_command(CLI::App& app, GlobalOptions& g) {
     go.kind = a->goals;
     go.segment_steps = a->segment_steps;
     const Eigen::VectorXd goal = make_episode_goal(*env, a->seed, go);
-    write_rgb(a->out, env->render(r));
-    if (!a->goal_out.empty()) write_rgb(a->goal_out, render_state(*env, goal, r));
+    write_rgb(a->out, env->render(r), a->force);
+    if (!a->goal_out.empty()) write_rgb(a->goal_out, render_state(*env, goal, r), a->force);
     auto vec = [](const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
     if (g.json) {
       std::printf("%s\n", nlohmann::json({{"start", vec(env->state())}, {"goal", vec(goal)}}).dump().c_str());

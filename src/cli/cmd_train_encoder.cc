@@ -10,6 +10,8 @@
 #include "cli_util.h"
 #include "commands.h"
 #include "stamo/data/dataset.h"
+#include "stamo/latent/bundle.h"
+#include "stamo/latent/bundle_update.h"
 #include "stamo/latent/encoder_training.h"
 
 namespace stamo::cli {
@@ -24,7 +26,7 @@ struct TrainArgs {
   uint64_t seed = 0;
   double lr = 1e-3, freeze_at = 0.6;
   float fg_weight = 10.f;
-  bool resume = false, decoder_canvas = false;
+  bool resume = false, decoder_canvas = false, force = false;
 };
 
 /// The command that reproduces this run (every effective option spelled out).
@@ -54,6 +56,15 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
     throw UsageError("--decoder-grid must be in [4, 128] (got " + std::to_string(a.decoder_grid) + ")");
   if (a.compressor != "attention" && a.compressor != "linear")
     throw UsageError("--compressor must be attention or linear (got '" + a.compressor + "')");
+  const std::filesystem::path out(a.out);
+  // A folder with a manifest is a bundle: its encoder is replaced in one all-or-nothing change
+  // (docs/bundle-format.md), the parts trained for the old encoder are dropped from it.
+  const bool bundle = std::filesystem::exists(out / kManifestFileName);
+  if (bundle && !a.force)
+    throw UsageError("'" + a.out + "' is a model bundle (" + kManifestFileName +
+                     "): use --force to replace its encoder (the parts trained for the old one are dropped)");
+  check_outputs({out / kStamoEncoderFile, out / "background.png", out / "train_encoder.json"}, a.force);
+  if (!a.resume) check_outputs({out / "checkpoint.pt"}, a.force);
   std::vector<std::unique_ptr<data::Dataset>> sets;
   for (const auto& d : a.data) {
     try {
@@ -102,10 +113,9 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
     }
     bar.finish(std::to_string(frames.size()) + " frames so far");
   }
-  const std::filesystem::path out(a.out);
   std::filesystem::create_directories(out);
   const std::string cmd = command_line(a);
-  write_text_atomic(out / "train_encoder_command.txt", cmd + "\n");
+  write_text_atomic(out / "train_encoder_command.txt", cmd + "\n", true);  // describes this run, resumed or not
   const auto ckpt = out / "checkpoint.pt";
 
   ProgressBar bar("train-encoder", a.steps);
@@ -123,13 +133,34 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
   std::snprintf(fin, sizeof fin, "loss ema %.5f", res.final_loss_ema);
   bar.finish(fin);
 
-  res.encoder.save(out);
-  write_rgb(out / "background.png", res.background);
+  const EncoderInfo info = res.encoder.info();
+  std::string encoder_file = kStamoEncoderFile;
+  std::vector<std::string> dropped;
+  if (bundle) {
+    BundleUpdate up(out);
+    encoder_file = up.stage(kStamoEncoderFile, [&](const std::filesystem::path& p) { res.encoder.save(p); }).name;
+    up.commit([&](Manifest& m) {
+      set_encoder(out, m, info, encoder_file);
+      dropped.clear();
+      for (auto it = m.parts.begin(); it != m.parts.end();) {
+        if (!it->second.encoder_hash.empty() && it->second.encoder_hash != m.encoder.id) {
+          dropped.push_back(it->first);
+          it = m.parts.erase(it);
+        } else {
+          ++it;
+        }
+      }
+    });
+  } else {
+    AtomicWriteOptions wo;
+    wo.force = a.force;
+    write_file_atomic_with(out / kStamoEncoderFile, [&](const std::filesystem::path& p) { res.encoder.save(p); }, wo);
+  }
+  write_rgb(out / "background.png", res.background, a.force);
   if (a.background == "dataset")
     for (size_t k = 1; k < res.backgrounds.size(); ++k)
-      write_rgb(out / ("background_" + std::to_string(k) + ".png"), res.backgrounds[k]);
+      write_rgb(out / ("background_" + std::to_string(k) + ".png"), res.backgrounds[k], true);
   std::filesystem::remove(ckpt);
-  const EncoderInfo info = res.encoder.info();
   nlohmann::json j = {
       {"command", cmd},
       {"dataset", a.data},
@@ -137,7 +168,8 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
       {"frames", frames.size()},
       {"train_episodes", train_episodes},
       {"encoder", {{"kind", info.kind}, {"tokens", info.tokens}, {"dim", info.dim}, {"hash", info.hash},
-                   {"compressor", a.compressor}, {"file", kStamoEncoderFile}}},
+                   {"compressor", a.compressor}, {"file", encoder_file}}},
+      {"dropped_parts", dropped},
       {"steps", a.steps},
       {"resumed_from", res.resumed_from},
       {"seconds_this_run", res.seconds},
@@ -146,14 +178,20 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
       {"final_loss_ema", res.final_loss_ema},
       {"loss_curve", curve},
   };
-  write_text_atomic(out / "train_encoder.json", j.dump(2) + "\n");
+  write_text_atomic(out / "train_encoder.json", j.dump(2) + "\n", a.force);
   if (g.json) {
     std::printf("%s\n", j.dump(2).c_str());
   } else {
     std::printf("trained %dx%d encoder on %zu frames (%d steps, %.0f s this run): loss ema %.5f -> %.5f\n",
                 info.tokens, info.dim, frames.size(), a.steps, res.seconds, res.first_loss_ema, res.final_loss_ema);
-    std::printf("wrote %s (hash %s), background.png, train_encoder.json\n", (out / kStamoEncoderFile).c_str(),
+    std::printf("wrote %s (hash %s), background.png, train_encoder.json\n", (out / encoder_file).c_str(),
                 info.hash.c_str());
+    if (bundle) {
+      std::string names;
+      for (const auto& d : dropped) names += (names.empty() ? "" : ", ") + d;
+      std::printf("bundle %s: manifest updated to the new encoder%s%s\n", a.out.c_str(),
+                  dropped.empty() ? "" : "; dropped the parts trained for the old one: ", names.c_str());
+    }
   }
 }
 
@@ -196,6 +234,9 @@ void add_train_encoder_command(CLI::App& app, GlobalOptions& g) {
   cmd->add_option("--max-episodes", a->max_episodes, "Use at most this many train episodes (0 = all)");
   cmd->add_option("--obs-key", a->obs_key, "Image key under obs/ (default: the dataset's camera)");
   cmd->add_flag("--resume", a->resume, "Continue from DIR/checkpoint.pt if it exists (same options)");
+  cmd->add_flag("--force", a->force,
+                "Replace existing outputs; on a bundle, replace its encoder (parts trained for the old one are "
+                "dropped from the manifest)");
   cmd->callback([a, &g] { run(*a, g); });
 }
 

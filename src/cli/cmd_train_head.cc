@@ -13,6 +13,7 @@
 #include "commands.h"
 #include "stamo/data/dataset.h"
 #include "stamo/latent/bundle.h"
+#include "stamo/latent/bundle_update.h"
 #include "stamo/planner/action_head.h"
 #include "stamo/planner/features.h"
 #include "stamo/planner/forward_model.h"
@@ -31,6 +32,7 @@ struct TrainHeadArgs {
   double max_seconds = 300;
   int threads = 2;
   bool dry_run = false;
+  bool force = false;
 };
 
 double mean_floor(const Tuples& fit, const Tuples& test) {
@@ -54,6 +56,8 @@ void run(const TrainHeadArgs& a, const GlobalOptions& g) {
   const fs::path dir(a.model);
   require_file(dir / kManifestFileName, "model bundle manifest");
   require_file(a.data, "dataset");
+  if (!a.dry_run)
+    for (const char* part : {"head_linear", "head_mlp", "forward"}) check_new_part(dir, part, a.force);
   Manifest m;
   std::unique_ptr<Encoder> enc;
   try {
@@ -155,32 +159,40 @@ void run(const TrainHeadArgs& a, const GlobalOptions& g) {
   const double floor = mean_floor(fit, tst);
   const std::string best = mlp->spec().test_mse < lin->spec().test_mse ? "mlp" : "linear";
 
+  std::vector<std::string> written;
   if (!a.dry_run) {
-    lin->save(dir / "head_linear.json");
-    mlp->save(dir / "head_mlp.bin");
-    fwd->save(dir / "forward.json");
+    // All or nothing: the three files are staged under fresh names, the manifest naming them is the
+    // commit point, the files it no longer names are removed after (docs/bundle-format.md).
+    BundleUpdate up(dir);
+    const StagedFile lin_f = up.stage("head_linear.json", [&](const fs::path& p) { lin->save(p); });
+    const StagedFile mlp_f = up.stage("head_mlp.bin", [&](const fs::path& p) { mlp->save(p); });
+    const StagedFile fwd_f = up.stage("forward.json", [&](const fs::path& p) { fwd->save(p); });
+    written = {lin_f.name, mlp_f.name, fwd_f.name};
+    auto head_extra = [&](const ActionHead& h, bool is_default) {
+      return nlohmann::json{{"kind", h.kind()}, {"test_mse", h.spec().test_mse},
+                            {"mean_action_mse", floor}, {"chunk", a.horizon},
+                            {"with_state", a.with_state}, {"default", is_default},
+                            {"seed", a.seed}, {"data", fs::path(a.data).filename().string()}}
+          .dump();
+    };
     try {
-      Manifest cur = read_manifest(dir);  // re-read: keep parts others wrote meanwhile
-      if (cur.action.dim == 0) {
-        cur.action.dim = adim;
-        cur.action.low.assign(meta.action_low.data(), meta.action_low.data() + meta.action_low.size());
-        cur.action.high.assign(meta.action_high.data(), meta.action_high.data() + meta.action_high.size());
-      }
-      cur.chunk = a.horizon;
-      auto head_extra = [&](const ActionHead& h, bool is_default) {
-        return nlohmann::json{{"kind", h.kind()}, {"test_mse", h.spec().test_mse},
-                              {"mean_action_mse", floor}, {"chunk", a.horizon},
-                              {"with_state", a.with_state}, {"default", is_default},
-                              {"seed", a.seed}, {"data", fs::path(a.data).filename().string()}}
-            .dump();
-      };
-      add_part(dir, cur, "head_linear", "head_linear.json", head_extra(*lin, best == "linear"));
-      add_part(dir, cur, "head_mlp", "head_mlp.bin", head_extra(*mlp, best == "mlp"));
-      add_part(dir, cur, "forward", "forward.json",
-               nlohmann::json{{"kind", "ridge"}, {"test_mse", fwd_mse}, {"motion_variance", dz_var},
-                              {"chunk", a.horizon}}
-                   .dump());
-      write_manifest(dir, cur);
+      up.commit([&](Manifest& cur) {  // `cur` is re-read under the bundle's lock: parts others wrote are kept
+        if (cur.encoder.id != m.encoder.id)
+          throw std::runtime_error("the encoder of bundle '" + a.model + "' changed while training (" +
+                                   m.encoder.id + " -> " + cur.encoder.id + "); nothing written");
+        if (cur.action.dim == 0) {
+          cur.action.dim = adim;
+          cur.action.low.assign(meta.action_low.data(), meta.action_low.data() + meta.action_low.size());
+          cur.action.high.assign(meta.action_high.data(), meta.action_high.data() + meta.action_high.size());
+        }
+        cur.chunk = a.horizon;
+        add_part(dir, cur, "head_linear", lin_f.name, head_extra(*lin, best == "linear"));
+        add_part(dir, cur, "head_mlp", mlp_f.name, head_extra(*mlp, best == "mlp"));
+        add_part(dir, cur, "forward", fwd_f.name,
+                 nlohmann::json{{"kind", "ridge"}, {"test_mse", fwd_mse}, {"motion_variance", dz_var},
+                                {"chunk", a.horizon}}
+                     .dump());
+      });
     } catch (const std::invalid_argument& e) {
       throw std::runtime_error(std::string("writing the manifest: ") + e.what());
     }
@@ -210,6 +222,7 @@ void run(const TrainHeadArgs& a, const GlobalOptions& g) {
     j["forward"] = {{"test_mse", fwd_mse}, {"motion_variance", dz_var}, {"lambda", fwd->ridge().lambda()}};
     j["default_head"] = best;
     j["written"] = !a.dry_run;
+    j["files"] = written;
     j["seconds"] = total_s;
     std::printf("%s\n", j.dump(2).c_str());
     return;
@@ -231,9 +244,9 @@ void run(const TrainHeadArgs& a, const GlobalOptions& g) {
   row("mlp", mlp->spec().test_mse, mlp_dim, buf);
   std::printf("forward model: held-out MSE per latent element %.4e (motion variance %.4e, R^2 %.3f)\n",
               fwd_mse, dz_var, 1 - fwd_mse / dz_var);
-  std::printf("default head: %s%s (%.0f s total)\n", best.c_str(),
-              a.dry_run ? "; --dry-run: nothing written" : "; wrote head_linear.json, head_mlp.bin, forward.json",
-              total_s);
+  const std::string wrote =
+      a.dry_run ? "; --dry-run: nothing written" : "; wrote " + written[0] + ", " + written[1] + ", " + written[2];
+  std::printf("default head: %s%s (%.0f s total)\n", best.c_str(), wrote.c_str(), total_s);
 }
 
 }  // namespace
@@ -252,6 +265,7 @@ void add_train_head_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--threads", a->threads, "Torch threads for MLP training")->default_val(2);
   c->add_option("--obs-key", a->obs_key, "Image dataset under obs/ (default: the camera's)");
   c->add_flag("--dry-run", a->dry_run, "Fit and report, write nothing");
+  c->add_flag("--force", a->force, "Replace the bundle's heads and forward model if it has them");
   c->callback([a, &g] { run(*a, g); });
 }
 

@@ -19,6 +19,7 @@
 #include "predictor_data.h"
 #include "stamo/data/dataset.h"
 #include "stamo/latent/bundle.h"
+#include "stamo/latent/bundle_update.h"
 #include "stamo/planner/dinowm_predictor.h"
 
 namespace stamo::cli {
@@ -129,6 +130,7 @@ struct TrainPredictorArgs {
   int threads = 2;
   std::string features = "dense";
   std::string viz;
+  bool force = false;
 };
 
 void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
@@ -139,6 +141,8 @@ void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
     throw UsageError("--history must be 1 or 3, got " + std::to_string(a.history));
   if (a.steps < 1) throw UsageError("--steps must be >= 1, got " + std::to_string(a.steps));
   if (a.frameskip < 0) throw UsageError("--frameskip must be >= 1, got " + std::to_string(a.frameskip));
+  check_new_part(a.model, a.features == "latent" ? kLatentPredictorPart : "predictor", a.force);
+  check_outputs({a.viz}, a.force);
   Manifest m = read_manifest(a.model);
   auto enc = load_encoder(a.model, m);
   const EncoderInfo info = enc->info();
@@ -171,7 +175,7 @@ void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
     hi[i] = static_cast<float>(m.action.high[i]);
   }
   pred.set_action_bounds(lo, hi);
-  pred.set_encoder_hash(m.encoder.hash);
+  pred.set_encoder_hash(m.encoder.id);  // the identity parts name (docs/bundle-format.md)
 
   spdlog::info("train-predictor: {} ({} train / {} held-out episodes), features {}x{}, k={}, history {}, {} params",
                a.data, ds.train_indices().size(), ds.valid_indices().size(), po.tokens, po.feature_dim, po.frameskip,
@@ -203,8 +207,10 @@ void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
   double nn_err = 0, copy_err = 0;
   const cv::Mat pic = dinowm_nn_picture(pred, valid, valid_eps, 6, 5, a.seed + 1, &nn_err, &copy_err);
 
-  const char* file = latent ? kLatentPredictorFile : kPredictorFile;
-  pred.save(fs::path(a.model) / file);
+  BundleUpdate up(a.model);
+  const StagedFile staged =
+      up.stage(latent ? kLatentPredictorFile : kPredictorFile, [&](const fs::path& p) { pred.save(p); });
+  const std::string& file = staged.name;
   nlohmann::json extra = {{"kind", "dinowm-vit"},
                           {"features", a.features},
                           {"tokens", po.tokens},
@@ -223,9 +229,13 @@ void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
                           {"valid_5_step_copy_mse", ev.multi_step_copy_mse},
                           {"valid_nn_state_error_5_step", nn_err},
                           {"valid_copy_state_error_5_step", copy_err}};
-  add_part(a.model, m, latent ? kLatentPredictorPart : "predictor", file, extra.dump());
-  write_manifest(a.model, m);
-  if (!a.viz.empty()) write_rgb(a.viz, pic);
+  up.commit([&](Manifest& cur) {  // re-read under the bundle's lock
+    if (cur.encoder.id != m.encoder.id)
+      throw std::runtime_error("the encoder of bundle '" + a.model + "' changed while training (" + m.encoder.id +
+                               " -> " + cur.encoder.id + "); nothing written");
+    add_part(a.model, cur, latent ? kLatentPredictorPart : "predictor", file, extra.dump());
+  });
+  if (!a.viz.empty()) write_rgb(a.viz, pic, a.force);
 
   if (g.json) {
     std::cout << extra.dump(2) << "\n";
@@ -265,6 +275,7 @@ void add_train_predictor_command(CLI::App& app, GlobalOptions& g) {
                 "T x D StaMo latent (the planner's cem search, latent_predictor.pt)")
       ->check(CLI::IsMember({"dense", "latent"}));
   c->add_option("--viz", a->viz, "Write the nearest-neighbour picture (PNG) here");
+  c->add_flag("--force", a->force, "Replace the bundle's predictor (and the --viz picture) if there");
   c->callback([a, &g] { run(*a, g); });
 }
 

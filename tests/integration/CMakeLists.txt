@@ -53,3 +53,10 @@ stamo_test(cli_model_test SOURCES cli_model_test.cc
   LABELS integration TIMEOUT 600)
 target_compile_definitions(cli_model_test PRIVATE STAMO_BIN="$<TARGET_FILE:stamo>")
 add_dependencies(cli_model_test stamo)
+
+# Files part: all-or-nothing bundle changes (fault injection), --force, manifest confinement.
+stamo_test(cli_bundle_test SOURCES cli_bundle_test.cc
+  LIBS stamo_planner nlohmann_json::nlohmann_json
+  LABELS integration TIMEOUT 900)
+target_compile_definitions(cli_bundle_test PRIVATE STAMO_BIN="$<TARGET_FILE:stamo>")
+add_dependencies(cli_bundle_test stamo)

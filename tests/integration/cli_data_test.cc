@@ -15,6 +15,7 @@
 #include <string>
 #include <thread>
 
+#include "stamo/common/atomic_file.h"
 #include "stamo/data/dataset.h"
 
 namespace fs = std::filesystem;
@@ -68,7 +69,8 @@ TEST(CliCollect, CollectThenDatasetInfoJsonDescribesTheFile) {
                       "--size 32 --max-steps 25 --out '" + out.string() + "'");
   ASSERT_EQ(c.code, 0) << c.err;
   ASSERT_TRUE(fs::exists(out));
-  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  for (const auto& e : fs::directory_iterator(out.parent_path()))
+    EXPECT_FALSE(stamo::is_atomic_temp_name(e.path().filename().string())) << e.path();
 
   const CmdResult i = run_stamo("dataset info --json '" + out.string() + "'");
   ASSERT_EQ(i.code, 0) << i.err;
@@ -176,9 +178,33 @@ TEST(CliBadUsage, MissingOrNonHdf5DatasetExitsTwoNamingTheFile) {
   EXPECT_FALSE(fs::exists(dir / "s.png"));
 }
 
+TEST(CliCollect, AnExistingDatasetIsNotReplacedWithoutForce) {
+  const fs::path out = temp_dir() / "d.hdf5";
+  const std::string args = "collect --env reach --episodes 2 --size 16 --max-steps 5 --seed 3 --out '" + out.string() + "'";
+  ASSERT_EQ(run_stamo(args).code, 0);
+  std::ifstream in(out, std::ios::binary);
+  const std::string before{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  const CmdResult again = run_stamo(args.substr(0, args.find("--seed")) + "--seed 4 --out '" + out.string() + "'");
+  EXPECT_EQ(again.code, 2) << again.err;
+  EXPECT_EQ(count_lines(again.err), 1) << again.err;
+  EXPECT_NE(again.err.find(out.string()), std::string::npos) << again.err;
+  EXPECT_NE(again.err.find("--force"), std::string::npos) << again.err;
+  EXPECT_EQ(slurp(out), before) << "the dataset was replaced";
+  const CmdResult forced = run_stamo(args.substr(0, args.find("--seed")) + "--seed 4 --force --out '" + out.string() + "'");
+  ASSERT_EQ(forced.code, 0) << forced.err;
+  EXPECT_NE(slurp(out), before);
+  EXPECT_EQ(std::distance(fs::directory_iterator(out.parent_path()), fs::directory_iterator()), 1)
+      << "a temporary file was left";
+}
+
 TEST(CliCollect, CtrlCStopsCleanlyAndLeavesNoFile) {
   const fs::path out = temp_dir() / "big.hdf5";
-  const fs::path partial = out.string() + ".partial";
+  // The file being written: a temporary file in the destination folder (AtomicFile).
+  auto partial_exists = [&] {
+    for (const auto& e : fs::directory_iterator(out.parent_path()))
+      if (stamo::is_atomic_temp_name(e.path().filename().string())) return true;
+    return false;
+  };
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
@@ -192,9 +218,9 @@ TEST(CliCollect, CtrlCStopsCleanlyAndLeavesNoFile) {
   }
   // Wait until collection is under way (the partial file exists), then interrupt.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (!fs::exists(partial) && std::chrono::steady_clock::now() < deadline)
+  while (!partial_exists() && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  ASSERT_TRUE(fs::exists(partial));
+  ASSERT_TRUE(partial_exists());
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   kill(pid, SIGINT);
   int status = 0;
@@ -202,5 +228,5 @@ TEST(CliCollect, CtrlCStopsCleanlyAndLeavesNoFile) {
   ASSERT_TRUE(WIFEXITED(status)) << "killed by a signal instead of stopping cleanly";
   EXPECT_EQ(WEXITSTATUS(status), 130);
   EXPECT_FALSE(fs::exists(out));
-  EXPECT_FALSE(fs::exists(partial));
+  EXPECT_TRUE(fs::is_empty(out.parent_path())) << "the temporary file was left";
 }
