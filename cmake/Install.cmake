@@ -15,6 +15,9 @@ add_library(stamo_client SHARED
   ${PROJECT_SOURCE_DIR}/src/service/dds.cc
   ${PROJECT_SOURCE_DIR}/src/service/codec.cc
   ${PROJECT_SOURCE_DIR}/src/service/plan_client.cc
+  ${PROJECT_SOURCE_DIR}/src/service/request_limits.cc
+  ${PROJECT_SOURCE_DIR}/src/service/image_header.cc
+  ${PROJECT_SOURCE_DIR}/src/service/security.cc
   ${PROJECT_SOURCE_DIR}/latent/latent_state.cc
   ${PROJECT_SOURCE_DIR}/planner/plan.cc
 )

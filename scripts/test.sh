@@ -5,6 +5,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 BUILD=${BUILD:-build}
+# ccache (when installed) keys objects by paths relative to the checkout, so clones elsewhere share hits.
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$PWD}"
 cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release -DSTAMO_WERROR="${STAMO_WERROR:-OFF}"
 cmake --build "$BUILD" -j "$(nproc)"
 # The shipped bundles in models/ were trained on these exact datasets (same command, same seed);
