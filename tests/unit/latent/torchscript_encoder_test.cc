@@ -106,7 +106,7 @@ TEST(TorchScriptEncoder, InfoReportsShapeSizeDenseAndFileHash) {
   EXPECT_EQ(i.height, 12);
   EXPECT_EQ(i.dense_tokens, 144);  // measured at load: the sidecar gave no dense_shape
   EXPECT_EQ(i.dense_dim, 3);
-  EXPECT_EQ(i.hash.size(), 16u);
+  EXPECT_EQ(i.hash.size(), 64u);  // SHA-256 of the file, hex
   EXPECT_FALSE(i.preprocessing.empty());
 }
 
