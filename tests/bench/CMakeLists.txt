@@ -51,3 +51,21 @@ stamo_warnings(stamo_bench_encoder)
 add_executable(dinowm_bench dinowm_bench.cc)
 target_link_libraries(dinowm_bench PRIVATE stamo_planner benchmark::benchmark)
 stamo_warnings(dinowm_bench)
+
+# --- service soak (issue 19): N requests from C client processes against `stamo serve`, a fraction
+# malformed, every reply checked (docs/proof.md). Not a timed test: the ctest run (1,000 requests,
+# label soak) asserts answers and memory, and prints the good requests' p50/p99.
+find_package(ZLIB REQUIRED)
+add_executable(service_soak service_soak.cc)
+target_include_directories(service_soak PRIVATE ${PROJECT_SOURCE_DIR}/src/service)
+target_link_libraries(service_soak PRIVATE
+  stamo_service CLI11::CLI11 nlohmann_json::nlohmann_json ZLIB::ZLIB opencv_imgcodecs opencv_imgproc)
+stamo_warnings(service_soak)
+add_test(NAME ServiceSoak.ThousandRequestsFromEightClientsEachAnsweredOnceAsRequired
+  COMMAND service_soak --stamo $<TARGET_FILE:stamo> --models ${PROJECT_SOURCE_DIR}/models
+          --images ${PROJECT_SOURCE_DIR}/examples/data --requests 1000 --clients 8 --malformed 0.05
+          --domain 113 --server-rlimit-mb 16384 --out ${PROJECT_BINARY_DIR}/test-output/soak
+          --json ${PROJECT_BINARY_DIR}/test-output/soak/summary.json)
+# RUN_SERIAL: 9 processes on a fixed domain id, and the timings of other tests stay undisturbed.
+set_tests_properties(ServiceSoak.ThousandRequestsFromEightClientsEachAnsweredOnceAsRequired
+  PROPERTIES LABELS soak TIMEOUT 600 RUN_SERIAL TRUE)
