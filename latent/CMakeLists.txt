@@ -5,6 +5,7 @@ add_library(stamo_latent STATIC
   bundle.cc
   bundle_update.cc
   torchscript_encoder.cc
+  torchscript_sidecar.cc
   stamo_encoder.cc
   encoder_training.cc
   image_metrics.cc

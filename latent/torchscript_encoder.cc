@@ -5,7 +5,6 @@
 #include <cstring>
 #include <fstream>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -14,13 +13,8 @@
 
 namespace stamo {
 namespace fs = std::filesystem;
-using nlohmann::json;
 
 namespace {
-
-[[noreturn]] void fail(const std::string& origin, const std::string& what) {
-  throw std::runtime_error(origin + ": " + what);
-}
 
 std::string shape_str(const std::vector<int64_t>& s) {
   std::string out = "[";
@@ -35,26 +29,6 @@ std::string first_line(const std::string& s) {
   return n == std::string::npos ? s : s.substr(0, n);
 }
 
-template <class T>
-T get(const json& j, const char* k, const std::string& origin) {
-  auto it = j.find(k);
-  if (it == j.end()) fail(origin, "missing key '" + std::string(k) + "'");
-  try {
-    return it->get<T>();
-  } catch (const json::exception&) {
-    fail(origin, "key '" + std::string(k) + "' has the wrong type (" + it->dump() + ")");
-  }
-}
-
-std::array<float, 3> get3(const json& j, const char* k, std::array<float, 3> fallback,
-                          const std::string& origin) {
-  if (!j.contains(k)) return fallback;
-  const auto v = get<std::vector<float>>(j, k, origin);
-  if (v.size() != 3)
-    fail(origin, "key '" + std::string(k) + "' must have 3 values, got " + std::to_string(v.size()));
-  return {v[0], v[1], v[2]};
-}
-
 /// The last non-empty line (TorchScript interpreter errors end with the cause).
 std::string last_line(const std::string& s) {
   size_t end = s.find_last_not_of(" \n");
@@ -64,71 +38,6 @@ std::string last_line(const std::string& s) {
 }
 
 }  // namespace
-
-// ---------------------------------------------------------------- sidecar
-
-std::string TorchScriptSidecar::to_json() const {
-  json j = {{"width", width},
-            {"height", height},
-            {"channel_order", channel_order},
-            {"scale", scale},
-            {"mean", mean},
-            {"std", std},
-            {"output_shape", {1, tokens, dim}}};
-  if (!dense_method.empty()) {
-    j["dense_method"] = dense_method;
-    if (dense_tokens > 0) j["dense_shape"] = {1, dense_tokens, dense_dim};
-  }
-  return j.dump(2) + "\n";
-}
-
-TorchScriptSidecar TorchScriptSidecar::from_json(const std::string& text, const std::string& origin) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    fail(origin, std::string("sidecar is not valid JSON (") + e.what() + ")");
-  }
-  if (!j.is_object()) fail(origin, "sidecar is not a JSON object");
-  TorchScriptSidecar s;
-  s.width = get<int>(j, "width", origin);
-  s.height = get<int>(j, "height", origin);
-  if (s.width <= 0 || s.height <= 0)
-    fail(origin, "input size " + std::to_string(s.width) + "x" + std::to_string(s.height) +
-                     " is not positive");
-  if (j.contains("channel_order")) s.channel_order = get<std::string>(j, "channel_order", origin);
-  if (s.channel_order != "rgb" && s.channel_order != "bgr")
-    fail(origin, "channel_order '" + s.channel_order + "' is not 'rgb' or 'bgr'");
-  if (j.contains("scale")) s.scale = get<float>(j, "scale", origin);
-  s.mean = get3(j, "mean", s.mean, origin);
-  s.std = get3(j, "std", s.std, origin);
-  for (float v : s.std)
-    if (!(v != 0.f)) fail(origin, "std contains " + std::to_string(v));
-  const auto out = get<std::vector<int>>(j, "output_shape", origin);
-  if (out.size() != 3 || out[0] != 1 || out[1] <= 0 || out[2] <= 0)
-    fail(origin, "output_shape " + json(out).dump() + " is not [1, T, D] with T, D > 0");
-  s.tokens = out[1];
-  s.dim = out[2];
-  if (j.contains("dense_method") && !j.at("dense_method").is_null())
-    s.dense_method = get<std::string>(j, "dense_method", origin);
-  if (j.contains("dense_shape") && !j.at("dense_shape").is_null()) {
-    const auto d = get<std::vector<int>>(j, "dense_shape", origin);
-    if (d.size() != 3 || d[0] != 1 || d[1] <= 0 || d[2] <= 0)
-      fail(origin, "dense_shape " + json(d).dump() + " is not [1, N, d] with N, d > 0");
-    if (s.dense_method.empty()) fail(origin, "dense_shape given without dense_method");
-    s.dense_tokens = d[1];
-    s.dense_dim = d[2];
-  }
-  return s;
-}
-
-TorchScriptSidecar TorchScriptSidecar::read(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot read TorchScript sidecar '" + path.string() + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return from_json(ss.str(), path.string());
-}
 
 // ---------------------------------------------------------------- encoder
 
