@@ -27,6 +27,11 @@ stamo_fuzzer(fuzz_manifest
           ${PROJECT_SOURCE_DIR}/latent/encoder.cc ${PROJECT_SOURCE_DIR}/latent/latent_state.cc
   LIBS stamo_headers nlohmann_json::nlohmann_json)
 
+# TorchScript encoder sidecar JSON (latent/torchscript_sidecar.cc, torch-free).
+stamo_fuzzer(fuzz_sidecar
+  SOURCES fuzz_sidecar.cc ${PROJECT_SOURCE_DIR}/latent/torchscript_sidecar.cc
+  LIBS stamo_headers nlohmann_json::nlohmann_json)
+
 # HDF5 datasets read with stamo::data::Dataset: fuzz_hdf5 builds a valid but hostile file from
 # the input with the HDF5 API (what the reader must survive); fuzz_hdf5_bytes takes the file's
 # bytes from the input (mostly tests libhdf5 itself, which is not memory-safe on damaged files:
@@ -43,4 +48,4 @@ target_link_libraries(stamo_fuzz_seeds PRIVATE stamo_headers stamo_idl stamo_dat
 stamo_warnings(stamo_fuzz_seeds)
 
 # Every fuzzer (scripts/test.sh builds this target).
-add_custom_target(fuzz_all DEPENDS fuzz_request fuzz_manifest fuzz_hdf5)
+add_custom_target(fuzz_all DEPENDS fuzz_request fuzz_manifest fuzz_sidecar fuzz_hdf5)
