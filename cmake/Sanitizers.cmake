@@ -14,6 +14,12 @@ if(STAMO_SANITIZE)
   set(_stamo_san_flags -fsanitize=${STAMO_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_compile_options(${_stamo_san_flags})
   add_link_options(-fsanitize=${STAMO_SANITIZE})
+  # GCC 12 with ASan reports -Wmaybe-uninitialized inside libtorch's headers where they are
+  # inlined into our code (c10::optional<at::Generator> in Tensor::uniform_, stamo_encoder.cc):
+  # a false positive of the instrumented build only; it stays a warning here, an error elsewhere.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-Wno-error=maybe-uninitialized>)
+  endif()
   message(STATUS "stamo: sanitizers ${STAMO_SANITIZE} on every target")
 endif()
 
