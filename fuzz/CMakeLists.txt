@@ -17,7 +17,8 @@ endfunction()
 # Request decoding: CDR bytes -> Cyclone's reader -> the service's conversion and checks.
 stamo_fuzzer(fuzz_request
   SOURCES fuzz_request.cc cdr.cc
-          ${PROJECT_SOURCE_DIR}/src/service/codec.cc ${PROJECT_SOURCE_DIR}/latent/latent_state.cc
+          ${PROJECT_SOURCE_DIR}/src/service/codec.cc ${PROJECT_SOURCE_DIR}/src/service/request_limits.cc
+          ${PROJECT_SOURCE_DIR}/src/service/image_header.cc ${PROJECT_SOURCE_DIR}/latent/latent_state.cc
   LIBS stamo_headers stamo_idl CycloneDDS::ddsc)
 target_include_directories(fuzz_request PRIVATE ${PROJECT_SOURCE_DIR}/src/service)
 
@@ -26,6 +27,11 @@ stamo_fuzzer(fuzz_manifest
   SOURCES fuzz_manifest.cc encoder_stubs.cc ${PROJECT_SOURCE_DIR}/latent/bundle.cc ${PROJECT_SOURCE_DIR}/latent/hash.cc
           ${PROJECT_SOURCE_DIR}/latent/encoder.cc ${PROJECT_SOURCE_DIR}/latent/latent_state.cc
   LIBS stamo_headers nlohmann_json::nlohmann_json)
+
+# Encoded images: the header parser, then OpenCV's decoder for what passes the size limit.
+stamo_fuzzer(fuzz_image
+  SOURCES fuzz_image.cc ${PROJECT_SOURCE_DIR}/src/service/image_header.cc
+  LIBS stamo_headers)
 
 # TorchScript encoder sidecar JSON (latent/torchscript_sidecar.cc, torch-free).
 stamo_fuzzer(fuzz_sidecar
@@ -48,4 +54,4 @@ target_link_libraries(stamo_fuzz_seeds PRIVATE stamo_headers stamo_idl stamo_dat
 stamo_warnings(stamo_fuzz_seeds)
 
 # Every fuzzer (scripts/test.sh builds this target).
-add_custom_target(fuzz_all DEPENDS fuzz_request fuzz_manifest fuzz_sidecar fuzz_hdf5)
+add_custom_target(fuzz_all DEPENDS fuzz_request fuzz_image fuzz_manifest fuzz_sidecar fuzz_hdf5)

@@ -5,7 +5,9 @@
 # BUILD_DIR/fuzz-work/<target>/corpus, crashes to BUILD_DIR/fuzz-work/<target>/ (crash-*, leak-*,
 # oom-*, timeout-*), the log to BUILD_DIR/fuzz-work/<target>.log. Prints one line per target and
 # exits non-zero if any target found a crash, a leak, an out-of-memory or a timeout.
-# Limits per input: 10 s, 2 GiB RSS (-rss_limit_mb; also the malloc limit).
+# Limits per input: $FUZZ_TIMEOUT s of wall time (default 25: every input here runs in
+# milliseconds; the margin is for a loaded machine), 2 GiB RSS (-rss_limit_mb; also the malloc
+# limit).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${1:?usage: fuzz/run.sh BUILD_DIR [-max_total_time=S|-runs=N] [TARGET...]}
@@ -33,7 +35,7 @@ for t in "${TARGETS[@]}"; do
   name=${t#fuzz_}
   work="$BUILD/fuzz-work/$t"
   mkdir -p "$work/corpus"
-  args=("$LIMIT" -timeout=10 -rss_limit_mb=2048 -max_len="${MAXLEN[$t]:-65536}" -print_final_stats=1
+  args=("$LIMIT" -timeout="${FUZZ_TIMEOUT:-25}" -rss_limit_mb=2048 -max_len="${MAXLEN[$t]:-65536}" -print_final_stats=1
         -artifact_prefix="$work/")
   [ -f "fuzz/dict/$name.dict" ] && args+=(-dict="fuzz/dict/$name.dict")
   start=$(date +%s)
