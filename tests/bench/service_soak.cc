@@ -322,14 +322,19 @@ std::vector<Kind> schedule(const ClientArgs& a) {
 
 class RawClient {
  public:
-  explicit RawClient(int domain) {
+  /// Requests in the default partition; the reply reader in this guid's reply partition
+  /// (docs/service.md: "what a client on any vendor must do").
+  RawClient(int domain, uint64_t guid) {
     participant_ = dds::make_participant(domain);
     req_topic_ = dds::make_topic(participant_, &stamo_msg_PlanRequest_desc, kRequestTopic);
     rep_topic_ = dds::make_topic(participant_, &stamo_msg_PlanReply_desc, kReplyTopic);
     dds::Qos q;
     q.reliable(std::chrono::milliseconds(2000)).keep_last(kHistoryDepth).volatile_durability();
     writer_ = dds::make_writer(participant_, req_topic_, q);
-    reader_ = dds::make_reader(participant_, rep_topic_, q);
+    dds::Qos sq;
+    sq.partition(reply_partition(guid));
+    subscriber_ = dds::make_subscriber(participant_, sq);
+    reader_ = dds::make_reader(subscriber_, rep_topic_, q);
     readcond_ = dds::Entity(dds_create_readcondition(reader_.get(), DDS_ANY_STATE), "dds_create_readcondition");
     waitset_ = std::make_unique<dds::WaitSet>(participant_);
     waitset_->attach(readcond_, 1);
@@ -375,10 +380,10 @@ class RawClient {
     return out;
   }
   uint64_t write_errors = 0;
-  uint64_t foreign_replies = 0;  ///< other clients' replies this reader also received
+  uint64_t foreign_replies = 0;  ///< other clients' replies this reader received (0: routing works)
 
  private:
-  dds::Entity participant_, req_topic_, rep_topic_, writer_, reader_, readcond_;
+  dds::Entity participant_, req_topic_, rep_topic_, writer_, subscriber_, reader_, readcond_;
   std::unique_ptr<dds::WaitSet> waitset_;
 };
 
@@ -397,7 +402,7 @@ int run_client(const ClientArgs& a, const Inputs& in) {
   std::random_device rd;
   uint64_t guid = 0;
   while (guid == 0) guid = (static_cast<uint64_t>(rd()) << 32) ^ rd() ^ (static_cast<uint64_t>(a.index) << 56);
-  RawClient client(a.domain);
+  RawClient client(a.domain, guid);
   if (!client.wait_matched(std::chrono::milliseconds(a.match_timeout_ms))) {
     std::fprintf(stderr, "soak client %d: no service matched on domain %d within %d ms\n", a.index, a.domain,
                  a.match_timeout_ms);
@@ -823,6 +828,7 @@ int run_parent(const ParentArgs& a, const std::string& self) {
     problems.push_back(std::to_string(total) + " requests accounted for, " + std::to_string(a.requests) + " expected");
   if (lost > 0) problems.push_back(std::to_string(lost) + " request(s) lost (no reply within " + std::to_string(a.reply_timeout_ms) + " ms)");
   if (dups > 0) problems.push_back(std::to_string(dups) + " duplicate or unexpected repl(ies)");
+  if (foreign > 0) problems.push_back(std::to_string(foreign) + " repl(ies) reached a client that did not send the request");
   const double growth = rss_baseline > 0 ? static_cast<double>(rss_final - rss_baseline) / rss_baseline : 0;
   if (rss_baseline > 0 && growth >= a.max_growth) {
     char b[200];
