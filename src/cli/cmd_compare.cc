@@ -529,7 +529,8 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--chart-from", a->chart_from,
                 "Run nothing: draw the chart (--out) of a report JSON (--json-out, or merged by scripts/merge-compare.py)");
   c->callback([a, &g] {
-    check_outputs({a->out, a->md, a->json_out, a->nn_out}, a->force);
+    // Before a comparison's long work; --chart-from (instant) reports a bad report first, the write checks.
+    if (a->chart_from.empty()) check_outputs({a->out, a->md, a->json_out, a->nn_out}, a->force);
     run(*a, g);
   });
 }

@@ -274,10 +274,27 @@ bool has_group(const H5::Group& group, const std::string& name) {
   return child_is(group, name, H5O_TYPE_GROUP);
 }
 
+namespace {
+/// The innermost message of HDF5's error stack for this thread ("truncated file: eof = ..."), or "".
+std::string innermost_error() {
+  std::string msg;
+  auto walk = [](unsigned, const H5E_error2_t* err, void* data) -> herr_t {
+    if (err && err->desc && *err->desc) *static_cast<std::string*>(data) = err->desc;  // downward: last = innermost
+    return 0;
+  };
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD, walk, &msg);
+  for (char& c : msg)
+    if (c == '\n' || c == '\r') c = ' ';
+  return msg;
+}
+}  // namespace
+
 std::string describe(const H5::Exception& e) {
   std::string s = e.getFuncName();
   const std::string d = e.getDetailMsg();
   if (!d.empty()) s += (s.empty() ? "" : ": ") + d;
+  const std::string inner = innermost_error();
+  if (!inner.empty() && s.find(inner) == std::string::npos) s += " (" + inner + ")";
   return s;
 }
 
