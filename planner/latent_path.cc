@@ -137,7 +137,8 @@ struct Validity {
   Eigen::VectorXf z0, zg;
   double r0 = 0, rg = 0;
   Deadline deadline;
-  mutable bool expired = false;  // one query, one thread
+  /// Written by whichever thread checks (PRM grows its roadmap beside a solution-checking thread).
+  mutable std::atomic<bool> expired{false};
 
   bool near_end(const Eigen::VectorXf& z) const {
     return (r0 > 0 && (z - z0).norm() <= r0) || (rg > 0 && (z - zg).norm() <= rg);
@@ -152,7 +153,10 @@ struct Validity {
   /// Every point of a -> b at spacing <= res (LatentManifold::chord_valid).
   bool segment(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double res) const {
     if (expired) return false;
-    return m->chord_valid(a, b, res, [this](const Eigen::VectorXf& z) { return near_end(z); }, deadline, &expired);
+    bool cut = false;
+    const bool ok = m->chord_valid(a, b, res, [this](const Eigen::VectorXf& z) { return near_end(z); }, deadline, &cut);
+    if (cut) expired = true;
+    return ok;
   }
   bool polyline(const std::vector<LatentState>& p, double res) const {
     for (size_t i = 1; i < p.size(); ++i)

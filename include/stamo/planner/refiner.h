@@ -25,7 +25,9 @@ struct RefinerOptions {
   /// "mma" (the default), "slsqp", "lbfgs" (bounds only). With ftol_rel 1e-10 MMA reaches SLSQP's
   /// optimum on the shipped bundles' plans (relative gap < 3e-9) 16-375x faster: SLSQP is dense, cubic
   /// in the plan length; L-BFGS stops early on push_cube (1.8% above). tests/bench/planner_bench
-  /// BM_BundleRefine measures all three.
+  /// BM_BundleRefine measures all three. refine()'s deadline is checked at each evaluation: SLSQP's
+  /// dense step between two evaluations is not interrupted (O(n^3) in the K x k x a actions, seconds
+  /// at kMaxSegments segments), so only MMA and L-BFGS hold a short deadline on long plans.
   std::string algorithm = "mma";
   double w_head = 1.0;
   double w_smooth = 0.1;
