@@ -185,13 +185,27 @@ TEST_F(ServiceBundleTest, PlanOverDdsEqualsTheInProcessPlannerBitForBit) {
     const std::string name = b.filename().string();
     auto planner = Planner::load(b);
     const Manifest m = read_manifest(b);
-    const fs::path a_png = out_dir() / (name + "_start.png"), g_png = out_dir() / (name + "_goal.png");
-    const cv::Mat a_rgb = picture(m.image.width, m.image.height, 0), g_rgb = picture(m.image.width, m.image.height, 12);
-    cv::Mat bgr;
-    cv::cvtColor(a_rgb, bgr, cv::COLOR_RGB2BGR);
-    ASSERT_TRUE(cv::imwrite(a_png.string(), bgr));
-    cv::cvtColor(g_rgb, bgr, cv::COLOR_RGB2BGR);
-    ASSERT_TRUE(cv::imwrite(g_png.string(), bgr));
+    // A shipped bundle plans its example pair (frames of its environment: a synthetic picture lies
+    // far off its data and is refused before planning); the fixture bundle, which has no manifold,
+    // plans synthetic pictures.
+    const fs::path examples = fs::path(STAMO_SOURCE_DIR) / "examples" / "data";
+    fs::path a_png = examples / (name + "_start.png"), g_png = examples / (name + "_goal.png");
+    cv::Mat a_rgb, g_rgb, bgr;
+    if (fs::exists(a_png) && fs::exists(g_png)) {
+      cv::cvtColor(cv::imread(a_png.string(), cv::IMREAD_COLOR), a_rgb, cv::COLOR_BGR2RGB);
+      cv::cvtColor(cv::imread(g_png.string(), cv::IMREAD_COLOR), g_rgb, cv::COLOR_BGR2RGB);
+    } else {
+      a_png = out_dir() / (name + "_start.png");
+      g_png = out_dir() / (name + "_goal.png");
+      a_rgb = picture(m.image.width, m.image.height, 0);
+      g_rgb = picture(m.image.width, m.image.height, 12);
+      cv::cvtColor(a_rgb, bgr, cv::COLOR_RGB2BGR);
+      ASSERT_TRUE(cv::imwrite(a_png.string(), bgr));
+      cv::cvtColor(g_rgb, bgr, cv::COLOR_RGB2BGR);
+      ASSERT_TRUE(cv::imwrite(g_png.string(), bgr));
+    }
+    ASSERT_EQ(a_rgb.cols, m.image.width) << a_png;
+    ASSERT_EQ(a_rgb.rows, m.image.height) << a_png;
 
     // The bundle's default search (push_cube: "cem"), and the search switched off over the wire.
     std::vector<Eigen::MatrixXd> served;
