@@ -1,5 +1,6 @@
 #include "stamo/planner/latent_path.h"
 
+#include <ompl/base/PlannerTerminationCondition.h>
 #include <ompl/base/ProblemDefinition.h>
 #include <ompl/base/SpaceInformation.h>
 #include <ompl/base/StateSampler.h>
@@ -139,6 +140,22 @@ struct Validity {
   Deadline deadline;
   /// Written by whichever thread checks (PRM grows its roadmap beside a solution-checking thread).
   mutable std::atomic<bool> expired{false};
+  /// PathOptions::max_checks (0: none), the checks spent, and whether the cap was reached; reaching it
+  /// also sets `expired`, so every loop ends as it does at the deadline.
+  long long max_checks = 0;
+  mutable std::atomic<long long> checks{0};
+  mutable std::atomic<bool> exhausted{false};
+
+  /// Counts `n` checks; false (and the query stops) if that passes the cap.
+  bool spend(long long n) const {
+    const long long total = checks.fetch_add(n) + n;
+    if (max_checks > 0 && total > max_checks) {
+      exhausted = true;
+      expired = true;
+      return false;
+    }
+    return true;
+  }
 
   bool near_end(const Eigen::VectorXf& z) const {
     return (r0 > 0 && (z - z0).norm() <= r0) || (rg > 0 && (z - zg).norm() <= rg);
@@ -148,11 +165,13 @@ struct Validity {
       expired = true;
       return false;
     }
+    if (!spend(1)) return false;
     return m->within_radius(MatrixRowF(z.transpose()))[0] || near_end(z);
   }
   /// Every point of a -> b at spacing <= res (LatentManifold::chord_valid).
   bool segment(const Eigen::VectorXf& a, const Eigen::VectorXf& b, double res) const {
     if (expired) return false;
+    if (!spend(static_cast<long long>(std::ceil((a - b).norm() / res)) + 1)) return false;
     bool cut = false;
     const bool ok = m->chord_valid(a, b, res, [this](const Eigen::VectorXf& z) { return near_end(z); }, deadline, &cut);
     if (cut) expired = true;
@@ -340,12 +359,17 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   LatentPathResult out;
   Validity v;
   v.deadline = options.deadline;
+  v.max_checks = options.max_checks;
+  if (options.max_checks < 0)
+    throw std::invalid_argument("LatentPathPlanner: max_checks " + std::to_string(options.max_checks) +
+                                " is negative (0: no cap)");
   const double dist = z0.distance(zg);
   auto finish = [&](std::vector<LatentState> wp, PathMode mode) {
     out.found = true;
     out.mode = mode;
     out.waypoints = std::move(wp);
     out.length = path_length(out.waypoints);
+    out.checks = v.checks;
     out.confidence = 1;
     if (manifold_)
       for (const auto& w : out.waypoints) {
@@ -375,8 +399,18 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   auto deadline_result = [&](const std::string& stage) {
     LatentPathResult r;
     r.found = false;
-    r.deadline_exceeded = true;
+    r.checks = v.checks;
     r.straight_valid = out.straight_valid;
+    if (v.exhausted) {  // the work cap, not the deadline, stopped the query
+      r.work_exhausted = true;
+      r.mode = options.planner == "none" ? PathMode::kStraight
+               : options.planner == "roadmap" ? PathMode::kRoadmap
+                                              : PathMode::kOmpl;
+      r.message = "the latent path search reached its work limit of " + std::to_string(v.max_checks) +
+                  " manifold checks (max_path_checks) in the " + stage;
+      return r;
+    }
+    r.deadline_exceeded = true;
     r.mode = options.planner == "none" ? PathMode::kStraight
              : options.planner == "roadmap" ? PathMode::kRoadmap
                                             : PathMode::kOmpl;
@@ -559,12 +593,17 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   const bool cut = left_s < limit;  // the deadline, not the time limit, ends this solve
   if (cut) limit = left_s;
   if (limit <= 0) return deadline_result("OMPL solve (" + ompl_planner + ")");
-  const ob::PlannerStatus st = planner->solve(std::max(1e-3, limit));
+  // Ends at the time limit, or as soon as a check found the deadline passed or the work cap spent
+  // (every later check would fail).
+  const ob::PlannerStatus st = planner->solve(ob::plannerOrTerminationCondition(
+      ob::timedPlannerTerminationCondition(std::max(1e-3, limit)),
+      ob::PlannerTerminationCondition([&v] { return v.expired.load(); })));
   if (v.expired || (cut && st != ob::PlannerStatus::EXACT_SOLUTION))
     return deadline_result("OMPL solve (" + ompl_planner + ")");
   if (st != ob::PlannerStatus::EXACT_SOLUTION) {
     out.found = false;
     out.mode = PathMode::kOmpl;
+    out.checks = v.checks;
     out.message = (fallback.empty() ? "" : fallback + ": ") + "no valid latent path found by " +
                   ompl_planner + " (" + st.asString() + ")";
     return out;

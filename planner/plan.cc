@@ -58,6 +58,8 @@ std::string validate_plan_options(const PlanOptions& o) {
     return "unknown head '" + printable(o.head) + "' (linear, mlp, or empty for the model's default)";
   if (!o.search.empty() && o.search != "none" && o.search != "cem")
     return "unknown search '" + printable(o.search) + "' (none, cem)";
+  if (o.max_path_checks < 0)
+    return "max_path_checks must be >= 0 (0: no cap), got " + std::to_string(o.max_path_checks);
   const auto names = path_planner_names();
   if (std::find(names.begin(), names.end(), o.path_planner) == names.end())
     return "unknown path planner '" + printable(o.path_planner) + "' (rrtconnect, roadmap, prm, bitstar, none)";

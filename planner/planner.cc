@@ -379,6 +379,7 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
   po.min_segments = o.min_waypoints;
   po.max_segments = o.max_waypoints;
   po.seed = o.seed;
+  po.max_checks = o.max_path_checks;
   po.deadline = deadline;  // the OMPL solve gets min(its time limit, what is left)
   const auto tp = Clock::now();
   LatentPathResult path;
@@ -388,6 +389,7 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
     return done(PlanStatus::kInvalidInput, e.what());
   }
   r.timings.path_ms = ms_since(tp);
+  r.path_checks = path.checks;
   r.mode = path.mode;
   r.confidence = path.confidence;
   r.message = path.message;

@@ -68,6 +68,7 @@ void print_plan(const PlanResult& r) {
   std::printf("mode        %s\n", to_string(r.mode));
   std::printf("segments    %d x %d steps\n", static_cast<int>(r.waypoints.size()) - 1, r.chunk);
   std::printf("confidence  %.3f\n", r.confidence);
+  std::printf("path checks %lld manifold point checks\n", r.path_checks);
   std::printf("timings     encode %.3f ms, path %.3f ms, head %.3f ms, refine %.3f ms, search %.3f ms, "
               "total %.3f ms\n",
               r.timings.encode_ms, r.timings.path_ms, r.timings.head_ms, r.timings.refine_ms,

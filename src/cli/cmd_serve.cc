@@ -30,6 +30,8 @@ struct ServeArgs {
   double max_plan_ms = 0, max_latent_abs = 0;
   size_t max_request_bytes = 0, max_string_bytes = 0, max_sample_bytes = 0;
   int max_image_side = 0, max_waypoints = 0, max_clients = 0;
+  long long max_path_checks = 0;
+  std::string service_id;
   std::function<bool(const char*)> given;  ///< was this flag on the command line?
 };
 
@@ -55,6 +57,7 @@ void apply_config(const std::string& path, service::ServerOptions& o) {
       else if (k == "max_string_bytes") o.limits.max_string_bytes = v.get<size_t>();
       else if (k == "max_latent_abs") o.limits.max_latent_abs = v.get<double>();
       else if (k == "max_plan_ms") o.limits.max_plan_ms = v.get<double>();
+      else if (k == "max_path_checks") o.limits.max_path_checks = v.get<long long>();
       else if (k == "max_sample_bytes") o.max_sample_bytes = v.get<size_t>();
       else if (k == "max_clients") o.max_clients = v.get<int>();
       else if (k == "reply_queue_capacity") o.reply_queue_capacity = v.get<int>();
@@ -93,12 +96,14 @@ void run_serve(const ServeArgs& a) {
   if (a.workers >= 0) opt.workers = a.workers;
   if (a.queue >= 0) opt.queue_capacity = a.queue;
   if (a.quiet) opt.log_requests = false;
+  if (!a.service_id.empty()) opt.service_id = a.service_id;
   if (a.given("--max-plan-ms")) opt.limits.max_plan_ms = a.max_plan_ms;
   if (a.given("--max-latent-abs")) opt.limits.max_latent_abs = a.max_latent_abs;
   if (a.given("--max-request-bytes")) opt.limits.max_request_bytes = a.max_request_bytes;
   if (a.given("--max-string-bytes")) opt.limits.max_string_bytes = a.max_string_bytes;
   if (a.given("--max-image-side")) opt.limits.max_image_side = a.max_image_side;
   if (a.given("--max-waypoints")) opt.limits.max_waypoints = a.max_waypoints;
+  if (a.given("--max-path-checks")) opt.limits.max_path_checks = a.max_path_checks;
   if (a.given("--max-sample-bytes")) opt.max_sample_bytes = a.max_sample_bytes;
   if (a.given("--max-clients")) opt.max_clients = a.max_clients;
   try {
@@ -177,12 +182,19 @@ void add_serve_command(CLI::App& app, GlobalOptions&) {
                 "Largest |value| of a latent entry, bounding the path length (default " +
                     std::to_string(static_cast<int>(dl.max_latent_abs)) + ")")
       ->check(CLI::PositiveNumber);
+  c->add_option("--max-path-checks", a->max_path_checks,
+                "Work cap of one request's latent path search in manifold point checks; a search past it is "
+                "answered NO_PATH naming the cap (default " + std::to_string(dl.max_path_checks) + ")")
+      ->check(CLI::Range(1LL, 1'000'000'000'000LL));
   c->add_option("--max-clients", a->max_clients,
                 "Client reply writers kept (one per client partition, least recently used dropped; default " +
                     std::to_string(dso.max_clients) + ")")
       ->check(CLI::PositiveNumber);
   c->add_option("--security", a->security,
                 "DDS Security identity directory (e.g. OUT_DIR/planner of scripts/make-security.sh; docs/security.md)");
+  c->add_option("--service-id", a->service_id,
+                "This replica's id: requests addressed to it are read in partition stamo.request.<id> (default: "
+                "host name and pid; printable ASCII without *?[]\\, at most 200 bytes)");
   c->add_flag("--quiet", a->quiet, "No log line per request");
   a->given = [c](const char* flag) { return c->count(flag) > 0; };
   c->callback([a] { run_serve(*a); });

@@ -679,6 +679,7 @@ struct PlanServer::Impl {
     }
     // The backend gets what is left of the budget.
     in.options.deadline_ms = std::max(0.01, budget - ms_between(f->arrived, t1));
+    in.options.max_path_checks = opt.limits.max_path_checks;  // the work cap: the service's own, not on the wire
     PlanResult res;
     count(&ServerStats::planned);
     try {
@@ -845,10 +846,10 @@ PlanServer::PlanServer(BackendRegistry registry, ServerOptions options) : impl_(
   for (const auto& n : s.registry.names()) names += (names.empty() ? "" : ", ") + n;
   const ServiceLimits& l = s.opt.limits;
   spdlog::info("service {} on domain {} (requests in partition {}{}): {} workers, queue {}, models: {}; limits: request {} B (DDS sample {} B), "
-               "image side {}, waypoints {}, strings {} B, |latent| {}, plan {} ms",
+               "image side {}, waypoints {}, strings {} B, |latent| {}, plan {} ms, path checks {}",
                s.id, domain_id, s.req_partition, s.shared_reader ? " and the default one" : "", s.opt.workers, s.opt.queue_capacity, names, l.max_request_bytes,
                s.opt.max_sample_bytes, l.max_image_side, l.max_waypoints, l.max_string_bytes, l.max_latent_abs,
-               l.max_plan_ms);
+               l.max_plan_ms, l.max_path_checks);
 }
 
 PlanServer::~PlanServer() { stop(); }

@@ -24,6 +24,8 @@ void ServiceLimits::validate() const {
   }
   if (!std::isfinite(max_latent_abs) || max_latent_abs <= 0) bad("max_latent_abs", std::to_string(max_latent_abs), "(0, inf)");
   if (!std::isfinite(max_plan_ms) || max_plan_ms <= 0) bad("max_plan_ms", std::to_string(max_plan_ms), "(0, inf)");
+  if (max_path_checks < 1 || max_path_checks > 1'000'000'000'000LL)
+    bad("max_path_checks", std::to_string(max_path_checks), "1..10^12");
 }
 
 std::string printable(std::string_view s, size_t max_bytes) {

@@ -133,13 +133,18 @@ cv::Mat picture(int w, int h, int shift) {
 
 class Server {
  public:
-  explicit Server(const fs::path& models) {
+  explicit Server(const fs::path& models, std::vector<std::string> extra = {}) {
+    std::vector<std::string> args = {kServer, "--models", models.string(), "--domain", std::to_string(kDomain),
+                                     "--workers", "2"};
+    args.insert(args.end(), extra.begin(), extra.end());
     pid_ = fork();
     if (pid_ == 0) {
       const std::string log = (out_dir() / "bundle_serve.log").string();
       freopen(log.c_str(), "w", stderr);
-      execl(kServer.c_str(), kServer.c_str(), "--models", models.c_str(), "--domain",
-            std::to_string(kDomain).c_str(), "--workers", "2", static_cast<char*>(nullptr));
+      std::vector<char*> argv;
+      for (auto& s : args) argv.push_back(s.data());
+      argv.push_back(nullptr);
+      execv(kServer.c_str(), argv.data());
       _exit(127);
     }
   }
@@ -258,6 +263,43 @@ TEST_F(ServiceBundleTest, PlanOverDdsEqualsTheInProcessPlannerBitForBit) {
     }
   }
   EXPECT_GT(ok_plans, 0) << "no bundle produced an OK plan: nothing was compared";
+  EXPECT_EQ(server.stop(), 0);
+}
+
+// The service's work cap on the latent path search (ServiceLimits::max_path_checks) reaches the
+// planner: a search that needs more is answered NO_PATH naming the cap, as the in-process planner
+// answers the same request with the same cap.
+TEST_F(ServiceBundleTest, APathSearchPastTheServiceWorkCapIsNoPathNamingTheCap) {
+  const fs::path dir = bundles_dir(), b = dir / "wall";
+  const fs::path a_png = fs::path(STAMO_SOURCE_DIR) / "examples" / "data" / "wall_start.png";
+  const fs::path g_png = fs::path(STAMO_SOURCE_DIR) / "examples" / "data" / "wall_goal.png";
+  if (!usable_bundle(b) || !fs::exists(a_png)) GTEST_SKIP() << "no shipped wall bundle in " << dir;
+  Server server(dir, {"--max-path-checks", "40"});
+  ClientOptions co;
+  co.domain = kDomain;
+  co.timeout = 60s;
+  PlanClient client(co);
+  ASSERT_TRUE(client.wait_for_service(60s)) << "the server did not come up; see bundle_serve.log";
+  PlanRequestData q;
+  q.model = "wall";
+  q.start = ImageData::from_file(a_png.string());
+  q.goal = ImageData::from_file(g_png.string());
+  q.options.path_planner = "rrtconnect";
+  const PlanReplyData r = client.plan(q);
+  EXPECT_EQ(static_cast<int>(r.status), static_cast<int>(ReplyStatus::kNoPath)) << r.message;
+  EXPECT_NE(r.message.find("max_path_checks"), std::string::npos) << r.message;
+
+  auto planner = Planner::load(b);
+  cv::Mat a_rgb, g_rgb;
+  cv::cvtColor(cv::imread(a_png.string(), cv::IMREAD_COLOR), a_rgb, cv::COLOR_BGR2RGB);
+  cv::cvtColor(cv::imread(g_png.string(), cv::IMREAD_COLOR), g_rgb, cv::COLOR_BGR2RGB);
+  PlanOptions o = q.options;
+  o.max_path_checks = 40;
+  const PlanResult want = planner->plan(a_rgb, g_rgb, o);
+  EXPECT_EQ(want.status, PlanStatus::kNoPath);
+  EXPECT_EQ(r.message, want.message);
+  o.max_path_checks = 0;  // without the cap the same request is planned
+  EXPECT_TRUE(planner->plan(a_rgb, g_rgb, o)) << "the request needs no more than 40 checks: not a test of the cap";
   EXPECT_EQ(server.stop(), 0);
 }
 

@@ -121,10 +121,11 @@ TEST_F(ServiceCliTest, ServeRequestStatusRoundTripAndExitCodes) {
   EXPECT_EQ(run(kStamo + " serve --help", &out), 0);
   // Every limit is documented with its flag in --help (docs/service.md has the rest).
   for (const char* flag : {"--max-plan-ms", "--max-request-bytes", "--max-sample-bytes", "--max-image-side",
-                           "--max-waypoints", "--max-string-bytes", "--max-latent-abs", "--max-clients"}) {
+                           "--max-waypoints", "--max-string-bytes", "--max-latent-abs", "--max-path-checks", "--max-clients"}) {
     EXPECT_NE(out.find(flag), std::string::npos) << flag;
   }
   EXPECT_EQ(run(kStamo + " serve --test-backend t --max-waypoints 0"), 2);
+  EXPECT_EQ(run(kStamo + " serve --test-backend t --max-path-checks 0"), 2);
   const fs::path bad_cfg = out_dir() / "cli_bad_config.json";
   std::ofstream(bad_cfg) << R"({"max_plan_ms": -5})";
   EXPECT_EQ(run(kStamo + " serve --test-backend t --config " + bad_cfg.string()), 2);

@@ -4,7 +4,7 @@
 //   service_test_server --domain N [--workers W] [--queue Q] [--stats FILE]
 //                       [--max-plan-ms MS] [--max-waypoints K] [--max-string-bytes B]
 //                       [--max-request-bytes B] [--max-image-side S] [--max-latent-abs V]
-//                       [--max-sample-bytes B] [--security DIR] [--service-id ID]
+//                       [--max-sample-bytes B] [--max-path-checks N] [--security DIR] [--service-id ID]
 //                       [--no-default-partition]
 //                       [--models DIR] [--test-backend NAME[:DELAY_MS[:stubborn]]] ...
 // (--models only in service_bundle_server, built with STAMO_WITH_BUNDLES.)
@@ -57,6 +57,7 @@ int main(int argc, char** argv) {
       else if (a == "--max-image-side") o.limits.max_image_side = std::stoi(next());
       else if (a == "--max-latent-abs") o.limits.max_latent_abs = std::stod(next());
       else if (a == "--max-sample-bytes") o.max_sample_bytes = std::stoul(next());
+      else if (a == "--max-path-checks") o.limits.max_path_checks = std::stoll(next());
       else if (a == "--security") o.security.dir = next();
       else if (a == "--test-backend") reg.add(make_test_backend(parse_test_backend_spec(next())));
 #ifdef STAMO_WITH_BUNDLES

@@ -67,6 +67,12 @@ struct PathOptions {
   /// check): LatentPathResult::deadline_exceeded. The OMPL solve gets min(its time limit, what is
   /// left). Before it passes, the query is exactly the one without a deadline.
   Deadline deadline;
+  /// Work cap of the query, in manifold point checks (the straight-line check, the roadmap joins and
+  /// shortcuts, OMPL's state and motion checks, the subdivision checks; a chord counts every point it
+  /// may test): once spent, every further check fails and the query ends not found, its message naming
+  /// the cap (LatentPathResult::work_exhausted). Counts, not time: the same query stops at the same
+  /// point on any machine. 0: no cap. Below the cap the query is exactly the one without it.
+  long long max_checks = 0;
 };
 
 /// Result of a latent path query.
@@ -75,6 +81,8 @@ struct LatentPathResult {
   std::string message;
   PathMode mode = PathMode::kStraight;
   bool straight_valid = true;  ///< whether the straight line stayed on the manifold
+  bool work_exhausted = false; ///< the query stopped at PathOptions::max_checks (found is false)
+  long long checks = 0;        ///< manifold point checks the query spent (a chord: every point it may test)
   std::vector<LatentState> waypoints;  ///< K + 1 states, start and goal exactly included
   double length = 0;                   ///< arc length of the waypoints
   double confidence = 1;               ///< min over waypoints of LatentManifold::confidence

@@ -69,6 +69,10 @@ struct PlanOptions {
   /// grows its roadmap in a thread for as long as the time allows, so it is not reproducible) and
   /// the CEM search.
   unsigned long long seed = 1;
+  /// Work cap of the latent path search in manifold point checks (PathOptions::max_checks): past it
+  /// the call ends kNoPath with a message naming max_path_checks. 0 (the default): no cap; the
+  /// service always sets its own (ServiceLimits::max_path_checks). Negative: kInvalidInput.
+  long long max_path_checks = 0;
 };
 
 /// Why `options` are refused (one line naming the value and the limit, strings cut to
@@ -98,6 +102,8 @@ struct PlanResult {
   PathMode mode = PathMode::kStraight;
   double confidence = 0;  ///< in [0, 1], from the distance to the data manifold
   PlanTimings timings;
+  /// Manifold point checks the latent path search spent (its work; the same on any machine).
+  long long path_checks = 0;
   explicit operator bool() const { return status == PlanStatus::kOk; }
 };
 

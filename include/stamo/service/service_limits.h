@@ -28,10 +28,16 @@ struct ServiceLimits {
   /// request says deadline_ms = 0, and caps larger deadlines. Not a request
   /// shape limit (check_request ignores it); the server enforces it.
   double max_plan_ms = 5000.0;
+  /// Work cap of one request's latent path search, in manifold point checks (straight line,
+  /// roadmap joins and shortcuts, OMPL state and motion checks): the service sets it on every plan
+  /// (PlanOptions::max_path_checks), so a search that would run on ends STATUS_NO_PATH with a
+  /// message naming max_path_checks, after the same work on any machine. Not a request shape limit.
+  long long max_path_checks = 250'000;
 
   /// Throws std::invalid_argument naming the field if a limit is out of its range
   /// (max_request_bytes 1 KiB..128 MiB, max_image_side 1..65535, max_waypoints
-  /// 1..4096, max_string_bytes 1..65536, max_latent_abs and max_plan_ms finite > 0).
+  /// 1..4096, max_string_bytes 1..65536, max_latent_abs and max_plan_ms finite > 0,
+  /// max_path_checks 1..10^12).
   void validate() const;
 };
 

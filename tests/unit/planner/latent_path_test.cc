@@ -298,3 +298,54 @@ TEST(SubdivideEdges, KeepsEveryVertexAndSharesSegmentsByLength) {
 
 }  // namespace
 }  // namespace stamo
+
+namespace stamo {
+namespace {
+
+// PathOptions::max_checks bounds a query's work by counts: below the cap the query is the uncapped
+// one; at a smaller cap it ends not found, naming the cap, having spent no more than the cap plus one
+// chord's points; and the same capped query stops at the same point every time.
+class PathWorkCap : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(PathWorkCap, AQueryStopsAtItsCapNamingItAndBelowTheCapItIsTheUncappedQuery) {
+  const testing::Embedding e;
+  const LatentPathPlanner planner(shared_wall_manifold(e));
+  PathOptions o;
+  o.planner = GetParam();
+  o.max_segments = 64;
+  o.time_limit_s = 5;
+  const LatentState z0 = e(0.2, 0.3), zg = e(0.8, 0.3);  // through the wall's gap: a detour
+  const LatentPathResult free_run = planner.plan(z0, zg, o);
+  ASSERT_TRUE(free_run.found) << free_run.message;
+  ASSERT_GT(free_run.checks, 10);
+
+  o.max_checks = free_run.checks;  // exactly the work it needs
+  const LatentPathResult at_cap = planner.plan(z0, zg, o);
+  ASSERT_TRUE(at_cap.found) << at_cap.message;
+  EXPECT_FALSE(at_cap.work_exhausted);
+  EXPECT_EQ(at_cap.checks, free_run.checks);
+  ASSERT_EQ(at_cap.waypoints.size(), free_run.waypoints.size());
+  for (size_t i = 0; i < at_cap.waypoints.size(); ++i)
+    EXPECT_TRUE(at_cap.waypoints[i].matrix() == free_run.waypoints[i].matrix()) << i;
+
+  o.max_checks = free_run.checks / 2;
+  const LatentPathResult cut = planner.plan(z0, zg, o);
+  EXPECT_FALSE(cut.found);
+  EXPECT_TRUE(cut.work_exhausted);
+  EXPECT_FALSE(cut.deadline_exceeded);
+  EXPECT_NE(cut.message.find("max_path_checks"), std::string::npos) << cut.message;
+  EXPECT_NE(cut.message.find(std::to_string(o.max_checks)), std::string::npos) << cut.message;
+  // A chord through the unit square spends at most sqrt(2) / resolution + 1 points past the cap.
+  EXPECT_LE(cut.checks, o.max_checks + 200);
+  const LatentPathResult again = planner.plan(z0, zg, o);
+  EXPECT_EQ(again.checks, cut.checks);
+  EXPECT_EQ(again.message, cut.message);
+
+  o.max_checks = -1;
+  EXPECT_THROW(planner.plan(z0, zg, o), std::invalid_argument);
+}
+
+INSTANTIATE_TEST_SUITE_P(Planners, PathWorkCap, ::testing::Values("rrtconnect", "roadmap"));
+
+}  // namespace
+}  // namespace stamo
