@@ -18,15 +18,15 @@ endfunction()
 stamo_fuzzer(fuzz_request
   SOURCES fuzz_request.cc cdr.cc
           ${PROJECT_SOURCE_DIR}/src/service/codec.cc ${PROJECT_SOURCE_DIR}/src/service/request_limits.cc
-          ${PROJECT_SOURCE_DIR}/src/service/image_header.cc ${PROJECT_SOURCE_DIR}/latent/latent_state.cc
-  LIBS stamo_headers stamo_idl CycloneDDS::ddsc)
+          ${PROJECT_SOURCE_DIR}/src/service/image_header.cc
+  LIBS stamo_headers stamo_plan_types stamo_idl CycloneDDS::ddsc)
 target_include_directories(fuzz_request PRIVATE ${PROJECT_SOURCE_DIR}/src/service)
 
 # Bundle manifest JSON (latent/bundle.cc without the encoder loaders it dispatches to).
 stamo_fuzzer(fuzz_manifest
-  SOURCES fuzz_manifest.cc encoder_stubs.cc ${PROJECT_SOURCE_DIR}/latent/bundle.cc ${PROJECT_SOURCE_DIR}/latent/hash.cc
-          ${PROJECT_SOURCE_DIR}/latent/encoder.cc ${PROJECT_SOURCE_DIR}/latent/latent_state.cc
-  LIBS stamo_headers nlohmann_json::nlohmann_json)
+  SOURCES fuzz_manifest.cc encoder_stubs.cc ${PROJECT_SOURCE_DIR}/latent/bundle.cc
+          ${PROJECT_SOURCE_DIR}/latent/encoder.cc
+  LIBS stamo_headers stamo_common stamo_latent_state nlohmann_json::nlohmann_json)
 
 # Encoded images: the header parser, then OpenCV's decoder for what passes the size limit.
 stamo_fuzzer(fuzz_image
@@ -47,10 +47,9 @@ stamo_fuzzer(fuzz_hdf5_bytes SOURCES fuzz_hdf5_bytes.cc LIBS stamo_data stamo_hd
 
 # The seed corpora (not a fuzzer).
 find_package(ZLIB REQUIRED)
-add_executable(stamo_fuzz_seeds make_seeds.cc cdr.cc
-  ${PROJECT_SOURCE_DIR}/src/service/codec.cc ${PROJECT_SOURCE_DIR}/latent/latent_state.cc)
+add_executable(stamo_fuzz_seeds make_seeds.cc cdr.cc ${PROJECT_SOURCE_DIR}/src/service/codec.cc)
 target_include_directories(stamo_fuzz_seeds PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/service)
-target_link_libraries(stamo_fuzz_seeds PRIVATE stamo_headers stamo_idl stamo_data CycloneDDS::ddsc ZLIB::ZLIB)
+target_link_libraries(stamo_fuzz_seeds PRIVATE stamo_headers stamo_plan_types stamo_idl stamo_data CycloneDDS::ddsc ZLIB::ZLIB)
 stamo_warnings(stamo_fuzz_seeds)
 
 # Every fuzzer (scripts/test.sh builds this target).
