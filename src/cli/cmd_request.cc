@@ -12,6 +12,7 @@ namespace {
 
 struct RequestArgs {
   std::string model, start, goal, out;
+  bool force = false;
   std::string security;
   int domain = -1;
   int timeout_ms = 10000;
@@ -54,6 +55,7 @@ nlohmann::json reply_json(const service::PlanReplyData& r) {
 }
 
 void run_request(const RequestArgs& a, const GlobalOptions& g) {
+  if (!a.out.empty()) check_outputs({a.out}, a.force);  // refused before asking the service
   service::PlanRequestData req;
   req.model = a.model;
   try {
@@ -79,7 +81,7 @@ void run_request(const RequestArgs& a, const GlobalOptions& g) {
   service::PlanClient client(co);
   const service::PlanReplyData r = client.plan(req);
   const nlohmann::json j = reply_json(r);
-  if (!a.out.empty()) write_text_atomic(a.out, j.dump(2) + "\n");
+  if (!a.out.empty()) write_text_atomic(a.out, j.dump(2) + "\n", a.force);
   if (g.json) {
     std::cout << j.dump(2) << "\n";
   } else {
@@ -124,7 +126,8 @@ void add_request_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--seed", a->options.seed, "Seed for sampling planners");
   c->add_flag("--no-refine", a->no_refine, "Skip the NLopt refinement");
   c->add_flag("--no-waypoints", a->no_waypoints, "Do not return the latent waypoints");
-  c->add_option("--out", a->out, "Also write the JSON reply to this file");
+  c->add_option("--out", a->out, "Also write the JSON reply to this file (refused if it exists, unless --force)");
+  add_force_flag(c, a->force);
   c->callback([a, &g] { run_request(*a, g); });
 }
 

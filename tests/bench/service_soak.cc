@@ -300,6 +300,7 @@ struct ClientArgs {
   int resend_ms = 2000;
   int reply_timeout_ms = 60000;
   int match_timeout_ms = 60000;
+  std::string service_id = "soak";  ///< the service addressed (its request partition)
 };
 
 /// The kind of each of a client's requests: round(count * fraction) malformed at seeded
@@ -322,15 +323,20 @@ std::vector<Kind> schedule(const ClientArgs& a) {
 
 class RawClient {
  public:
-  /// Requests in the default partition; the reply reader in this guid's reply partition
-  /// (docs/service.md: "what a client on any vendor must do").
-  RawClient(int domain, uint64_t guid) {
+  /// Requests in the request partition of the service `service_id` (a replica ignores requests
+  /// in the default partition for models it does not serve: another replica may serve them); the
+  /// reply reader in this guid's reply partition (docs/service.md: "what a client on any vendor
+  /// must do").
+  RawClient(int domain, uint64_t guid, const std::string& service_id) {
     participant_ = dds::make_participant(domain);
     req_topic_ = dds::make_topic(participant_, &stamo_msg_PlanRequest_desc, kRequestTopic);
     rep_topic_ = dds::make_topic(participant_, &stamo_msg_PlanReply_desc, kReplyTopic);
     dds::Qos q;
     q.reliable(std::chrono::milliseconds(2000)).keep_last(kHistoryDepth).volatile_durability();
-    writer_ = dds::make_writer(participant_, req_topic_, q);
+    dds::Qos pq;
+    pq.partition(request_partition(service_id));
+    publisher_ = dds::make_publisher(participant_, pq);
+    writer_ = dds::make_writer(publisher_, req_topic_, q);
     dds::Qos sq;
     sq.partition(reply_partition(guid));
     subscriber_ = dds::make_subscriber(participant_, sq);
@@ -383,7 +389,7 @@ class RawClient {
   uint64_t foreign_replies = 0;  ///< other clients' replies this reader received (0: routing works)
 
  private:
-  dds::Entity participant_, req_topic_, rep_topic_, writer_, subscriber_, reader_, readcond_;
+  dds::Entity participant_, req_topic_, rep_topic_, publisher_, writer_, subscriber_, reader_, readcond_;
   std::unique_ptr<dds::WaitSet> waitset_;
 };
 
@@ -402,7 +408,7 @@ int run_client(const ClientArgs& a, const Inputs& in) {
   std::random_device rd;
   uint64_t guid = 0;
   while (guid == 0) guid = (static_cast<uint64_t>(rd()) << 32) ^ rd() ^ (static_cast<uint64_t>(a.index) << 56);
-  RawClient client(a.domain, guid);
+  RawClient client(a.domain, guid, a.service_id);
   if (!client.wait_matched(std::chrono::milliseconds(a.match_timeout_ms))) {
     std::fprintf(stderr, "soak client %d: no service matched on domain %d within %d ms\n", a.index, a.domain,
                  a.match_timeout_ms);
@@ -615,6 +621,7 @@ struct ParentArgs {
   int workers = 2;
   int domain = 113;
   int attach_pid = 0;
+  std::string service_id = "soak";
   uint64_t seed = 1;
   int resend_ms = 2000;
   int reply_timeout_ms = 60000;
@@ -667,7 +674,7 @@ int run_parent(const ParentArgs& a, const std::string& self) {
     server.pid = a.attach_pid;
   } else {
     server = spawn({a.stamo, "serve", "--models", a.models, "--workers", std::to_string(a.workers), "--domain",
-                    std::to_string(a.domain)},
+                    std::to_string(a.domain), "--service-id", a.service_id},
                    false, out / "server.out", out / "server.log", a.server_rlimit_mb);
   }
   const auto t_start = Clock::now();
@@ -679,7 +686,7 @@ int run_parent(const ParentArgs& a, const std::string& self) {
     if (kind_list.empty()) kind_list = "none";
     clients.push_back(spawn({self, "--role", "client", "--index", std::to_string(i), "--count", std::to_string(count),
                              "--clients", std::to_string(a.clients), "--malformed", std::to_string(a.malformed),
-                             "--kinds", kind_list, "--domain", std::to_string(a.domain), "--seed",
+                             "--kinds", kind_list, "--domain", std::to_string(a.domain), "--service-id", a.service_id, "--seed",
                              std::to_string(a.seed), "--resend-ms", std::to_string(a.resend_ms),
                              "--reply-timeout-ms", std::to_string(a.reply_timeout_ms), "--models", a.models,
                              "--model", a.model, "--images", a.images, "--bomb", bomb_file.string()},
@@ -905,6 +912,9 @@ int main(int argc, char** argv) {
   app.add_option("--workers", p.workers, "`stamo serve --workers` (default 2)");
   app.add_option("--domain", p.domain, "DDS domain id (default 113)");
   app.add_option("--attach-pid", p.attach_pid, "Use the running service with this pid (on --domain) instead of starting one");
+  app.add_option("--service-id", p.service_id,
+                 "Service id of the started service (or of --attach-pid's), whose request partition the clients "
+                 "write in (default soak)");
   app.add_option("--seed", p.seed, "Seed of the request schedule (default 1)");
   app.add_option("--resend-ms", p.resend_ms, "Re-send an unanswered request after this long, then doubling (default 2000)");
   app.add_option("--reply-timeout-ms", p.reply_timeout_ms, "A request without a reply after this long is lost (default 60000)");
@@ -932,6 +942,7 @@ int main(int argc, char** argv) {
       c.seed = p.seed;
       c.resend_ms = p.resend_ms;
       c.reply_timeout_ms = p.reply_timeout_ms;
+      c.service_id = p.service_id;
       setenv("CYCLONEDDS_URI", stamo::service::testing::loopback_config().c_str(), 1);
       const Inputs in = load_inputs(p.model, p.models, p.images, bomb);
       return run_client(c, in);

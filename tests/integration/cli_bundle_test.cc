@@ -323,5 +323,12 @@ TEST_F(CliBundleChange, OutputsAreNotReplacedWithoutForce) {
   const fs::path sheet = dir_ / "sheet.png";
   std::ofstream(sheet) << "x";
   expect_one_line_error(stamo("dataset sheet " + q(data_) + " --out " + q(sheet)), {sheet.string(), "--force"});
+  // `stamo request --out` refuses an existing file before it asks any service (none runs here).
+  const fs::path reply = dir_ / "reply.json";
+  std::ofstream(reply) << "keep me";
+  expect_one_line_error(stamo("request --model reach --start " + q(kStart) + " --goal " + q(kGoal) + " --out " +
+                              q(reply) + " --timeout-ms 500"),
+                        {reply.string(), "--force"});
+  EXPECT_EQ(slurp(reply), "keep me");
   for (const auto& n : names(dir_)) EXPECT_FALSE(stamo::is_atomic_temp_name(n)) << n;
 }
