@@ -22,6 +22,7 @@ PKGS=(
   openssl  # scripts/make-security.sh (DDS Security test CA and identities; docs/security.md)
   python3-torch  # test-only: tests/fixtures/make_torchscript_encoder.py (system /usr/bin/python3)
   pybind11-dev python3-dev python3-numpy python3-pytest  # the Python module stamo (python/) and its tests
+  clang-14 libclang-rt-14-dev libfuzzer-14-dev  # fuzz/ (libFuzzer targets) and scripts/proof.sh
 )
 missing=()
 for p in "${PKGS[@]}"; do

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # All set-up, then the whole test suite: install deps, configure, build, collect the
-# datasets the shipped-model tests read (deterministic, seed 1), run ctest.
+# datasets the shipped-model tests read (deterministic, seed 1), run ctest, then the sanitizer
+# and fuzz runs (scripts/proof.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -18,3 +19,8 @@ for env in reach push_cube wall point_maze; do
   fi
 done
 ctest --test-dir "$BUILD" --output-on-failure -j "$(nproc)" --timeout 900
+# Sanitizers and fuzzing (docs/proof.md): ASan + UBSan on the torch-free tests, then every libFuzzer
+# target on its seed corpus. STAMO_PROOF=0 skips them.
+if [ "${STAMO_PROOF:-1}" != 0 ]; then
+  bash scripts/proof.sh
+fi
