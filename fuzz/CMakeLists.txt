@@ -47,7 +47,8 @@ stamo_fuzzer(fuzz_hdf5_bytes SOURCES fuzz_hdf5_bytes.cc LIBS stamo_data stamo_hd
 
 # The seed corpora (not a fuzzer).
 find_package(ZLIB REQUIRED)
-add_executable(stamo_fuzz_seeds make_seeds.cc cdr.cc ${PROJECT_SOURCE_DIR}/src/service/codec.cc)
+add_executable(stamo_fuzz_seeds make_seeds.cc cdr.cc ${PROJECT_SOURCE_DIR}/src/service/codec.cc
+  ${PROJECT_SOURCE_DIR}/src/service/request_limits.cc ${PROJECT_SOURCE_DIR}/src/service/image_header.cc)
 target_include_directories(stamo_fuzz_seeds PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/service)
 target_link_libraries(stamo_fuzz_seeds PRIVATE stamo_headers stamo_plan_types stamo_idl stamo_data CycloneDDS::ddsc ZLIB::ZLIB)
 stamo_warnings(stamo_fuzz_seeds)

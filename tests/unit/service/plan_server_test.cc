@@ -142,9 +142,14 @@ TEST_F(PlanServerTest, FullQueueAnswersBusyAndEveryRequestIsAnswered) {
   ServerOptions o;
   o.workers = 1;
   o.queue_capacity = 1;
-  start(o, {{.name = "test", .delay_ms = 150}});
+  start(o, {{.name = "test", .delay_ms = 1500}});
+  // The first request occupies the only worker (the planned counter moves when a worker takes it),
+  // then four arrive while it plans: one fits the queue, the other three are BUSY.
   std::vector<std::future<PlanReplyData>> fs;
-  for (int i = 0; i < 5; ++i) fs.push_back(std::async(std::launch::async, [&] { return client_->plan(image_request()); }));
+  fs.push_back(std::async(std::launch::async, [&] { return client_->plan(image_request()); }));
+  for (int i = 0; i < 500 && server_->stats().planned == 0; ++i) std::this_thread::sleep_for(2ms);
+  ASSERT_EQ(server_->stats().planned, 1u);
+  for (int i = 0; i < 4; ++i) fs.push_back(std::async(std::launch::async, [&] { return client_->plan(image_request()); }));
   int ok = 0, busy = 0;
   for (auto& f : fs) {
     const PlanReplyData r = f.get();
@@ -208,7 +213,8 @@ TEST_F(PlanServerTest, DefaultPartitionRequestForAnotherModelIsIgnoredButAnswere
   dds::Entity w = dds::make_writer(pub, peer.rq, q);
   for (int i = 0; i < 500 && dds::matched_readers(w) == 0; ++i) std::this_thread::sleep_for(10ms);
   stamo_msg_PlanRequest msg;
-  detail::request_to_msg(image_request("other-model"), 780, 2, msg);
+  const PlanRequestData other = image_request("other-model");  // msg points into it: alive until written
+  detail::request_to_msg(other, 780, 2, msg);
   ASSERT_GE(dds_write(w.get(), &msg), 0);
   const auto got = peer.take(1);
   ASSERT_EQ(got.size(), 1u);
