@@ -303,5 +303,44 @@ TEST_F(ServiceBundleTest, APathSearchPastTheServiceWorkCapIsNoPathNamingTheCap) 
   EXPECT_EQ(server.stop(), 0);
 }
 
+// A deadline much shorter than the plan, through the service with a real bundle: push_cube's
+// default plan (mostly its CEM search) given 30% of its in-process time is answered, OK or
+// DEADLINE_EXCEEDED, within 20% of the deadline as the client measures the round trip.
+TEST_F(ServiceBundleTest, AShortDeadlineOnARealBundleIsAnsweredWithinTwentyPercentOfIt) {
+  const fs::path dir = bundles_dir(), b = dir / "push_cube";
+  const fs::path a_png = fs::path(STAMO_SOURCE_DIR) / "examples" / "data" / "push_cube_start.png";
+  const fs::path g_png = fs::path(STAMO_SOURCE_DIR) / "examples" / "data" / "push_cube_goal.png";
+  if (!usable_bundle(b) || !fs::exists(a_png)) GTEST_SKIP() << "no shipped push_cube bundle in " << dir;
+  auto planner = Planner::load(b);
+  cv::Mat a_rgb, g_rgb;
+  cv::cvtColor(cv::imread(a_png.string(), cv::IMREAD_COLOR), a_rgb, cv::COLOR_BGR2RGB);
+  cv::cvtColor(cv::imread(g_png.string(), cv::IMREAD_COLOR), g_rgb, cv::COLOR_BGR2RGB);
+  const PlanResult full = planner->plan(a_rgb, g_rgb, PlanOptions{});
+  ASSERT_TRUE(full) << full.message;
+  Server server(dir);
+  ClientOptions co;
+  co.domain = kDomain;
+  co.timeout = 60s;
+  PlanClient client(co);
+  ASSERT_TRUE(client.wait_for_service(60s)) << "the server did not come up; see bundle_serve.log";
+  PlanRequestData q;
+  q.model = "push_cube";
+  q.start = ImageData::from_file(a_png.string());
+  q.goal = ImageData::from_file(g_png.string());
+  ASSERT_EQ(client.plan(q).status, ReplyStatus::kOk);  // warm: the service's first plan loads lazily
+  q.options.deadline_ms = std::max(40.0, 0.3 * full.timings.total_ms);
+  for (int i = 0; i < 3; ++i) {
+    q.options.seed = 1 + static_cast<unsigned long long>(i);
+    const PlanReplyData r = client.plan(q);
+    std::printf("push_cube, deadline %.1f ms (plan %.1f ms in process): %s after %.1f ms\n", q.options.deadline_ms,
+                full.timings.total_ms, to_string(r.status), r.round_trip_ms);
+    EXPECT_TRUE(r.status == ReplyStatus::kOk || r.status == ReplyStatus::kDeadlineExceeded)
+        << to_string(r.status) << ": " << r.message;
+    EXPECT_LE(r.round_trip_ms, 1.2 * q.options.deadline_ms)
+        << "deadline " << q.options.deadline_ms << " ms (plan in process " << full.timings.total_ms << " ms)";
+  }
+  EXPECT_EQ(server.stop(), 0);
+}
+
 }  // namespace
 }  // namespace stamo::service
