@@ -22,6 +22,8 @@ PKGS=(
   openssl  # scripts/make-security.sh (DDS Security test CA and identities; docs/security.md)
   python3-torch  # test-only: tests/fixtures/make_torchscript_encoder.py (system /usr/bin/python3)
   pybind11-dev python3-dev python3-numpy python3-pytest  # the Python module stamo (python/) and its tests
+  python3-h5py  # test-only: tests/fixtures/make_libero_file.py writes files in LIBERO's layout (libero_orientation_test)
+  fastddsgen libfastrtps-dev  # examples/fastdds: a Fast DDS client generated from idl/plan.idl (FastDds.* test)
 )
 missing=()
 for p in "${PKGS[@]}"; do

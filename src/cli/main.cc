@@ -8,6 +8,7 @@
 
 #include "commands.h"
 #include "stamo/latent/stamo_encoder.h"
+#include "stamo/service/dds.h"
 
 int main(int argc, char** argv) {
   using namespace stamo::cli;
@@ -48,6 +49,7 @@ int main(int argc, char** argv) {
                       : g.verbosity == 1 ? spdlog::level::debug
                                          : spdlog::level::info);
     spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+    stamo::service::dds::set_log_verbosity(g.verbosity);  // Cyclone's warnings only with -v
   });
   try {
     app.parse(argc, argv);

@@ -41,7 +41,7 @@ struct WireReply {
   std::vector<float> waypoints;
   PathMode mode = PathMode::kStraight;
   double confidence = 0;
-  stamo_msg_Timings timings{};
+  stamo_msg_ReplyTimings timings{};
   std::string model_hash, service_id;
 
   /// Fills `out` to point into this object's buffers.

@@ -178,6 +178,10 @@ Entity make_domain(int domain, const std::string& xml_fragment) {
   return Entity(d, "dds_create_domain");
 }
 
+void set_log_verbosity(int verbosity) {
+  dds_set_log_mask(verbosity >= 1 ? DDS_LOG_MASK : (DDS_LC_FATAL | DDS_LC_ERROR));
+}
+
 Entity make_publisher(const Entity& participant, const Qos& qos) {
   return Entity(dds_create_publisher(participant.get(), qos.get(), nullptr), "dds_create_publisher");
 }

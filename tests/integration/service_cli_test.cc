@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -132,6 +133,37 @@ TEST_F(ServiceCliTest, ServeRequestStatusRoundTripAndExitCodes) {
   EXPECT_EQ(run(kStamo + " serve --test-backend t --config " + bad_cfg.string()), 2);
   EXPECT_EQ(run(kStamo + " request --help"), 0);
   EXPECT_EQ(run(kStamo + " status --help"), 0);
+}
+
+/// Standard error of `cmd` (run with the suite's loopback CYCLONEDDS_URI, on which Cyclone warns
+/// that lo is not multicast-capable), and its exit code.
+int run_stderr(const std::string& cmd, std::string& err) {
+  const fs::path e = out_dir() / "cli_quiet.err";
+  const int st = std::system((cmd + " > /dev/null 2> " + e.string()).c_str());
+  std::ifstream f(e);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  err = ss.str();
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+TEST_F(ServiceCliTest, DdsCommandsWriteNoCycloneChatterOnStderrUnlessVerbose) {
+  // Domain 202: nothing serves there.
+  std::string err;
+  ASSERT_EQ(run_stderr(kStamo + " status --wait-ms 300 --domain 202", err), 0);
+  EXPECT_EQ(err, "");
+  const fs::path png = out_dir() / "cli_quiet.png";
+  cv::imwrite(png.string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(10, 20, 30)));
+  const std::string req = kStamo + " request --model m --timeout-ms 300 --domain 202 --start " + png.string() +
+                          " --goal " + png.string();
+  ASSERT_EQ(run_stderr(req, err), 1);
+  // Exactly the command's own one-line message.
+  EXPECT_EQ(err.rfind("stamo: ", 0), 0u) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  EXPECT_EQ(err.find("multicast"), std::string::npos) << err;
+  // -v shows Cyclone's own lines again.
+  ASSERT_EQ(run_stderr(kStamo + " -v status --wait-ms 300 --domain 202", err), 0);
+  EXPECT_NE(err.find("not multicast-capable"), std::string::npos) << err;
 }
 
 }  // namespace

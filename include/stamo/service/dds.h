@@ -121,6 +121,14 @@ Entity make_domain(int domain, const std::string& xml_fragment);
 /// file://FILE), else 0.
 int default_domain_id();
 
+/// What Cyclone DDS itself writes on standard error, for the whole process:
+/// `verbosity` 0 keeps its errors only (e.g. a refused security identity);
+/// >= 1 also its warnings and informational lines (e.g. "selected interface
+/// \"lo\" is not multicast-capable"). Categories a CYCLONEDDS_URI asks for in
+/// `<Tracing><Verbosity>` are still written. Takes effect for domains created
+/// afterwards: call it before the first participant.
+void set_log_verbosity(int verbosity);
+
 /// A publisher / subscriber of `participant` with `qos` (e.g. a partition).
 Entity make_publisher(const Entity& participant, const Qos& qos);
 Entity make_subscriber(const Entity& participant, const Qos& qos);
