@@ -15,9 +15,12 @@ namespace stamo::cli {
 namespace {
 
 /// Opens a dataset; every problem with the file is bad input (exit 2).
-data::Dataset open_dataset(const std::string& file, const std::string& obs_key) {
+data::Dataset open_dataset(const std::string& file, const std::string& obs_key, const std::string& flip) {
+  const data::ImageFlip f = flip == "none"       ? data::ImageFlip::kNone
+                            : flip == "vertical" ? data::ImageFlip::kVertical
+                                                 : data::ImageFlip::kAuto;
   try {
-    return data::Dataset(file, obs_key);
+    return data::Dataset(file, obs_key, {}, f);
   } catch (const std::runtime_error& e) {
     throw UsageError(e.what());
   }
@@ -41,6 +44,8 @@ nlohmann::json info_json(const data::Dataset& ds, const data::DatasetSummary& s)
       {"obs_keys", s.obs_keys},
       {"obs_key", ds.obs_key()},
       {"camera", m.camera},
+      {"images_flipped", ds.images_flipped()},
+      {"image_orientation", ds.image_orientation()},
       {"image", {{"width", m.width}, {"height", m.height}, {"channels", 3}, {"dtype", "uint8"}}},
       {"actions",
        {{"dim", s.action_mean.size()},
@@ -78,7 +83,8 @@ void print_info(const data::Dataset& ds, const data::DatasetSummary& s) {
               s.episodes, s.train_episodes, s.valid_episodes, s.total_steps, s.min_length,
               s.episodes ? static_cast<double>(s.total_steps) / s.episodes : 0.0, s.max_length);
   std::printf("obs keys   %s (images from %s)\n", join(s.obs_keys).c_str(), ds.obs_key().c_str());
-  std::printf("images     %dx%dx3 uint8, camera %s\n", m.width, m.height, m.camera.c_str());
+  std::printf("images     %dx%dx3 uint8, camera %s, %s\n", m.width, m.height, m.camera.c_str(),
+              ds.image_orientation().c_str());
   std::printf("states     %d-D %s\n", s.state_dim, join(m.state_names, " ").c_str());
   std::printf("actions    %d-D\n", static_cast<int>(s.action_mean.size()));
   std::printf("  %3s %-16s %9s %9s %9s %9s %9s %9s\n", "dim", "meaning", "low", "high", "mean", "std",
@@ -109,7 +115,7 @@ void add_dataset_command(CLI::App& app, GlobalOptions& g) {
   cmd->require_subcommand(1);
 
   struct InfoArgs {
-    std::string file, obs_key;
+    std::string file, obs_key, flip = "auto";
     bool check = false;
   };
   auto info = std::make_shared<InfoArgs>();
@@ -119,10 +125,14 @@ void add_dataset_command(CLI::App& app, GlobalOptions& g) {
   icmd->add_option("--obs-key", info->obs_key,
                    "Image key under obs/ (or a camera name; default <camera>_image or the first "
                    "*_image / *_rgb key)");
+  icmd->add_option("--flip", info->flip,
+                   "Image orientation: auto (default: LIBERO files, stored upside down, are flipped upright), "
+                   "none (as stored), vertical")
+      ->check(CLI::IsMember({"auto", "none", "vertical"}));
   icmd->add_flag("--check", info->check,
                  "Also read every episode (images included) once: a damaged file is an error here, not later");
   icmd->callback([info, &g] {
-    const data::Dataset ds = open_dataset(info->file, info->obs_key);
+    const data::Dataset ds = open_dataset(info->file, info->obs_key, info->flip);
     data::DatasetSummary s;
     try {
       if (info->check)
@@ -138,7 +148,7 @@ void add_dataset_command(CLI::App& app, GlobalOptions& g) {
   });
 
   struct SheetArgs {
-    std::string file, obs_key, out;
+    std::string file, obs_key, out, flip = "auto";
     data::ContactSheetOptions options;
     bool force = false;
   };
@@ -159,9 +169,13 @@ void add_dataset_command(CLI::App& app, GlobalOptions& g) {
       ->check(CLI::Range(8, 1024));
   scmd->add_flag("!--no-labels", sheet->options.labels, "Omit episode and step labels");
   scmd->add_option("--obs-key", sheet->obs_key, "Image key under obs/ (or a camera name)");
+  scmd->add_option("--flip", sheet->flip,
+                   "Image orientation: auto (default: LIBERO files, stored upside down, are flipped upright), "
+                   "none (as stored), vertical")
+      ->check(CLI::IsMember({"auto", "none", "vertical"}));
   scmd->callback([sheet, &g] {
     check_outputs({sheet->out}, sheet->force);
-    const data::Dataset ds = open_dataset(sheet->file, sheet->obs_key);
+    const data::Dataset ds = open_dataset(sheet->file, sheet->obs_key, sheet->flip);
     cv::Mat img;
     try {
       img = data::contact_sheet(ds, sheet->options);

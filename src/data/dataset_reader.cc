@@ -11,6 +11,7 @@
 #include "h5_util.h"
 #include "split.h"
 #include "stamo/common/json_text.h"
+#include "stamo/common/text.h"
 #include "stamo/data/dataset.h"
 
 namespace stamo::data {
@@ -67,6 +68,8 @@ struct Dataset::Impl {
   std::vector<int> train, valid;
   int action_dim = 0;
   int state_dim = 0;
+  bool flip = false;        ///< episode() flips images vertically
+  std::string orientation;  ///< why (Dataset::image_orientation())
   H5::H5File file;
   mutable std::mutex mutex;
 
@@ -76,6 +79,7 @@ struct Dataset::Impl {
   }
 
   void open(const std::string& requested_key);
+  void resolve_flip(const H5::Group& data, ImageFlip requested);
   void read_meta(const H5::Group& data);
   void read_split();
   void check_index(int index) const {
@@ -323,6 +327,37 @@ void Dataset::Impl::open(const std::string& requested_key) {
   read_split();
 }
 
+void Dataset::Impl::resolve_flip(const H5::Group& data, ImageFlip requested) {
+  if (requested == ImageFlip::kNone) {
+    flip = false;
+    orientation = "as stored (flip none requested)";
+    return;
+  }
+  if (requested == ImageFlip::kVertical) {
+    flip = true;
+    orientation = "flipped vertically (requested)";
+    return;
+  }
+  if (auto conv = h5::read_string_attr(data, "macros_image_convention", caps)) {
+    if (*conv == "opengl") {
+      flip = true;
+      orientation = "flipped vertically (LIBERO file, macros_image_convention=opengl)";
+    } else if (*conv == "opencv") {
+      orientation = "as stored (macros_image_convention=opencv)";
+    } else {
+      fail("data attribute macros_image_convention is '" + escape_for_message(*conv, 32) +
+           "', neither 'opengl' nor 'opencv': choose the image orientation (flip none or vertical)");
+    }
+    return;
+  }
+  if (data.attrExists("bddl_file_name") || data.attrExists("problem_info")) {
+    flip = true;
+    orientation = "flipped vertically (LIBERO file: bddl_file_name/problem_info, no macros_image_convention)";
+    return;
+  }
+  orientation = "as stored";
+}
+
 void Dataset::Impl::read_split() {
   const int n = static_cast<int>(demos.size());
   if (h5::has_group(file, "mask")) {
@@ -358,7 +393,7 @@ MatrixRowF Dataset::Impl::read_matrix(const H5::Group& demo, const std::string& 
   return m;
 }
 
-Dataset::Dataset(const fs::path& path, const std::string& obs_key, const DatasetLimits& limits)
+Dataset::Dataset(const fs::path& path, const std::string& obs_key, const DatasetLimits& limits, ImageFlip flip)
     : impl_(std::make_unique<Impl>()) {
   h5::silence_errors();
   impl_->path = path;
@@ -367,6 +402,7 @@ Dataset::Dataset(const fs::path& path, const std::string& obs_key, const Dataset
   impl_->caps.max_string_bytes = limits.max_string_bytes;
   try {
     impl_->open(obs_key);
+    impl_->resolve_flip(impl_->file.openGroup("data"), flip);
   } catch (const H5::Exception& e) {
     impl_->fail("HDF5 error: " + h5::describe(e));
   } catch (const std::runtime_error& e) {
@@ -389,6 +425,8 @@ Dataset& Dataset::operator=(Dataset&&) noexcept = default;
 const DatasetMeta& Dataset::meta() const { return impl_->meta; }
 const fs::path& Dataset::path() const { return impl_->path; }
 const std::string& Dataset::obs_key() const { return impl_->obs_key; }
+bool Dataset::images_flipped() const { return impl_->flip; }
+const std::string& Dataset::image_orientation() const { return impl_->orientation; }
 int Dataset::num_episodes() const { return static_cast<int>(impl_->demos.size()); }
 const std::vector<std::string>& Dataset::demo_names() const { return impl_->demos; }
 const std::vector<int>& Dataset::train_indices() const { return impl_->train; }
@@ -432,7 +470,15 @@ Episode Dataset::episode(int index) const {
     if (auto v = h5::read_number_attr(demo, "success", d.caps)) ep.success = *v != 0;
     if (auto v = h5::read_uint_attr(demo, "seed")) ep.seed = *v;
     ep.images.reserve(static_cast<size_t>(T));
-    for (int t = 0; t < T; ++t) ep.images.push_back(all.rowRange(t * H, (t + 1) * H));
+    for (int t = 0; t < T; ++t) {
+      cv::Mat img = all.rowRange(t * H, (t + 1) * H);
+      if (d.flip) {
+        cv::Mat up;
+        cv::flip(img, up, 0);  // LIBERO: bottom row first -> upright
+        img = up;
+      }
+      ep.images.push_back(img);
+    }
   } catch (const H5::Exception& e) {
     d.fail("reading " + d.demos[i] + ": " + h5::describe(e));
   } catch (const std::runtime_error& e) {

@@ -95,6 +95,19 @@ struct DatasetSummary {
   int train_episodes = 0, valid_episodes = 0;
 };
 
+/// How Dataset orients the camera images it returns.
+enum class ImageFlip {
+  /// Upright: LIBERO files store their images upside down (MuJoCo's OpenGL
+  /// rows, bottom first), so they are flipped vertically; other files are
+  /// returned as stored. A LIBERO file is one whose data/ group has the
+  /// attribute macros_image_convention = "opengl" ("opencv": already upright,
+  /// not flipped), or, without that attribute, LIBERO's bddl_file_name or
+  /// problem_info attribute.
+  kAuto,
+  kNone,      ///< every image as stored
+  kVertical,  ///< every image flipped vertically (top row <-> bottom row)
+};
+
 /// Reads a robomimic/LIBERO-layout HDF5 file. Also reads real LIBERO files
 /// (obs keys such as "agentview_rgb"; the camera key is selectable). Opening
 /// validates the whole layout: every demo's ranks, element types (numeric
@@ -107,8 +120,10 @@ class Dataset {
  public:
   /// `obs_key`: the image dataset under obs/ ("" = "<meta.camera>_image", or
   /// the first *_image / *_rgb key found).
+  /// `flip`: image orientation (ImageFlip::kAuto turns LIBERO's upside-down
+  /// images upright).
   explicit Dataset(const std::filesystem::path& path, const std::string& obs_key = "",
-                   const DatasetLimits& limits = {});
+                   const DatasetLimits& limits = {}, ImageFlip flip = ImageFlip::kAuto);
   ~Dataset();
   Dataset(Dataset&&) noexcept;
   Dataset& operator=(Dataset&&) noexcept;
@@ -116,6 +131,11 @@ class Dataset {
   const DatasetMeta& meta() const;
   const std::filesystem::path& path() const;
   const std::string& obs_key() const;
+  /// True when episode() flips the stored images vertically (see ImageFlip).
+  bool images_flipped() const;
+  /// Why the images are (not) flipped, one phrase for `stamo dataset info`, e.g.
+  /// "flipped vertically (LIBERO file, macros_image_convention=opengl)".
+  const std::string& image_orientation() const;
   int num_episodes() const;
   /// Names of the demos in file order ("demo_0", ...).
   const std::vector<std::string>& demo_names() const;

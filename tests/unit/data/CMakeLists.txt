@@ -1,2 +1,3 @@
 stamo_test(dataset_test SOURCES dataset_test.cc LIBS stamo_data stamo_hdf5 LABELS data TIMEOUT 120)
 stamo_test(dataset_limits_test SOURCES dataset_limits_test.cc LIBS stamo_data stamo_hdf5 LABELS data TIMEOUT 120)
+stamo_test(libero_orientation_test SOURCES libero_orientation_test.cc LIBS stamo_data LABELS data TIMEOUT 120)
