@@ -1,6 +1,7 @@
-// `stamo init-bundle`: writes the manifest.json of a bundle folder that holds a trained
-// built-in encoder (encoder.pt from `stamo train-encoder`), taking the action space and
-// camera from the built-in environment. Later parts (heads, manifold, predictor) add
+// `stamo init-bundle`: writes the manifest.json of a bundle folder that holds an encoder:
+// the built-in one (encoder.pt from `stamo train-encoder`) or one exported from PyTorch
+// (TorchScript + its JSON sidecar, docs/bring-your-own-encoder.md), taking the action space
+// and camera from the built-in environment. Later parts (heads, manifold, predictor) add
 // themselves to that manifest.
 #include <spdlog/spdlog.h>
 
@@ -13,13 +14,14 @@
 #include "stamo/latent/bundle.h"
 #include "stamo/latent/bundle_update.h"
 #include "stamo/latent/stamo_encoder.h"
+#include "stamo/latent/torchscript_encoder.h"
 #include "stamo/sim/environment.h"
 
 namespace stamo::cli {
 
 namespace {
 struct InitArgs {
-  std::string model, env;
+  std::string model, env, encoder = kStamoEncoderFile, sidecar, kind = "auto";
   int chunk = 4;
   bool force = false;
 };
@@ -28,9 +30,22 @@ struct InitArgs {
 void add_init_bundle_command(CLI::App& app, GlobalOptions& g) {
   auto a = std::make_shared<InitArgs>();
   CLI::App* c = app.add_subcommand(
-      "init-bundle", "Write manifest.json for a folder holding a trained encoder.pt");
+      "init-bundle",
+      "Write manifest.json for a folder holding an encoder: the built-in encoder.pt, or a TorchScript export "
+      "with its JSON sidecar (docs/bring-your-own-encoder.md)");
   c->add_option("--model", a->model, "Bundle directory holding encoder.pt")->required();
   c->add_option("--env", a->env, "Built-in environment the bundle is for")->required();
+  c->add_option("--encoder", a->encoder,
+                 "Encoder file name inside the bundle directory (default encoder.pt): the built-in encoder, or "
+                 "a TorchScript export with its sidecar")
+      ->capture_default_str();
+  c->add_option("--sidecar", a->sidecar,
+                "TorchScript sidecar file name inside the bundle directory (default: <encoder>.json)");
+  c->add_option("--kind", a->kind,
+                "Encoder kind: auto (torchscript when the sidecar exists, else stamo-builtin), torchscript, "
+                "stamo-builtin")
+      ->check(CLI::IsMember({"auto", "torchscript", "stamo-builtin"}))
+      ->capture_default_str();
   c->add_option("--chunk", a->chunk, "k: actions per latent motion (action chunk length)")
       ->check(CLI::Range(1, 64));
   c->add_flag("--force", a->force,
@@ -38,7 +53,16 @@ void add_init_bundle_command(CLI::App& app, GlobalOptions& g) {
   c->callback([a, &g] {
     namespace fs = std::filesystem;
     const fs::path dir(a->model);
-    require_file(dir / kStamoEncoderFile, "encoder");
+    for (const std::string* name : {&a->encoder, &a->sidecar}) {
+      if (!name->empty() && fs::path(*name).filename() != fs::path(*name))
+        throw UsageError("--encoder/--sidecar take a file name inside the bundle directory '" + dir.string() +
+                         "', got '" + *name + "' (copy the file into the directory first)");
+    }
+    require_file(dir / a->encoder, "encoder");
+    const std::string sidecar = a->sidecar.empty() ? a->encoder + ".json" : a->sidecar;
+    const bool torchscript =
+        a->kind == "torchscript" || (a->kind == "auto" && fs::exists(dir / sidecar));
+    if (torchscript) require_file(dir / sidecar, "TorchScript sidecar");
     if (fs::exists(dir / kManifestFileName) && !a->force)
       throw UsageError("'" + (dir / kManifestFileName).string() +
                        "' exists already (use --force to overwrite it)");
@@ -46,14 +70,18 @@ void add_init_bundle_command(CLI::App& app, GlobalOptions& g) {
     const sim::ActionSpec spec = env->action_spec();
     std::unique_ptr<Encoder> enc;
     try {
-      enc = load_stamo_encoder(dir / kStamoEncoderFile);
+      if (torchscript)
+        enc = load_torchscript_encoder(dir / a->encoder, dir / sidecar);
+      else
+        enc = load_stamo_encoder(dir / a->encoder);
     } catch (const std::exception& e) {
-      throw UsageError(std::string("cannot load encoder: ") + e.what());
+      throw UsageError(std::string("cannot load encoder: ") + e.what() +
+                       (torchscript ? "" : " (a TorchScript export needs its sidecar: --sidecar, or <encoder>.json)"));
     }
     Manifest m;
     m.env = a->env;
     m.image.camera = "top";
-    set_encoder(dir, m, enc->info(), kStamoEncoderFile);
+    set_encoder(dir, m, enc->info(), a->encoder, torchscript ? sidecar : "");
     m.action.dim = spec.dim;
     for (int i = 0; i < spec.dim; ++i) {
       m.action.low.push_back(spec.low[i]);
@@ -73,9 +101,9 @@ void add_init_bundle_command(CLI::App& app, GlobalOptions& g) {
     if (g.json) {
       std::printf("%s\n", m.to_json().c_str());
     } else {
-      std::printf("wrote %s: env %s, encoder %s %dx%d (hash %s), %d-D actions, chunk %d\n",
-                  (dir / kManifestFileName).string().c_str(), m.env.c_str(),
-                  m.encoder.kind.c_str(), m.encoder.tokens, m.encoder.dim, m.encoder.hash.c_str(),
+      std::printf("wrote %s: env %s, encoder %s %dx%d on %dx%d images (hash %s), %d-D actions, chunk %d\n",
+                  (dir / kManifestFileName).string().c_str(), m.env.c_str(), m.encoder.kind.c_str(),
+                  m.encoder.tokens, m.encoder.dim, m.image.width, m.image.height, m.encoder.hash.c_str(),
                   m.action.dim, m.chunk);
     }
   });

@@ -104,3 +104,11 @@ add_test(NAME FastDds.GeneratedClientGetsTheSamePlanAsTheCycloneClient
                  "${STAMO_FASTDDS_MISSING}")
 set_tests_properties(FastDds.GeneratedClientGetsTheSamePlanAsTheCycloneClient PROPERTIES
   LABELS "integration;service" TIMEOUT 180 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+
+# Bring your own encoder: a PyTorch-traced encoder (not 64 x 64, not 2 x 32) through init-bundle,
+# build-manifold, train-head, probe, plan, a closed-loop eval, and served over DDS (domain 203).
+add_test(NAME ByoEncoder.TracedEncoderGoesFromInitBundleToClosedLoopAndServe
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/byo_encoder_test.sh $<TARGET_FILE:stamo> ${PROJECT_SOURCE_DIR}
+                 ${PROJECT_BINARY_DIR}/test-scratch/byo_encoder)
+set_tests_properties(ByoEncoder.TracedEncoderGoesFromInitBundleToClosedLoopAndServe PROPERTIES
+  LABELS "integration;service" TIMEOUT 600 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
