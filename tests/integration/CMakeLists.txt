@@ -105,7 +105,8 @@ add_test(NAME FastDds.GeneratedClientGetsTheSamePlanAsTheCycloneClient
 set_tests_properties(FastDds.GeneratedClientGetsTheSamePlanAsTheCycloneClient PROPERTIES
   LABELS "integration;service" TIMEOUT 180 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
 
-# Bring your own encoder: a PyTorch-traced encoder (not 64 x 64, not 2 x 32) through init-bundle,
+# Bring your own encoder: a PyTorch-traced encoder of a real StaMo export's shapes (224 x 224 ->
+# 2 x 1024, dense 256 x 384) through init-bundle,
 # build-manifold, train-head, probe, plan, a closed-loop eval, and served over DDS (domain 203).
 add_test(NAME ByoEncoder.TracedEncoderGoesFromInitBundleToClosedLoopAndServe
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/byo_encoder_test.sh $<TARGET_FILE:stamo> ${PROJECT_SOURCE_DIR}

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Bring your own encoder, end to end: an encoder traced by PyTorch (tests/fixtures/
-# make_torchscript_encoder.py: 32 x 32 input, 2 x 16 latent, 16 x 32 dense features, i.e.
-# neither the built-in 64 x 64 nor 2 x 32) goes through `stamo init-bundle`, `build-manifold`,
+# Bring your own encoder, end to end: an encoder traced by PyTorch with the shapes of a real
+# StaMo export (tests/fixtures/make_torchscript_encoder.py --stamo-sized: 224 x 224 input,
+# 2 x 1024 latent, 256 x 384 dense features; neither the built-in 64 x 64 nor 2 x 32) goes through `stamo init-bundle`, `build-manifold`,
 # `train-head`, `probe`, `plan` and a closed-loop `eval` on a small collected dataset, and the
 # bundle is served over DDS (`stamo serve --models`) giving `stamo request` the same plan as
 # `stamo plan` in process.
@@ -18,9 +18,9 @@ fi
 fail() { echo "FAIL: $*"; exit 1; }
 rm -rf "$SCRATCH" && mkdir -p "$SCRATCH/fixture" "$SCRATCH/models/byo"
 B=$SCRATCH/models/byo
-$PY "$SRC/tests/fixtures/make_torchscript_encoder.py" --out "$SCRATCH/fixture" > /dev/null
-cp "$SCRATCH/fixture/conv_encoder.pt" "$B/encoder.pt"
-cp "$SCRATCH/fixture/conv_encoder.pt.json" "$B/encoder.pt.json"
+$PY "$SRC/tests/fixtures/make_torchscript_encoder.py" --out "$SCRATCH/fixture" --stamo-sized > /dev/null
+cp "$SCRATCH/fixture/stamo224_encoder.pt" "$B/encoder.pt"
+cp "$SCRATCH/fixture/stamo224_encoder.pt.json" "$B/encoder.pt.json"
 
 "$STAMO" collect --env reach --episodes 24 --policy expert --noise 0.3 --seed 5 --threads 1 \
   --out "$SCRATCH/small.hdf5" > /dev/null
@@ -32,13 +32,14 @@ import json, sys
 m = json.load(open(sys.argv[1]))
 e = m["encoder"]
 assert e["kind"] == "torchscript", e
-assert (e["tokens"], e["dim"]) == (2, 16), e
+assert (e["tokens"], e["dim"]) == (2, 1024), e
 assert e["sidecar"] == "encoder.pt.json", e
-assert (m["image"]["width"], m["image"]["height"]) == (32, 32), m["image"]
+assert (m["image"]["width"], m["image"]["height"]) == (224, 224), m["image"]
 PY
 "$STAMO" build-manifold --model "$B" --data "$SCRATCH/small.hdf5" > /dev/null
 "$STAMO" train-head --model "$B" --data "$SCRATCH/small.hdf5" --max-seconds 20 --max-epochs 40 --threads 1 > /dev/null
-"$STAMO" probe --model "$B" --data "$SCRATCH/small.hdf5" --horizons 1,4 --max-seconds 10 --max-epochs 20 \
+# (--no-dense --no-mlp: the probe's ridge on 256 x 384 dense features pooled to 6144-D takes minutes.)
+"$STAMO" probe --model "$B" --data "$SCRATCH/small.hdf5" --horizons 4 --no-dense --no-mlp \
   --out "$SCRATCH/probe.png" > "$SCRATCH/probe.txt"
 [ -s "$SCRATCH/probe.png" ] || fail "probe wrote no plot"
 "$STAMO" bundle info "$B" > "$SCRATCH/info.txt"  # every file present, hashes equal
@@ -54,7 +55,7 @@ assert all(e["plans"] > 0 and e["steps"] > 0 for e in r["per_episode"]), r["per_
 PY
 
 # Served over DDS: the same plan as in process, for start/goal images at the encoder's size.
-"$STAMO" render --env reach --seed 11 --size 32 --out "$SCRATCH/start.png" --goal-out "$SCRATCH/goal.png" > /dev/null
+"$STAMO" render --env reach --seed 11 --size 224 --out "$SCRATCH/start.png" --goal-out "$SCRATCH/goal.png" > /dev/null
 PLAN=(--start "$SCRATCH/start.png" --goal "$SCRATCH/goal.png" --seed 3 --max-waypoints 8)
 "$STAMO" --json plan --model "$B" "${PLAN[@]}" > "$SCRATCH/plan.json"
 DOMAIN=203
@@ -76,7 +77,7 @@ p = json.load(open(sys.argv[1]))
 q = json.load(open(sys.argv[2]))
 s = json.load(open(sys.argv[3]))
 m = s[0]["models"][0]
-assert m["image"] == [32, 32] and m["latent"] == [2, 16], m
+assert m["image"] == [224, 224] and m["latent"] == [2, 1024], m
 assert q["status"] == "ok", q["status"] + ": " + q["message"]
 assert len(p["actions"]) > 0
 assert q["actions"] == p["actions"], "served plan differs from stamo plan:\n%s\n%s" % (q["actions"], p["actions"])
