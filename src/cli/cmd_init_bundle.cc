@@ -5,12 +5,15 @@
 // themselves to that manifest.
 #include <spdlog/spdlog.h>
 
+#include <charconv>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
 #include "cli_util.h"
 #include "commands.h"
 #include "stamo/common/atomic_file.h"
+#include "stamo/data/dataset.h"
 #include "stamo/latent/bundle.h"
 #include "stamo/latent/bundle_update.h"
 #include "stamo/latent/stamo_encoder.h"
@@ -21,10 +24,17 @@ namespace stamo::cli {
 
 namespace {
 struct InitArgs {
-  std::string model, env, encoder = kStamoEncoderFile, sidecar, kind = "auto";
+  std::string model, env, data, encoder = kStamoEncoderFile, sidecar, kind = "auto";
   int chunk = 4;
   bool force = false;
 };
+/// The double whose shortest decimal form is the float's (0.008f -> 0.008, not 0.00800000037997961).
+double as_decimal(float v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf - 1, v);
+  *r.ptr = '\0';
+  return std::strtod(buf, nullptr);
+}
 }  // namespace
 
 void add_init_bundle_command(CLI::App& app, GlobalOptions& g) {
@@ -34,7 +44,12 @@ void add_init_bundle_command(CLI::App& app, GlobalOptions& g) {
       "Write manifest.json for a folder holding an encoder: the built-in encoder.pt, or a TorchScript export "
       "with its JSON sidecar (docs/bring-your-own-encoder.md)");
   c->add_option("--model", a->model, "Bundle directory holding encoder.pt")->required();
-  c->add_option("--env", a->env, "Built-in environment the bundle is for")->required();
+  auto* env_opt = c->add_option("--env", a->env, "Built-in environment the bundle is for (its action space and camera)");
+  auto* data_opt = c->add_option("--data", a->data,
+                                 "Or: an HDF5 dataset (robomimic/LIBERO layout) whose actions, bounds and camera the "
+                                 "bundle is for (bounds: the file's action_low/high, else the actions' min/max)");
+  env_opt->excludes(data_opt);
+  data_opt->excludes(env_opt);
   c->add_option("--encoder", a->encoder,
                  "Encoder file name inside the bundle directory (default encoder.pt): the built-in encoder, or "
                  "a TorchScript export with its sidecar")
@@ -66,8 +81,7 @@ void add_init_bundle_command(CLI::App& app, GlobalOptions& g) {
     if (fs::exists(dir / kManifestFileName) && !a->force)
       throw UsageError("'" + (dir / kManifestFileName).string() +
                        "' exists already (use --force to overwrite it)");
-    auto env = sim::make_environment(a->env);  // throws invalid_argument naming known envs
-    const sim::ActionSpec spec = env->action_spec();
+    if (a->env.empty() == a->data.empty()) throw UsageError("give --env NAME (a built-in environment) or --data FILE");
     std::unique_ptr<Encoder> enc;
     try {
       if (torchscript)
@@ -79,14 +93,42 @@ void add_init_bundle_command(CLI::App& app, GlobalOptions& g) {
                        (torchscript ? "" : " (a TorchScript export needs its sidecar: --sidecar, or <encoder>.json)"));
     }
     Manifest m;
-    m.env = a->env;
-    m.image.camera = "top";
     set_encoder(dir, m, enc->info(), a->encoder, torchscript ? sidecar : "");
-    m.action.dim = spec.dim;
-    for (int i = 0; i < spec.dim; ++i) {
-      m.action.low.push_back(spec.low[i]);
-      m.action.high.push_back(spec.high[i]);
-      m.action.meaning += (i ? ", " : "") + spec.meaning[i];
+    if (!a->env.empty()) {
+      auto env = sim::make_environment(a->env);  // throws invalid_argument naming known envs
+      const sim::ActionSpec spec = env->action_spec();
+      m.env = a->env;
+      m.image.camera = "top";
+      m.action.dim = spec.dim;
+      for (int i = 0; i < spec.dim; ++i) {
+        m.action.low.push_back(spec.low[i]);
+        m.action.high.push_back(spec.high[i]);
+        m.action.meaning += (i ? ", " : "") + spec.meaning[i];
+      }
+    } else {
+      // The action space of a dataset (e.g. a LIBERO file): dimension from its actions, bounds
+      // from its metadata when complete, else the actions' range; names from action_meaning.
+      data::DatasetSummary sum;
+      data::DatasetMeta meta;
+      try {
+        const data::Dataset ds(a->data);
+        sum = ds.summary();
+        meta = ds.meta();
+      } catch (const std::runtime_error& e) {
+        throw UsageError(e.what());
+      }
+      const int dim = static_cast<int>(sum.action_mean.size());
+      const bool bounds = meta.action_low.size() == dim && meta.action_high.size() == dim;
+      m.env = meta.env;
+      m.image.camera = meta.camera;
+      m.action.dim = dim;
+      for (int i = 0; i < dim; ++i) {
+        m.action.low.push_back(as_decimal(bounds ? meta.action_low(i) : sum.action_min(i)));
+        m.action.high.push_back(as_decimal(bounds ? meta.action_high(i) : sum.action_max(i)));
+        m.action.meaning += (i ? ", " : "") + (static_cast<size_t>(dim) == meta.action_meaning.size()
+                                                   ? meta.action_meaning[static_cast<size_t>(i)]
+                                                   : "a" + std::to_string(i));
+      }
     }
     m.chunk = a->chunk;
     std::vector<std::string> removed;

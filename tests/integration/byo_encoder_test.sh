@@ -36,6 +36,33 @@ assert (e["tokens"], e["dim"]) == (2, 1024), e
 assert e["sidecar"] == "encoder.pt.json", e
 assert (m["image"]["width"], m["image"]["height"]) == (224, 224), m["image"]
 PY
+# Or the action space of a dataset instead of a built-in environment: the same for our file, and
+# a LIBERO-layout file (7-D actions, camera agentview) when h5py is installed.
+mkdir -p "$SCRATCH/fromdata" && cp "$B/encoder.pt" "$B/encoder.pt.json" "$SCRATCH/fromdata/"
+"$STAMO" --json init-bundle --model "$SCRATCH/fromdata" --data "$SCRATCH/small.hdf5" > "$SCRATCH/init_data.json"
+LIBERO=""
+if $PY -c 'import h5py' 2>/dev/null; then
+  $PY "$SRC/tests/fixtures/make_libero_file.py" --out "$SCRATCH/libero.hdf5"
+  mkdir -p "$SCRATCH/libero" && cp "$B/encoder.pt" "$B/encoder.pt.json" "$SCRATCH/libero/"
+  "$STAMO" --json init-bundle --model "$SCRATCH/libero" --data "$SCRATCH/libero.hdf5" > "$SCRATCH/init_libero.json"
+  LIBERO="$SCRATCH/init_libero.json"
+fi
+$PY - "$SCRATCH/init.json" "$SCRATCH/init_data.json" "$LIBERO" <<'PY'
+import json, sys
+env = json.load(open(sys.argv[1]))
+data = json.load(open(sys.argv[2]))
+assert data["action"] == env["action"], (data["action"], env["action"])
+assert data["env"] == "reach" and data["image"] == env["image"], data
+assert data["encoder"] == env["encoder"], data["encoder"]
+if sys.argv[3]:
+    lib = json.load(open(sys.argv[3]))
+    assert lib["action"]["dim"] == 7, lib["action"]
+    assert lib["action"]["low"][6] == -1.0 and lib["action"]["high"][6] == 1.0, lib["action"]  # the gripper's range
+    assert lib["env"] == "Libero_Kitchen_Tabletop_Manipulation", lib["env"]
+    assert lib["image"]["camera"] == "agentview", lib["image"]
+PY
+"$STAMO" init-bundle --model "$SCRATCH/fromdata" --force > /dev/null 2>&1 && fail "init-bundle without --env or --data"
+
 "$STAMO" build-manifold --model "$B" --data "$SCRATCH/small.hdf5" > /dev/null
 "$STAMO" train-head --model "$B" --data "$SCRATCH/small.hdf5" --max-seconds 20 --max-epochs 40 --threads 1 > /dev/null
 # (--no-dense --no-mlp: the probe's ridge on 256 x 384 dense features pooled to 6144-D takes minutes.)
