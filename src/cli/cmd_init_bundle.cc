@@ -33,7 +33,7 @@ double as_decimal(float v) {
   char buf[32];
   const auto r = std::to_chars(buf, buf + sizeof buf - 1, v);
   *r.ptr = '\0';
-  return std::strtod(buf, nullptr);
+  return std::strtod(buf, nullptr) + 0.0;  // + 0.0: -0 becomes 0
 }
 }  // namespace
 
