@@ -16,6 +16,7 @@ function(stamo_test name)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     STAMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}" STAMO_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # test_temp_dir.h
   stamo_warnings(${name})
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)

@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "test_temp_dir.h"
+
 namespace {
 namespace fs = std::filesystem;
 
@@ -29,7 +31,7 @@ bool shipped(const std::string& env) {
 
 nlohmann::json compare(const std::string& env, const std::string& methods = "stamo-open,dinowm-open",
                        const std::string& extra = "") {
-  const fs::path out = fs::temp_directory_path() / ("compare_bundles_" + env + "_" + methods + ".json");
+  const fs::path out = stamo::test_temp_dir(env) / "compare.json";
   const std::string cmd = std::string(STAMO_BIN) + " compare --env " + env + " --model " + STAMO_SOURCE_DIR +
                           "/models/" + env + " --episodes 4 --seed 11 --methods " + methods +
                           // A ninth of DINO-WM's default CEM budget (300 x 30): a default call takes 16-30 s
@@ -38,8 +40,9 @@ nlohmann::json compare(const std::string& env, const std::string& methods = "sta
                           out.string() + " > /dev/null";
   const int status = std::system(cmd.c_str());
   EXPECT_EQ(status, 0) << cmd;
-  std::ifstream in(out);
-  return nlohmann::json::parse(in);
+  nlohmann::json j = nlohmann::json::parse(std::ifstream(out));
+  fs::remove_all(out.parent_path());
+  return j;
 }
 
 void check(const std::string& env) {

@@ -14,6 +14,7 @@
 #include "stamo/latent/bundle.h"
 #include "stamo/latent/stamo_encoder.h"
 #include "stamo/planner/dinowm_planner.h"
+#include "test_temp_dir.h"
 
 namespace stamo {
 namespace {
@@ -21,9 +22,7 @@ namespace fs = std::filesystem;
 
 /// A bundle with a fresh (untrained) built-in encoder and no other parts.
 fs::path make_bundle(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("dinowm_bad_input_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const fs::path dir = test_temp_dir(name);
   StamoEncoder enc(StamoEncoderOptions{}, 1);
   enc.save(dir);
   Manifest m;

@@ -18,6 +18,8 @@
 #include "stamo/common/atomic_file.h"
 #include "stamo/data/dataset.h"
 
+#include "test_temp_dir.h"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -27,14 +29,7 @@ struct CmdResult {
   std::string out, err;
 };
 
-fs::path temp_dir() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  fs::path dir = fs::temp_directory_path() /
-                 ("stamo_cli_data_" + std::string(info->test_suite_name()) + "_" + info->name());
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+fs::path temp_dir() { return stamo::test_temp_dir(); }
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p);

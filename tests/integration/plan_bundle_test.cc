@@ -14,6 +14,7 @@
 #include "stamo/planner/planner.h"
 #include "stamo/planner/runner.h"
 #include "stamo/sim/environment.h"
+#include "test_temp_dir.h"
 
 namespace stamo {
 namespace {
@@ -24,11 +25,11 @@ fs::path bundle(const std::string& env) { return fs::path(STAMO_SOURCE_DIR) / "m
 
 bool has_bundle(const std::string& env) { return fs::exists(bundle(env) / "manifest.json"); }
 
-/// A copy of bundle `env` in the temp folder `name` (replaced if present), its manifest changed by `edit`.
+/// A copy of bundle `env` in a fresh temp folder of the running test (named by the test, `name` and the
+/// process id), its manifest changed by `edit`.
 fs::path bundle_copy(const std::string& env, const std::string& name,
                      const std::function<void(nlohmann::json&)>& edit) {
-  const fs::path dir = fs::temp_directory_path() / name;
-  fs::remove_all(dir);
+  const fs::path dir = test_temp_dir(name) / "bundle";
   fs::copy(bundle(env), dir, fs::copy_options::recursive);
   nlohmann::json m = nlohmann::json::parse(std::ifstream(dir / "manifest.json"));
   edit(m);
@@ -47,7 +48,7 @@ std::string load_error_with_planner(const std::string& env, const nlohmann::json
   } catch (const std::runtime_error& e) {
     error = e.what();
   }
-  fs::remove_all(dir);
+  fs::remove_all(dir.parent_path());
   return error;
 }
 
@@ -101,7 +102,7 @@ TEST(PlanWall, AStartOffTheDataFailsOverToRrtConnectOrJoinsTheNearestRoadmapNode
   const fs::path dir = bundle_copy("wall", "stamo_plan_bundle_join_test",
                                    [](nlohmann::json& m) { m["planner"]["path_roadmap_join_nearest"] = true; });
   const auto plain = Planner::load(bundle("wall")), joining = Planner::load(dir);
-  fs::remove_all(dir);
+  fs::remove_all(dir.parent_path());
 
   auto env = sim::make_environment("wall");
   const auto render = render_for(*plain);
@@ -174,8 +175,7 @@ TEST(PlanPushCube, CemSearchThroughLatentDynamicsBeatsTheStraightLineClosedLoop)
 TEST(PlanBundle, HeadForAnotherEncoderIsRefusedNamingBothHashes) {
   if (!has_bundle("reach")) GTEST_SKIP() << "no bundle at " << bundle("reach");
   // Copy the bundle and change the encoder hash a head part was trained for.
-  const fs::path dir = fs::temp_directory_path() / "stamo_plan_bundle_test";
-  fs::remove_all(dir);
+  const fs::path dir = test_temp_dir() / "bundle";
   fs::copy(bundle("reach"), dir, fs::copy_options::recursive);
   std::ifstream in(dir / "manifest.json");
   std::string text((std::istreambuf_iterator<char>(in)), {});
@@ -191,7 +191,7 @@ TEST(PlanBundle, HeadForAnotherEncoderIsRefusedNamingBothHashes) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("ffffffffffffffff"), std::string::npos) << e.what();
   }
-  fs::remove_all(dir);
+  fs::remove_all(dir.parent_path());
 }
 
 TEST(PlanBundle, BadSearchSettingsInTheManifestAreRefusedNamingThem) {

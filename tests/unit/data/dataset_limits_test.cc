@@ -15,20 +15,15 @@
 
 #include "stamo/data/dataset.h"
 
+#include "test_temp_dir.h"
+
 namespace fs = std::filesystem;
 using stamo::data::Dataset;
 using stamo::data::DatasetLimits;
 
 namespace {
 
-fs::path temp_dir() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  fs::path dir = fs::temp_directory_path() /
-                 ("stamo_dataset_limits_" + std::string(info->test_suite_name()) + "_" + info->name());
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+fs::path temp_dir() { return stamo::test_temp_dir(); }
 
 /// One dataset of a crafted demo: dims, file type, chunk dims ({} = contiguous), written or not.
 struct Spec {

@@ -11,6 +11,8 @@
 
 #include "stamo/data/contact_sheet.h"
 
+#include "test_temp_dir.h"
+
 namespace fs = std::filesystem;
 using stamo::data::Dataset;
 using stamo::data::DatasetMeta;
@@ -20,14 +22,7 @@ using stamo::data::MatrixRowF;
 
 namespace {
 
-fs::path temp_dir() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  fs::path dir = fs::temp_directory_path() /
-                 ("stamo_data_test_" + std::string(info->test_suite_name()) + "_" + info->name());
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+fs::path temp_dir() { return stamo::test_temp_dir(); }
 
 DatasetMeta test_meta(int w = 16, int h = 12) {
   DatasetMeta m;

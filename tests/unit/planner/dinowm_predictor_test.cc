@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "dinowm_fixtures.h"
+#include "test_temp_dir.h"
 
 namespace stamo {
 namespace {
@@ -38,9 +39,7 @@ TEST(DinoWmPredictor, UntrainedPredictorStartsAsCopyLastFrame) {
 }
 
 TEST(DinoWmPredictor, SaveAndLoadGiveIdenticalPredictionsAndMetadata) {
-  const auto dir = std::filesystem::temp_directory_path() / "dinowm_predictor_test_save";
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
+  const auto dir = test_temp_dir();
   DinoWmPredictor p = testing::trained_disc_predictor(50);
   p.set_encoder_hash("0123456789abcdef");
   p.save(dir);
@@ -163,9 +162,7 @@ TEST(DinoWmPredictor, FeaturesOfAnotherShapeAreRefusedNamingTheShapes) {
 }
 
 TEST(DinoWmPredictor, MissingOrForeignFileIsRefusedNamingTheFile) {
-  const auto dir = std::filesystem::temp_directory_path() / "dinowm_predictor_test_bad";
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
+  const auto dir = test_temp_dir();
   try {
     DinoWmPredictor::load(dir);
     FAIL() << "no exception";

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "planner_fixtures.h"
+#include "test_temp_dir.h"
 
 namespace stamo {
 namespace {
@@ -80,7 +81,7 @@ TEST(LatentManifold, SubsamplesToMaxPoints) {
 TEST(LatentManifold, SaveLoadRoundTripKeepsPointsRadiusAndHash) {
   const Embedding e;
   const LatentManifold m = wall_manifold(e);
-  const auto file = std::filesystem::temp_directory_path() / "stamo_manifold_test.bin";
+  const auto file = test_temp_dir() / "manifold.bin";
   m.save(file);
   const LatentManifold l = LatentManifold::load(file);
   EXPECT_EQ(l.size(), m.size());
@@ -89,12 +90,12 @@ TEST(LatentManifold, SaveLoadRoundTripKeepsPointsRadiusAndHash) {
   EXPECT_DOUBLE_EQ(l.motion_length(), 0.05);
   EXPECT_EQ(l.hash(), m.hash());
   EXPECT_TRUE((l.points() - m.points()).isZero(0));
-  std::filesystem::remove(file);
+  std::filesystem::remove_all(file.parent_path());
 }
 
 TEST(LatentManifold, TruncatedOrForeignFileIsRefusedNamingTheFile) {
   const Embedding e;
-  const auto file = std::filesystem::temp_directory_path() / "stamo_manifold_trunc.bin";
+  const auto file = test_temp_dir() / "manifold.bin";
   wall_manifold(e).save(file);
   std::filesystem::resize_file(file, std::filesystem::file_size(file) - 10);
   try {
@@ -107,6 +108,7 @@ TEST(LatentManifold, TruncatedOrForeignFileIsRefusedNamingTheFile) {
   EXPECT_THROW(LatentManifold::load(file), std::runtime_error);
   std::filesystem::remove(file);
   EXPECT_THROW(LatentManifold::load(file), std::runtime_error);
+  std::filesystem::remove_all(file.parent_path());
 }
 
 TEST(LatentManifold, WrongLatentSizeThrowsInvalidArgument) {
@@ -126,10 +128,10 @@ TEST(LatentManifold, ExtentIsTheDiagonalOfTheDataBoundingBox) {
   o.k = 1;
   const LatentManifold m = LatentManifold::build(zs, o, rng);
   EXPECT_NEAR(m.extent(), 5.0, 1e-6);  // the box [0, 3] x [0, 4]
-  const auto file = std::filesystem::temp_directory_path() / "stamo_manifold_extent_test.bin";
+  const auto file = test_temp_dir() / "manifold.bin";
   m.save(file);
   EXPECT_NEAR(LatentManifold::load(file).extent(), 5.0, 1e-6);
-  std::filesystem::remove(file);
+  std::filesystem::remove_all(file.parent_path());
 }
 
 // Latents 1e6 apart once made one chord check allocate (distance / resolution) x size() distances
