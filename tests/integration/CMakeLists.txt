@@ -13,7 +13,7 @@ target_link_libraries(service_test_client PRIVATE stamo_service)
 stamo_warnings(service_test_client)
 find_package(ZLIB REQUIRED)  # the PNG bomb of service_process_test
 stamo_test(service_process_test SOURCES service_process_test.cc SERIAL
-  LIBS stamo_service ZLIB::ZLIB opencv_imgcodecs LABELS integration TIMEOUT 120)
+  LIBS stamo_service ZLIB::ZLIB opencv_imgcodecs LABELS integration service TIMEOUT 120)
 target_include_directories(service_process_test PRIVATE ${PROJECT_SOURCE_DIR}/src/service)
 target_compile_definitions(service_process_test PRIVATE
   STAMO_TEST_CLIENT="$<TARGET_FILE:service_test_client>"
@@ -34,14 +34,14 @@ target_compile_definitions(service_bundle_server PRIVATE STAMO_WITH_BUNDLES)
 target_link_libraries(service_bundle_server PRIVATE stamo_service stamo_service_bundles spdlog::spdlog)
 stamo_warnings(service_bundle_server)
 stamo_test(service_bundle_test SOURCES service_bundle_test.cc SERIAL
-  LIBS stamo_service stamo_service_bundles stamo_planner opencv_imgcodecs LABELS integration TIMEOUT 300)
+  LIBS stamo_service stamo_service_bundles stamo_planner opencv_imgcodecs LABELS integration service TIMEOUT 300)
 target_compile_definitions(service_bundle_test PRIVATE
   STAMO_TEST_SERVER="$<TARGET_FILE:service_bundle_server>")
 add_dependencies(service_bundle_test service_bundle_server)
 
 # `stamo serve` / `stamo request` / `stamo status` as a user runs them.
 stamo_test(service_cli_test SOURCES service_cli_test.cc SERIAL
-  LIBS stamo_service nlohmann_json::nlohmann_json opencv_imgcodecs LABELS integration TIMEOUT 300)
+  LIBS stamo_service nlohmann_json::nlohmann_json opencv_imgcodecs LABELS integration service cli TIMEOUT 300)
 target_compile_definitions(service_cli_test PRIVATE STAMO_CLI="$<TARGET_FILE:stamo>")
 add_dependencies(service_cli_test stamo)
 endif()
@@ -59,7 +59,7 @@ target_compile_definitions(service_security_test PRIVATE
   STAMO_TEST_PROBE="$<TARGET_FILE:service_security_probe>")
 add_dependencies(service_security_test service_test_client service_test_server service_security_probe)
 stamo_test(service_security_cli_test SOURCES service_security_cli_test.cc SERIAL
-  LIBS stamo_service nlohmann_json::nlohmann_json opencv_imgcodecs LABELS integration security TIMEOUT 180)
+  LIBS stamo_service nlohmann_json::nlohmann_json opencv_imgcodecs LABELS integration security cli TIMEOUT 180)
 target_compile_definitions(service_security_cli_test PRIVATE STAMO_CLI="$<TARGET_FILE:stamo>")
 add_dependencies(service_security_cli_test stamo)
 endif()
@@ -67,24 +67,24 @@ endif()
 # Data part: `stamo collect` and `stamo dataset` end to end through the built binary.
 stamo_test(cli_data_test SOURCES cli_data_test.cc
   LIBS stamo_data nlohmann_json::nlohmann_json opencv_imgcodecs
-  LABELS integration TIMEOUT 300)
+  LABELS integration cli data TIMEOUT 300)
 target_compile_definitions(cli_data_test PRIVATE STAMO_BIN="$<TARGET_FILE:stamo>")
 add_dependencies(cli_data_test stamo)
 
 # Planner part: planning and closed loop on the shipped bundles (skipped until they exist).
 stamo_test(plan_bundle_test SOURCES plan_bundle_test.cc
-  LIBS stamo_planner stamo_sim LABELS integration planner TIMEOUT 600)
+  LIBS stamo_planner stamo_sim LABELS integration planner bundle TIMEOUT 600)
 
 # Model part: `stamo encode/bundle info/plan/interpolate/eval` on the shipped models/reach bundle.
 stamo_test(cli_model_test SOURCES cli_model_test.cc
   LIBS stamo_data nlohmann_json::nlohmann_json opencv_imgcodecs
-  LABELS integration TIMEOUT 600)
+  LABELS integration cli bundle TIMEOUT 600)
 target_compile_definitions(cli_model_test PRIVATE STAMO_BIN="$<TARGET_FILE:stamo>")
 add_dependencies(cli_model_test stamo)
 
 # Files part: all-or-nothing bundle changes (fault injection), --force, manifest confinement.
 stamo_test(cli_bundle_test SOURCES cli_bundle_test.cc
   LIBS stamo_planner nlohmann_json::nlohmann_json
-  LABELS integration TIMEOUT 900)
+  LABELS integration cli bundle TIMEOUT 900)
 target_compile_definitions(cli_bundle_test PRIVATE STAMO_BIN="$<TARGET_FILE:stamo>")
 add_dependencies(cli_bundle_test stamo)

@@ -13,12 +13,12 @@ stamo_test(latent_path_test
 stamo_test(dinowm_predictor_test
   SOURCES dinowm_predictor_test.cc
   LIBS stamo_planner
-  LABELS unit)
+  LABELS unit dinowm)
 
 stamo_test(dinowm_planner_test
   SOURCES dinowm_planner_test.cc
   LIBS stamo_planner
-  LABELS unit)
+  LABELS unit dinowm)
 
 stamo_test(planner_test
   SOURCES planner_test.cc
