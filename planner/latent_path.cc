@@ -254,9 +254,18 @@ class SeededRRTConnect : public og::RRTConnect {
     rng_.setLocalSeed(seed);
   }
 };
+/// PRM whose edges are at most `max_edge` long (RRTConnect's range). OMPL's PRM joins every new
+/// milestone to its k nearest ones however far they are; such long edges, checked at the validity
+/// resolution, pass between data latents where the shorter chords the path is subdivided into do
+/// not, so PRM's paths grazed the manifold's edge (the wall detour, `stamo plan --path prm`).
 class SeededPRM : public og::PRM {
  public:
-  SeededPRM(const ob::SpaceInformationPtr& si, std::uint32_t seed) : og::PRM(si) { rng_.setLocalSeed(seed); }
+  SeededPRM(const ob::SpaceInformationPtr& si, std::uint32_t seed, double max_edge) : og::PRM(si) {
+    rng_.setLocalSeed(seed);
+    setConnectionFilter([this, max_edge](const Vertex& a, const Vertex& b) {
+      return si_->distance(stateProperty_[a], stateProperty_[b]) <= max_edge;
+    });
+  }
 };
 class SeededSimplifier : public og::PathSimplifier {
  public:
@@ -546,7 +555,7 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
     p->setRange(range);
     planner = p;
   } else if (ompl_planner == "prm") {
-    planner = std::make_shared<SeededPRM>(si, stream_seed(options.seed, kPlannerStream));
+    planner = std::make_shared<SeededPRM>(si, stream_seed(options.seed, kPlannerStream), range);
   } else {
     planner = std::make_shared<og::BITstar>(si);
   }

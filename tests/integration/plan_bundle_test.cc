@@ -8,6 +8,8 @@
 #include <functional>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "stamo/planner/latent_path.h"
 #include "stamo/planner/manifold.h"
@@ -91,6 +93,38 @@ TEST(PlanWall, OppositeSidesStraightLineInvalidOmplPathValidAndExecutionSucceeds
   const RunResult run = run_episode(*planner, *env, goal_img, o, render);
   EXPECT_TRUE(run.success) << run.message << ", final distance " << run.final_distance;
   EXPECT_GT(run.ompl_plans, 0);
+}
+
+/// examples/data/<env>_<which>.png as RGB (the images `stamo plan` is shown with in the docs).
+cv::Mat example_image(const std::string& env, const std::string& which) {
+  const auto file = fs::path(STAMO_SOURCE_DIR) / "examples" / "data" / (env + "_" + which + ".png");
+  cv::Mat bgr = cv::imread(file.string(), cv::IMREAD_COLOR), rgb;
+  if (bgr.empty()) return bgr;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  return rgb;
+}
+
+// `stamo plan --model models/wall --path prm` on the example images returned a path that left the
+// data manifold ("the subdivided path grazes the edge of the manifold"): OMPL's PRM joined
+// milestones however far apart. Every OMPL planner's path must keep every chord on the manifold.
+TEST(PlanWall, EveryOmplPlannerDetoursOnTheManifoldFromTheExampleImages) {
+  if (!has_bundle("wall")) GTEST_SKIP() << "no bundle at " << bundle("wall");
+  const auto planner = Planner::load(bundle("wall"));
+  const cv::Mat start = example_image("wall", "start"), goal = example_image("wall", "goal");
+  ASSERT_FALSE(start.empty() || goal.empty()) << "no examples/data/wall_{start,goal}.png";
+  for (const std::string name : {"rrtconnect", "prm", "bitstar"}) {
+    PlanOptions o;
+    o.path_planner = name;
+    const PlanResult r = planner->plan(start, goal, o);
+    ASSERT_EQ(r.status, PlanStatus::kOk) << name << ": " << r.message;
+    EXPECT_EQ(r.mode, PathMode::kOmpl) << name;
+    EXPECT_EQ(r.message, "") << name;  // the planner's own check: "... grazes the edge of the manifold"
+    // The chords between interior waypoints, checked strictly (the end chords may enter an end that
+    // lies off the data, which the planner's check allows for).
+    for (size_t i = 2; i + 1 < r.waypoints.size(); ++i)
+      EXPECT_TRUE(planner->manifold()->segment_valid(r.waypoints[i - 1].flat(), r.waypoints[i].flat()))
+          << name << ": chord " << i << " of " << r.waypoints.size() - 1 << " leaves the manifold";
+  }
 }
 
 TEST(PlanWall, AStartOffTheDataFailsOverToRrtConnectOrJoinsTheNearestRoadmapNodes) {

@@ -105,11 +105,7 @@ TEST_P(WallDetour, StraightLineThroughTheWallIsInvalidAndTheOmplPathIsValid) {
   EXPECT_GE(static_cast<int>(r.waypoints.size()) - 1, static_cast<int>(std::ceil(r.length / 0.05)) - 1);
 }
 
-INSTANTIATE_TEST_SUITE_P(Planners, WallDetour, ::testing::Values("rrtconnect", "roadmap", "bitstar"));
-// DISABLED: PRM grows its roadmap for as long as its time budget allows, so its path depends on
-// the machine's speed; measured 2026-12-14: 1 pass in 3 runs (a chord next to the relaxed goal
-// ball fails the strict segment_valid check). Issue 4 stays open on it.
-INSTANTIATE_TEST_SUITE_P(DISABLED_Prm, WallDetour, ::testing::Values("prm"));
+INSTANTIATE_TEST_SUITE_P(Planners, WallDetour, ::testing::Values("rrtconnect", "roadmap", "prm", "bitstar"));
 
 TEST(LatentPathPlanner, PathPlannerNoneKeepsTheInvalidStraightLineAndSaysSo) {
   const Embedding e;
@@ -260,7 +256,10 @@ TEST(OmplSeeding, TheSameQueryGivesTheSameRrtConnectPathInAnotherProcess) {
   EXPECT_EQ(there, here) << "the other process planned another path";
 }
 
-// Run by the test above in a child process: a fresh process, another OMPL global seed, the query first.
+// Not a test of its own: the child process of OmplSeeding.TheSameQueryGivesTheSameRrtConnectPathInAnotherProcess
+// (a fresh process, another OMPL global seed, the query first), which runs this binary with
+// --gtest_also_run_disabled_tests and this filter. DISABLED_ so that neither gtest nor ctest runs it
+// alone (ctest lists it as "Not Run (Disabled)"); run alone anyway, it skips.
 TEST(OmplSeeding, DISABLED_ChildPlansTheQueryFirstAfterAnotherGlobalSeed) {
   const char* out = std::getenv(kSeedChildEnv);
   if (!out) GTEST_SKIP() << "run by OmplSeeding.TheSameQueryGivesTheSameRrtConnectPathInAnotherProcess";
