@@ -30,7 +30,9 @@ add_subdirectory(idl)
 add_subdirectory(src/sim)
 add_subdirectory(src/data)
 add_subdirectory(latent)
-add_subdirectory(planner)
+add_subdirectory(planner)          # stamo_models -> stamo_path -> stamo_optimize -> stamo_planner
+add_subdirectory(baselines/dinowm) # stamo_dinowm, beside stamo_planner
+add_subdirectory(eval)             # stamo_eval, above both
 add_subdirectory(src/service)
 add_subdirectory(src/cli)
 add_subdirectory(examples)

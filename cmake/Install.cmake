@@ -19,7 +19,7 @@ add_library(stamo_client SHARED
   ${PROJECT_SOURCE_DIR}/src/service/image_header.cc
   ${PROJECT_SOURCE_DIR}/src/service/security.cc
   ${PROJECT_SOURCE_DIR}/latent/latent_state.cc
-  ${PROJECT_SOURCE_DIR}/planner/plan.cc
+  ${PROJECT_SOURCE_DIR}/planner/models/plan.cc
 )
 target_include_directories(stamo_client
   PRIVATE ${PROJECT_SOURCE_DIR}/src/service
@@ -33,8 +33,9 @@ set_target_properties(stamo_client PROPERTIES EXPORT_NAME client
 stamo_warnings(stamo_client)
 
 # stamo::planner: the in-process planner (Planner::load(bundle).plan(...)) as one shared
-# library holding all of stamo_planner (and what it uses of the other static libraries);
-# libtorch, OMPL, MuJoCo and HDF5 stay private.
+# library holding all of stamo_planner, the facade, and what it uses of the layers below it
+# (stamo_optimize, stamo_path, stamo_models) and of the other static libraries; nothing of the
+# DINO-WM baseline or of stamo_eval. libtorch, OMPL, MuJoCo and HDF5 stay private.
 file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/stamo_planner_shared.cc
   CONTENT "// stamo::planner: its code is the whole stamo_planner archive.\n")
 add_library(stamo_planner_shared SHARED ${PROJECT_BINARY_DIR}/stamo_planner_shared.cc)

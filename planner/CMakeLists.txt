@@ -1,30 +1,14 @@
-# Library stamo_planner: action heads, probing, forward model, refiner (NLopt),
-# latent path (OMPL), planner facade, DINO-WM baseline, closed-loop runner.
-# One source per line; each part adds its own lines.
+# The StaMo planner in layers, each a folder and a library, each linking only the ones before it
+# (docs/architecture.md has the picture): models -> path -> optimize -> stamo_planner (the facade).
+# stamo_planner links nothing of the DINO-WM baseline (baselines/dinowm); the test
+# Layers.PlannerLinksNothingOfTheDinoWmBaseline checks the built archives.
+add_subdirectory(models)
+add_subdirectory(path)
+add_subdirectory(optimize)
+
+# Library stamo_planner: the facade. Planner::load(bundle) and plan(start, goal).
 add_library(stamo_planner STATIC
-  ridge.cc
-  tuples.cc
-  action_head.cc
-  mlp_head.cc
-  forward_model.cc
-  refiner.cc
-  features.cc
-  probe.cc
-  manifold.cc
-  latent_path.cc
-  roadmap.cc
-  dinowm_predictor.cc
-  dinowm_planner.cc
-  plan.cc
   planner.cc
-  runner.cc
 )
-target_link_libraries(stamo_planner
-  PUBLIC stamo_headers stamo_latent NLopt::nlopt nlohmann_json::nlohmann_json
-  PRIVATE stamo_torch stamo_ompl spdlog::spdlog)
-foreach(dep stamo_data stamo_sim)
-  if(TARGET ${dep})
-    target_link_libraries(stamo_planner PUBLIC ${dep})
-  endif()
-endforeach()
+target_link_libraries(stamo_planner PUBLIC stamo_optimize PRIVATE spdlog::spdlog)
 stamo_warnings(stamo_planner)

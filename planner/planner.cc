@@ -16,7 +16,7 @@
 #include "stamo/planner/forward_model.h"
 #include "stamo/planner/manifold.h"
 #include "stamo/planner/tuples.h"
-#include "json_options.h"
+#include "stamo/common/json_options.h"
 
 namespace stamo {
 namespace fs = std::filesystem;
@@ -44,8 +44,8 @@ std::string deadline_message(double deadline_ms, const std::string& stage) {
 
 }  // namespace
 
-DinoWmPlanOptions default_latent_search_options() {
-  DinoWmPlanOptions o;
+DynamicsSearchOptions default_latent_search_options() {
+  DynamicsSearchOptions o;
   o.method = "cem";
   o.horizon = 5;
   o.samples = 100;
@@ -210,7 +210,7 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
   if (m.has_part(kLatentPredictorPart) && !m.part(kLatentPredictorPart).file.empty()) {
     check_part(m, kLatentPredictorPart);
     const fs::path f = dir / m.part(kLatentPredictorPart).file;
-    auto lp = std::shared_ptr<const DinoWmPredictor>(DinoWmPredictor::load(f));
+    auto lp = std::shared_ptr<const LatentDynamics>(LatentDynamics::load(f));
     if (!lp->encoder_hash().empty() && lp->encoder_hash() != m.encoder.id)
       throw std::runtime_error(src + ": latent predictor " + f.string() + " was trained for encoder " +
                                lp->encoder_hash() + " but the bundle's encoder is " + m.encoder.id);
@@ -456,12 +456,12 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
   // the head decoded them, with their path waypoints.
   if (search == "cem") {
     const auto ts = Clock::now();
-    DinoWmPlanOptions so = p.search_options;
+    DynamicsSearchOptions so = p.search_options;
     if (p.search_cap_to_path) so.horizon = std::clamp(K, 1, so.horizon);
     const int H = so.horizon;
     std::mt19937_64 rng(o.seed ^ 0x5EA2C4ull);
-    DinoWmPlanInfo info;
-    const PlanResult s = predictor_search(*p.latent_predictor, {z0.matrix()}, zg.matrix(), so, rng, &info,
+    DynamicsSearchInfo info;
+    const PlanResult s = dynamics_search(*p.latent_predictor, {z0.matrix()}, zg.matrix(), so, rng, &info,
                                           &r.actions, deadline, impl_->cem_iteration_ms_per_chunk.load() * H);
     if (info.longest_step_ms > 0) impl_->cem_iteration_ms_per_chunk.store(info.longest_step_ms / H);
     if (s.status == PlanStatus::kDeadlineExceeded) {
@@ -494,9 +494,9 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
 const Encoder* Planner::encoder() const { return impl_->p.encoder.get(); }
 const LatentManifold* Planner::manifold() const { return impl_->p.manifold.get(); }
 const ForwardModel* Planner::forward() const { return impl_->p.forward.get(); }
-const DinoWmPredictor* Planner::latent_predictor() const { return impl_->p.latent_predictor.get(); }
+const LatentDynamics* Planner::latent_predictor() const { return impl_->p.latent_predictor.get(); }
 const std::string& Planner::default_search() const { return impl_->p.search; }
-const DinoWmPlanOptions& Planner::search_options() const { return impl_->p.search_options; }
+const DynamicsSearchOptions& Planner::search_options() const { return impl_->p.search_options; }
 const RefinerOptions& Planner::refiner_options() const { return impl_->p.refiner; }
 const ActionHead* Planner::head(const std::string& name) const {
   const std::string n = name.empty() ? impl_->p.default_head : name;

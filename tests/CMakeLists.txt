@@ -12,3 +12,39 @@ endif()
 add_test(NAME CompareParts.ReusesExistingPartsAndRunsOnlyTheMissingEpisodes
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/compare_parts_test.sh)
 set_tests_properties(CompareParts.ReusesExistingPartsAndRunsOnlyTheMissingEpisodes PROPERTIES LABELS unit TIMEOUT 120)
+
+# Layering (docs/architecture.md): the StaMo planner links nothing of the DINO-WM baseline or of
+# stamo_eval. At configure time, over the planner's link closure; after the build, over the symbols
+# of its archives.
+function(stamo_link_closure target out)
+  set(seen "")
+  set(todo ${target})
+  while(todo)
+    list(POP_FRONT todo t)
+    if(NOT TARGET ${t} OR t IN_LIST seen)
+      continue()
+    endif()
+    list(APPEND seen ${t})
+    get_target_property(deps ${t} INTERFACE_LINK_LIBRARIES)
+    get_target_property(direct ${t} LINK_LIBRARIES)
+    foreach(d IN LISTS deps direct)
+      if(d AND NOT d MATCHES "-NOTFOUND$")
+        string(REGEX REPLACE "^\\$<LINK_ONLY:(.*)>$" "\\1" d "${d}")
+        list(APPEND todo ${d})
+      endif()
+    endforeach()
+  endwhile()
+  set(${out} ${seen} PARENT_SCOPE)
+endfunction()
+stamo_link_closure(stamo_planner planner_closure)
+foreach(forbidden stamo_dinowm stamo_eval)
+  if(forbidden IN_LIST planner_closure)
+    message(FATAL_ERROR "stamo_planner links ${forbidden} (closure: ${planner_closure}); "
+                        "the planner must link nothing of the baseline or the evaluation layer")
+  endif()
+endforeach()
+add_test(NAME Layers.PlannerLinksNothingOfTheDinoWmBaseline
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/layering_test.sh $<TARGET_FILE:stamo_dinowm>
+                 $<TARGET_FILE:stamo_models> $<TARGET_FILE:stamo_path> $<TARGET_FILE:stamo_optimize>
+                 $<TARGET_FILE:stamo_planner>)
+set_tests_properties(Layers.PlannerLinksNothingOfTheDinoWmBaseline PROPERTIES LABELS "unit;planner;dinowm" TIMEOUT 60)

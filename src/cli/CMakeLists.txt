@@ -31,6 +31,6 @@ target_link_libraries(stamo PRIVATE
   CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)
 target_link_libraries(stamo PRIVATE stamo_sim stamo_data Threads::Threads)  # collect, dataset
 target_link_libraries(stamo PRIVATE stamo_latent)  # encode, bundle
-target_link_libraries(stamo PRIVATE stamo_planner)  # train-head, probe
+target_link_libraries(stamo PRIVATE stamo_eval stamo_dinowm)  # eval, compare, probe, train-head, train-predictor
 target_link_libraries(stamo PRIVATE stamo_service stamo_service_bundles)  # serve, request, status
 stamo_warnings(stamo)

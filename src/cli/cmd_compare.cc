@@ -24,7 +24,7 @@
 #include "predictor_data.h"
 #include "stamo/data/dataset.h"
 #include "stamo/latent/bundle.h"
-#include "stamo/planner/dinowm_planner.h"
+#include "stamo/dinowm/dinowm_planner.h"
 #include "stamo/planner/planner.h"
 #include "stamo/planner/runner.h"
 #include "stamo/sim/environment.h"
@@ -274,7 +274,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
       throw UsageError("unknown method '" + m + "' (known: stamo-open, stamo-mpc, dinowm-open, dinowm-mpc)");
   if (methods.empty()) throw UsageError("--methods is empty");
 
-  DinoWmPlanOptions dopt;
+  DynamicsSearchOptions dopt;
   dopt.method = a.dinowm_method;
   dopt.samples = a.cem_samples;
   dopt.topk = a.cem_topk;
@@ -314,7 +314,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
       (void)stamo->plan(grey, grey, po);
     }
     if (dwm) {
-      DinoWmPlanOptions once = dopt;
+      DynamicsSearchOptions once = dopt;
       once.iterations = 1;
       std::mt19937_64 rng(0);
       const MatrixRowF f = dwm->encoder().dense_features(grey);

@@ -20,7 +20,7 @@
 #include "stamo/data/dataset.h"
 #include "stamo/latent/bundle.h"
 #include "stamo/latent/bundle_update.h"
-#include "stamo/planner/dinowm_predictor.h"
+#include "stamo/planner/latent_dynamics.h"
 
 namespace stamo::cli {
 
@@ -46,7 +46,7 @@ std::vector<FeatureEpisode> dinowm_feature_episodes(const Encoder& enc, const da
   return out;
 }
 
-cv::Mat dinowm_nn_picture(const DinoWmPredictor& p, const std::vector<FeatureEpisode>& feats,
+cv::Mat dinowm_nn_picture(const LatentDynamics& p, const std::vector<FeatureEpisode>& feats,
                           const std::vector<data::Episode>& eps, int rows, int multi, uint64_t seed,
                           double* nn_state_err, double* copy_state_err) {
   const int k = p.options().frameskip;
@@ -158,7 +158,7 @@ void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
     throw UsageError("dataset " + a.data + " has action dim " + std::to_string(ds.meta().action_low.size()) +
                      " but bundle " + a.model + " has " + std::to_string(m.action.dim));
 
-  DinoWmPredictorOptions po;
+  LatentDynamicsOptions po;
   po.tokens = latent ? info.tokens : info.dense_tokens;
   po.feature_dim = latent ? info.dim : info.dense_dim;
   po.action_dim = m.action.dim;
@@ -168,7 +168,7 @@ void run(const TrainPredictorArgs& a, const GlobalOptions& g) {
   po.layers = a.layers;
   po.mlp_dim = 2 * a.embed;
   po.validate();
-  DinoWmPredictor pred(po, a.seed);
+  LatentDynamics pred(po, a.seed);
   Eigen::VectorXf lo(m.action.dim), hi(m.action.dim);
   for (int i = 0; i < m.action.dim; ++i) {
     lo[i] = static_cast<float>(m.action.low[i]);

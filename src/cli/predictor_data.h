@@ -7,7 +7,7 @@
 
 #include "stamo/data/dataset.h"
 #include "stamo/latent/encoder.h"
-#include "stamo/planner/dinowm_predictor.h"
+#include "stamo/planner/latent_dynamics.h"
 
 namespace stamo::cli {
 
@@ -22,7 +22,7 @@ std::vector<FeatureEpisode> dinowm_feature_episodes(const Encoder& enc, const da
 /// frame, the true frame one chunk (and `multi` chunks) later, and the held-out
 /// frame whose features are nearest to the prediction (RGB picture); fills the
 /// mean state distance of that frame (and of the current frame) to the truth.
-cv::Mat dinowm_nn_picture(const DinoWmPredictor& p, const std::vector<FeatureEpisode>& feats,
+cv::Mat dinowm_nn_picture(const LatentDynamics& p, const std::vector<FeatureEpisode>& feats,
                           const std::vector<data::Episode>& eps, int rows, int multi, uint64_t seed,
                           double* nn_state_err, double* copy_state_err);
 

@@ -49,7 +49,7 @@ stamo_warnings(stamo_bench_encoder)
 
 # --- dinowm: DINO-WM baseline latency (batched predictor step, CEM call with the defaults)
 add_executable(dinowm_bench dinowm_bench.cc)
-target_link_libraries(dinowm_bench PRIVATE stamo_planner benchmark::benchmark)
+target_link_libraries(dinowm_bench PRIVATE stamo_dinowm benchmark::benchmark)
 stamo_warnings(dinowm_bench)
 
 # --- service soak (issue 19): N requests from C client processes against `stamo serve`, a fraction

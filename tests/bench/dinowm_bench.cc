@@ -9,12 +9,12 @@
 
 #include "bench_main.h"
 #include "stamo/latent/stamo_encoder.h"
-#include "stamo/planner/dinowm_planner.h"
+#include "stamo/dinowm/dinowm_planner.h"
 
 namespace {
 
-stamo::DinoWmPredictorOptions options() {
-  stamo::DinoWmPredictorOptions o;
+stamo::LatentDynamicsOptions options() {
+  stamo::LatentDynamicsOptions o;
   o.tokens = 64;
   o.feature_dim = 64;
   o.action_dim = 2;
@@ -37,7 +37,7 @@ class FixedEncoder : public stamo::Encoder {
 
 void BM_PredictorBatchedStep(benchmark::State& state) {
   stamo::set_predictor_threads(static_cast<int>(state.range(1)));
-  stamo::DinoWmPredictor p(options(), 1);
+  stamo::LatentDynamics p(options(), 1);
   const stamo::MatrixRowF f = stamo::MatrixRowF::Random(64, 64);
   const Eigen::MatrixXf plans = Eigen::MatrixXf::Random(state.range(0), 8) * 0.05f;
   for (auto _ : state) benchmark::DoNotOptimize(p.rollout_cost({f}, plans, 1, f));
@@ -49,10 +49,10 @@ BENCHMARK(BM_PredictorBatchedStep)->Args({300, 1})->Args({300, 2})->Unit(benchma
 // as models/push_cube's latent_predictor), B candidates rolled H = 5 chunks; one thread.
 void BM_LatentPredictorRollout(benchmark::State& state) {
   stamo::set_predictor_threads(1);
-  stamo::DinoWmPredictorOptions o = options();
+  stamo::LatentDynamicsOptions o = options();
   o.tokens = 2;
   o.feature_dim = 32;
-  stamo::DinoWmPredictor p(o, 1);
+  stamo::LatentDynamics p(o, 1);
   const stamo::MatrixRowF f = stamo::MatrixRowF::Random(2, 32);
   const Eigen::MatrixXf plans = Eigen::MatrixXf::Random(state.range(0), 5 * 8) * 0.05f;
   for (auto _ : state) benchmark::DoNotOptimize(p.rollout_cost({f}, plans, 5, f));
@@ -62,10 +62,10 @@ BENCHMARK(BM_LatentPredictorRollout)->Arg(1)->Arg(20)->Arg(50)->Arg(100)->Arg(20
 
 void BM_DinoWmCemCallDefaults(benchmark::State& state) {
   stamo::set_predictor_threads(static_cast<int>(state.range(0)));
-  auto p = std::make_shared<const stamo::DinoWmPredictor>(options(), 1);
+  auto p = std::make_shared<const stamo::LatentDynamics>(options(), 1);
   stamo::DinoWmPlanner planner(std::make_shared<FixedEncoder>(), p);
   const stamo::MatrixRowF s = stamo::MatrixRowF::Random(64, 64), g = stamo::MatrixRowF::Random(64, 64);
-  stamo::DinoWmPlanOptions o;  // DINO-WM defaults
+  stamo::DynamicsSearchOptions o;  // DINO-WM defaults
   std::mt19937_64 rng(1);
   for (auto _ : state) benchmark::DoNotOptimize(planner.plan_features({s}, g, o, rng));
 }

@@ -1,6 +1,6 @@
 # Planner comparison (issue 6): StaMo vs the DINO-WM baseline on shipped bundles, and bad input.
 stamo_test(dinowm_bad_input_test SOURCES dinowm_bad_input_test.cc
-  LIBS stamo_planner stamo_latent nlohmann_json::nlohmann_json
+  LIBS stamo_dinowm stamo_latent nlohmann_json::nlohmann_json
   LABELS comparison dinowm TIMEOUT 300)
 target_compile_definitions(dinowm_bad_input_test PRIVATE STAMO_BIN="$<TARGET_FILE:stamo>")
 add_dependencies(dinowm_bad_input_test stamo)

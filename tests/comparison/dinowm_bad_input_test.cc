@@ -13,7 +13,7 @@
 
 #include "stamo/latent/bundle.h"
 #include "stamo/latent/stamo_encoder.h"
-#include "stamo/planner/dinowm_planner.h"
+#include "stamo/dinowm/dinowm_planner.h"
 #include "test_temp_dir.h"
 
 namespace stamo {
@@ -36,9 +36,9 @@ fs::path make_bundle(const std::string& name) {
   return dir;
 }
 
-DinoWmPredictorOptions matching(const fs::path& dir) {
+LatentDynamicsOptions matching(const fs::path& dir) {
   const auto info = load_encoder(dir)->info();
-  DinoWmPredictorOptions o;
+  LatentDynamicsOptions o;
   o.tokens = info.dense_tokens;
   o.feature_dim = info.dense_dim;
   o.action_dim = 2;
@@ -50,7 +50,7 @@ DinoWmPredictorOptions matching(const fs::path& dir) {
   return o;
 }
 
-void add_predictor(const fs::path& dir, const DinoWmPredictor& p) {
+void add_predictor(const fs::path& dir, const LatentDynamics& p) {
   p.save(dir);
   Manifest m = read_manifest(dir);
   add_part(dir, m, "predictor", kPredictorFile);
@@ -76,7 +76,7 @@ TEST(DinoWmBadInput, BundleWithoutPredictorNamesTheMissingPart) {
 
 TEST(DinoWmBadInput, MatchingPredictorLoads) {
   const auto dir = make_bundle("ok");
-  DinoWmPredictor p(matching(dir), 1);
+  LatentDynamics p(matching(dir), 1);
   p.set_encoder_hash(read_manifest(dir).encoder.hash);
   add_predictor(dir, p);
   EXPECT_EQ(error_of(dir), "");
@@ -85,7 +85,7 @@ TEST(DinoWmBadInput, MatchingPredictorLoads) {
 
 TEST(DinoWmBadInput, PredictorForAnotherEncoderHashNamesBothHashes) {
   const auto dir = make_bundle("hash");
-  DinoWmPredictor p(matching(dir), 1);
+  LatentDynamics p(matching(dir), 1);
   p.set_encoder_hash("00000000deadbeef");
   add_predictor(dir, p);  // the part's encoder_hash is right, the file's own record is not
   const std::string msg = error_of(dir);
@@ -104,7 +104,7 @@ TEST(DinoWmBadInput, PredictorForOtherFeatureShapeNamesBothShapes) {
   const auto dir = make_bundle("shape");
   auto o = matching(dir);
   o.tokens = 16;  // e.g. trained on a 4x4 grid
-  DinoWmPredictor p(o, 1);
+  LatentDynamics p(o, 1);
   p.set_encoder_hash(read_manifest(dir).encoder.hash);
   add_predictor(dir, p);
   const std::string msg = error_of(dir);
@@ -117,7 +117,7 @@ TEST(DinoWmBadInput, PredictorForOtherFeatureShapeNamesBothShapes) {
 
 TEST(DinoWmBadInput, CorruptPredictorFileNamesTheFile) {
   const auto dir = make_bundle("corrupt");
-  DinoWmPredictor p(matching(dir), 1);
+  LatentDynamics p(matching(dir), 1);
   add_predictor(dir, p);
   { std::ofstream(dir / kPredictorFile, std::ios::trunc) << "garbage"; }
   const std::string msg = error_of(dir);

@@ -73,7 +73,7 @@ add_dependencies(cli_data_test stamo)
 
 # Planner part: planning and closed loop on the shipped bundles (skipped until they exist).
 stamo_test(plan_bundle_test SOURCES plan_bundle_test.cc
-  LIBS stamo_planner stamo_sim opencv_imgcodecs LABELS integration planner bundle TIMEOUT 600)
+  LIBS stamo_eval stamo_sim opencv_imgcodecs LABELS integration planner bundle TIMEOUT 600)
 
 # Model part: `stamo encode/bundle info/plan/interpolate/eval` on the shipped models/reach bundle.
 stamo_test(cli_model_test SOURCES cli_model_test.cc

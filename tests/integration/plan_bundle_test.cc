@@ -236,7 +236,7 @@ TEST(PlanBundle, BadSearchSettingsInTheManifestAreRefusedNamingThem) {
   e = load_with({{"search", "cem"}, {"search_options", {{"horizon", 0}}}});
   EXPECT_NE(e.find("horizon"), std::string::npos) << e;
   e = load_with({{"search", "cem"}, {"search_options", {{"samples", "many"}}}});
-  EXPECT_NE(e.find("search_options: DinoWmPlanOptions: 'samples' must be an integer"), std::string::npos) << e;
+  EXPECT_NE(e.find("search_options: DynamicsSearchOptions: 'samples' must be an integer"), std::string::npos) << e;
   e = load_with({{"search", "mppi"}});
   EXPECT_NE(e.find("unknown search 'mppi'"), std::string::npos) << e;
   EXPECT_EQ(load_with({{"search", "none"}}), "");  // a valid setting loads

@@ -11,7 +11,7 @@
 #include "stamo/latent/encoder.h"
 #include "stamo/latent/latent_state.h"
 #include "stamo/planner/deadline.h"
-#include "stamo/planner/dinowm_planner.h"
+#include "stamo/planner/dynamics_search.h"
 #include "stamo/planner/latent_path.h"
 #include "stamo/planner/plan.h"
 #include "stamo/planner/refiner.h"
@@ -25,7 +25,7 @@ struct Manifest;
 
 /// The planner's default CEM settings for its "cem" search: horizon 5 chunks, 100 samples,
 /// top 10, 8 iterations, initial std 0.5 (normalised action units).
-DinoWmPlanOptions default_latent_search_options();
+DynamicsSearchOptions default_latent_search_options();
 
 /// Everything a Planner is made of; Planner::load fills it from a bundle.
 /// Build one by hand to plan with custom parts (tests, other encoders).
@@ -37,15 +37,15 @@ struct PlannerParts {
   std::shared_ptr<const ForwardModel> forward;     ///< null: refinement has no goal term
   std::shared_ptr<const LatentManifold> manifold;  ///< null: always the straight line
   RefinerOptions refiner;
-  /// Learned latent dynamics: a DinoWmPredictor trained on the T x D latents (bundle part
+  /// Learned latent dynamics: a LatentDynamics trained on the T x D latents (bundle part
   /// "latent_predictor"); null: no "cem" search.
-  std::shared_ptr<const DinoWmPredictor> latent_predictor;
+  std::shared_ptr<const LatentDynamics> latent_predictor;
   /// Default search after the head and refiner ("none" or "cem"; manifest planner.search).
   std::string search = "none";
   /// CEM over the first chunks through latent_predictor, from the head's (refined) actions; the
   /// horizon is capped at the plan's K segments. Cheaper than DINO-WM's defaults: the mean
   /// starts at the head's plan, not at zero (manifest planner.search_options).
-  DinoWmPlanOptions search_options = default_latent_search_options();
+  DynamicsSearchOptions search_options = default_latent_search_options();
   /// Cap the search horizon at the latent path's K segments (manifest planner.search_cap_to_path).
   bool search_cap_to_path = true;
   Eigen::VectorXd action_low, action_high;  ///< a each
@@ -99,10 +99,10 @@ class Planner {
   const LatentManifold* manifold() const;
   const ForwardModel* forward() const;
   /// Learned latent dynamics of the "cem" search; null if absent.
-  const DinoWmPredictor* latent_predictor() const;
+  const LatentDynamics* latent_predictor() const;
   /// The default search ("none" or "cem") and its CEM settings.
   const std::string& default_search() const;
-  const DinoWmPlanOptions& search_options() const;
+  const DynamicsSearchOptions& search_options() const;
   /// The refiner's options (RefinerOptions defaults, then the manifest's planner.refiner).
   const RefinerOptions& refiner_options() const;
   /// The head `name` ("linear", "mlp", "" = default); null if absent.

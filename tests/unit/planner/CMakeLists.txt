@@ -10,14 +10,14 @@ stamo_test(latent_path_test
   LIBS stamo_planner stamo_ompl
   LABELS unit planner)
 
-stamo_test(dinowm_predictor_test
-  SOURCES dinowm_predictor_test.cc
-  LIBS stamo_planner
-  LABELS unit dinowm)
+stamo_test(latent_dynamics_test
+  SOURCES latent_dynamics_test.cc
+  LIBS stamo_models
+  LABELS unit planner dinowm)
 
 stamo_test(dinowm_planner_test
   SOURCES dinowm_planner_test.cc
-  LIBS stamo_planner
+  LIBS stamo_dinowm
   LABELS unit dinowm)
 
 stamo_test(planner_test
@@ -32,7 +32,7 @@ stamo_test(planner_search_test
 
 stamo_test(runner_test
   SOURCES runner_test.cc
-  LIBS stamo_planner
+  LIBS stamo_eval
   LABELS unit planner)
 
 # Heads, probing, forward model, refiner (issue 4 sections 1-3, 5).
@@ -54,12 +54,12 @@ stamo_test(refiner_test
   LABELS unit planner)
 stamo_test(probe_test
   SOURCES probe_test.cc
-  LIBS stamo_planner
+  LIBS stamo_eval
   LABELS unit planner)
 # On shipped bundles (skips when models/<env>/ has no head yet).
 stamo_test(bundle_probe_test
   SOURCES bundle_probe_test.cc
-  LIBS stamo_planner
+  LIBS stamo_eval
   LABELS unit planner bundle
   TIMEOUT 300)
 
@@ -71,7 +71,7 @@ stamo_test(roadmap_test
 # Deadlines that hold (issue 19): wall-clock checks, so its tests run alone (SERIAL).
 stamo_test(deadline_test
   SOURCES deadline_test.cc
-  LIBS stamo_planner stamo_sim opencv_imgcodecs
+  LIBS stamo_eval stamo_sim opencv_imgcodecs
   SERIAL
   LABELS unit planner bundle
   TIMEOUT 300)

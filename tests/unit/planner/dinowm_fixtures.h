@@ -13,7 +13,7 @@
 #endif
 
 #include "stamo/latent/encoder.h"
-#include "stamo/planner/dinowm_predictor.h"
+#include "stamo/planner/latent_dynamics.h"
 
 namespace stamo::testing {
 
@@ -87,8 +87,8 @@ inline std::vector<FeatureEpisode> disc_episodes(int episodes, int length, uint6
 }
 
 /// Predictor options for the disc world (small, CPU-fast).
-inline DinoWmPredictorOptions disc_predictor_options(int frameskip = 2, int history = 1) {
-  DinoWmPredictorOptions o;
+inline LatentDynamicsOptions disc_predictor_options(int frameskip = 2, int history = 1) {
+  LatentDynamicsOptions o;
   o.tokens = 64;
   o.feature_dim = 3;
   o.action_dim = 2;
@@ -121,9 +121,9 @@ inline void keep_freed_memory() {
 /// A predictor trained on the disc world (seeded). The default (600 steps at
 /// lr 2e-3) is enough for the predictor tests (better than copying the last
 /// frame), not for planning: see planning_disc_predictor.
-inline DinoWmPredictor trained_disc_predictor(int steps = 600, int frameskip = 2, int history = 1, double lr = 2e-3) {
+inline LatentDynamics trained_disc_predictor(int steps = 600, int frameskip = 2, int history = 1, double lr = 2e-3) {
   keep_freed_memory();
-  DinoWmPredictor p(disc_predictor_options(frameskip, history), 3);
+  LatentDynamics p(disc_predictor_options(frameskip, history), 3);
   p.set_action_bounds(Eigen::VectorXf::Constant(2, -kDiscStep), Eigen::VectorXf::Constant(2, kDiscStep));
   PredictorTrainOptions t;
   t.steps = steps;
@@ -149,6 +149,6 @@ inline DinoWmPredictor trained_disc_predictor(int steps = 600, int frameskip = 2
 ///   1500 steps, lr 3e-3: 0.021 / 0.14 -- the model's and the world's best
 ///     constant plan coincide: 8 of 8 goals (with four other training and data
 ///     seeds: 0.021-0.046 / 0.24-0.89, 8 of 8 each).
-inline DinoWmPredictor planning_disc_predictor() { return trained_disc_predictor(1500, 2, 1, 3e-3); }
+inline LatentDynamics planning_disc_predictor() { return trained_disc_predictor(1500, 2, 1, 3e-3); }
 
 }  // namespace stamo::testing

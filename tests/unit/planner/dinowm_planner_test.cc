@@ -1,5 +1,5 @@
 // Tests of the DINO-WM style CEM / gradient planner on the synthetic disc world.
-#include "stamo/planner/dinowm_planner.h"
+#include "stamo/dinowm/dinowm_planner.h"
 
 #include <gtest/gtest.h>
 
@@ -18,12 +18,12 @@ using testing::disc_step;
 // accurate model (CEM and gradient descent reaching goals) train the planning
 // predictor; the tests of the planner's mechanics (bounds, seeding, warm start,
 // validation) use a briefly trained one.
-std::shared_ptr<const DinoWmPredictor> predictor() {
-  static auto p = std::make_shared<const DinoWmPredictor>(testing::planning_disc_predictor());
+std::shared_ptr<const LatentDynamics> predictor() {
+  static auto p = std::make_shared<const LatentDynamics>(testing::planning_disc_predictor());
   return p;
 }
-std::shared_ptr<const DinoWmPredictor> quick_predictor() {
-  static auto p = std::make_shared<const DinoWmPredictor>(testing::trained_disc_predictor(100));
+std::shared_ptr<const LatentDynamics> quick_predictor() {
+  static auto p = std::make_shared<const LatentDynamics>(testing::trained_disc_predictor(100));
   return p;
 }
 
@@ -41,8 +41,8 @@ Eigen::Vector2d execute(Eigen::Vector2d p, const Eigen::MatrixXd& actions) {
 // iterations) to keep the tests fast: H = 3 chunks of k = 2 steps (6 steps of at
 // most 0.05 per axis reach goals 0.12 away per axis), 100 samples, top 10,
 // 10 iterations.
-DinoWmPlanOptions small_cem() {
-  DinoWmPlanOptions o;
+DynamicsSearchOptions small_cem() {
+  DynamicsSearchOptions o;
   o.horizon = 3;
   o.samples = 100;
   o.topk = 10;
@@ -63,7 +63,7 @@ TEST(DinoWmPlanner, CemPlanFromImagesMovesTheDiscToTheGoal) {
     // Goals about 0.17 away (the discs overlap, so the feature MSE is informative).
     const Eigen::Vector2d s(0.35 + 0.05 * trial, 0.4), g(0.47 + 0.05 * trial, 0.52);
     std::mt19937_64 rng(trial);
-    DinoWmPlanInfo info;
+    DynamicsSearchInfo info;
     const PlanResult r = pl.plan(disc_image(s), disc_image(g), small_cem(), rng, &info);
     ASSERT_TRUE(r) << r.message;
     EXPECT_EQ(r.actions.rows(), 3 * 2);
@@ -100,12 +100,12 @@ TEST(DinoWmPlanner, GradientDescentLowersTheCostOfItsStart) {
   const auto pl = planner();
   testing::PooledEncoder enc;
   const auto fs = enc.dense_features(disc_image({0.4, 0.4})), fg = enc.dense_features(disc_image({0.52, 0.52}));
-  DinoWmPlanOptions o;
+  DynamicsSearchOptions o;
   o.method = "gd";
   o.horizon = 3;
   o.gd_steps = 60;
   std::mt19937_64 rng(1);
-  DinoWmPlanInfo info;
+  DynamicsSearchInfo info;
   const auto r = pl.plan_features({fs}, fg, o, rng, &info);
   ASSERT_TRUE(r) << r.message;
   const double zero_cost = predictor()->rollout_cost({fs}, Eigen::MatrixXf::Zero(1, 12), 3, fg)[0];
@@ -131,7 +131,7 @@ TEST(DinoWmPlanner, WarmStartIsUsedAsTheInitialMean) {
 TEST(DinoWmPlanner, OptionsOutOfRangeThrowNamingTheValue) {
   const auto pl = quick_planner();
   std::mt19937_64 rng(1);
-  auto expect_named = [&](DinoWmPlanOptions o, const std::string& name) {
+  auto expect_named = [&](DynamicsSearchOptions o, const std::string& name) {
     try {
       pl.plan(disc_image({0.3f, 0.3f}), disc_image({0.5f, 0.5f}), o, rng);
       ADD_FAILURE() << "no exception for " << name;
@@ -164,7 +164,7 @@ TEST(DinoWmPlanner, OptionsOutOfRangeThrowNamingTheValue) {
 }
 
 TEST(DinoWmPlanner, AllObjectiveWeightsGrowByTheBaseAndSumToOne) {
-  DinoWmPlanOptions o;
+  DynamicsSearchOptions o;
   o.horizon = 3;
   EXPECT_TRUE(o.step_weights().empty());  // "last"
   o.objective = "all";
@@ -176,7 +176,7 @@ TEST(DinoWmPlanner, AllObjectiveWeightsGrowByTheBaseAndSumToOne) {
   o.objective_base = 1;
   for (float x : o.step_weights()) EXPECT_NEAR(x, 1.0 / 3, 1e-6);
   const nlohmann::json j = {{"objective", "all"}, {"objective_base", 3.0}};
-  DinoWmPlanOptions p;
+  DynamicsSearchOptions p;
   from_json(j, p);
   EXPECT_EQ(p.objective, "all");
   EXPECT_EQ(p.objective_base, 3.0);
@@ -184,7 +184,7 @@ TEST(DinoWmPlanner, AllObjectiveWeightsGrowByTheBaseAndSumToOne) {
 
 TEST(DinoWmPlanner, OptionsFromJsonNameTheKeyOfAWrongTypeAndRefuseUnknownKeys) {
   auto error_of = [](const nlohmann::json& j) -> std::string {
-    DinoWmPlanOptions o;
+    DynamicsSearchOptions o;
     try {
       from_json(j, o);
     } catch (const std::invalid_argument& e) {
@@ -203,11 +203,11 @@ TEST(DinoWmPlanner, OptionsFromJsonNameTheKeyOfAWrongTypeAndRefuseUnknownKeys) {
   e = error_of({{"iteration", 3}});
   EXPECT_NE(e.find("unknown key 'iteration' (method, horizon, samples, topk, iterations"), std::string::npos) << e;
   EXPECT_NE(error_of(nlohmann::json::array()).find("expected a JSON object"), std::string::npos);
-  DinoWmPlanOptions o;
+  DynamicsSearchOptions o;
   from_json({{"samples", 7}, {"init_std", 1}}, o);  // an integer is a number
   EXPECT_EQ(o.samples, 7);
   EXPECT_EQ(o.init_std, 1.0);
-  EXPECT_EQ(o.topk, DinoWmPlanOptions().topk);  // a missing key keeps the default
+  EXPECT_EQ(o.topk, DynamicsSearchOptions().topk);  // a missing key keeps the default
 }
 
 // Why the "all" objective exists: with the terminal-only objective the first chunk of a plan is

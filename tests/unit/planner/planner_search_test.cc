@@ -7,7 +7,7 @@
 
 #include "dinowm_fixtures.h"
 #include "planner_world.h"
-#include "stamo/planner/dinowm_predictor.h"
+#include "stamo/planner/latent_dynamics.h"
 #include "stamo/planner/planner.h"
 
 namespace stamo {
@@ -27,7 +27,7 @@ constexpr double kBound = 0.03;
 
 /// Latent dynamics of the open point world (no walls): random piecewise-constant actions,
 /// latents from the embedding, trained for a few hundred steps.
-std::shared_ptr<const DinoWmPredictor> point_dynamics(const Embedding& e) {
+std::shared_ptr<const LatentDynamics> point_dynamics(const Embedding& e) {
   keep_freed_memory();
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> pos(0.05, 0.95), act(-kBound, kBound);
@@ -45,7 +45,7 @@ std::shared_ptr<const DinoWmPredictor> point_dynamics(const Embedding& e) {
     }
     eps.push_back(std::move(ep));
   }
-  DinoWmPredictorOptions o;
+  LatentDynamicsOptions o;
   o.tokens = 2;
   o.feature_dim = 4;
   o.action_dim = 2;
@@ -54,7 +54,7 @@ std::shared_ptr<const DinoWmPredictor> point_dynamics(const Embedding& e) {
   o.layers = 2;
   o.heads = 4;
   o.mlp_dim = 64;
-  auto p = std::make_shared<DinoWmPredictor>(o, 5);
+  auto p = std::make_shared<LatentDynamics>(o, 5);
   p->set_action_bounds(Eigen::Vector2f::Constant(-kBound), Eigen::Vector2f::Constant(kBound));
   PredictorTrainOptions to;
   to.steps = 1500;
@@ -64,7 +64,7 @@ std::shared_ptr<const DinoWmPredictor> point_dynamics(const Embedding& e) {
   return p;
 }
 
-PlannerParts parts(const Embedding& e, std::shared_ptr<const DinoWmPredictor> dynamics) {
+PlannerParts parts(const Embedding& e, std::shared_ptr<const LatentDynamics> dynamics) {
   PlannerParts p;
   p.encoder = std::make_shared<DotEncoder>(e);
   p.linear_head = std::make_shared<HalfHead>(e, kChunk);
@@ -86,10 +86,10 @@ class PlannerSearch : public ::testing::Test {
  protected:
   static void SetUpTestSuite() { dynamics_ = point_dynamics(Embedding()); }
   static void TearDownTestSuite() { dynamics_.reset(); }
-  static std::shared_ptr<const DinoWmPredictor> dynamics_;
+  static std::shared_ptr<const LatentDynamics> dynamics_;
   const Embedding e_;
 };
-std::shared_ptr<const DinoWmPredictor> PlannerSearch::dynamics_;
+std::shared_ptr<const LatentDynamics> PlannerSearch::dynamics_;
 
 TEST_F(PlannerSearch, CemThroughLearnedDynamicsFixesAWeakHead) {
   const Planner planner(parts(e_, dynamics_));
@@ -155,8 +155,8 @@ TEST_F(PlannerSearch, BadSearchRequestsAreInvalidInput) {
 }
 
 TEST_F(PlannerSearch, MismatchedDynamicsAreRefusedNamingBothShapes) {
-  DinoWmPredictorOptions o = disc_predictor_options(kChunk);  // 64 x 3 features
-  auto wrong = std::make_shared<const DinoWmPredictor>(o, 1);
+  LatentDynamicsOptions o = disc_predictor_options(kChunk);  // 64 x 3 features
+  auto wrong = std::make_shared<const LatentDynamics>(o, 1);
   try {
     Planner planner(parts(e_, wrong));
     FAIL() << "a 64x3 predictor was accepted for 2x4 latents";

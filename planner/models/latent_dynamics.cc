@@ -1,5 +1,5 @@
 // DINO-WM style dynamics predictor over dense patch features (libtorch).
-#include "stamo/planner/dinowm_predictor.h"
+#include "stamo/planner/latent_dynamics.h"
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
@@ -53,7 +53,7 @@ struct BlockImpl : torch::nn::Module {
 TORCH_MODULE(Block);
 
 struct NetImpl : torch::nn::Module {
-  explicit NetImpl(const DinoWmPredictorOptions& o) : o_(o) {
+  explicit NetImpl(const LatentDynamicsOptions& o) : o_(o) {
     const int E = o.embed_dim;
     in = register_module("inp", torch::nn::Linear(o.feature_dim, E));
     act1 = register_module("act1", torch::nn::Linear(o.frameskip * o.action_dim, E));
@@ -103,7 +103,7 @@ struct NetImpl : torch::nn::Module {
     return feats + y;
   }
 
-  DinoWmPredictorOptions o_;
+  LatentDynamicsOptions o_;
   torch::nn::Linear in{nullptr}, act1{nullptr}, act2{nullptr}, out{nullptr};
   torch::nn::LayerNorm out_ln{nullptr};
   torch::Tensor pos, time, mask;
@@ -137,9 +137,9 @@ std::string shape(const MatrixRowF& m) {
 
 }  // namespace
 
-void DinoWmPredictorOptions::validate() const {
+void LatentDynamicsOptions::validate() const {
   auto need = [](bool ok, const std::string& what) {
-    if (!ok) throw std::invalid_argument("DinoWmPredictorOptions: " + what);
+    if (!ok) throw std::invalid_argument("LatentDynamicsOptions: " + what);
   };
   need(tokens >= 1, "tokens must be >= 1, got " + std::to_string(tokens));
   need(feature_dim >= 1, "feature_dim must be >= 1, got " + std::to_string(feature_dim));
@@ -153,15 +153,15 @@ void DinoWmPredictorOptions::validate() const {
   need(mlp_dim >= 1, "mlp_dim must be >= 1, got " + std::to_string(mlp_dim));
 }
 
-struct DinoWmPredictor::Impl {
-  DinoWmPredictorOptions o;
+struct LatentDynamics::Impl {
+  LatentDynamicsOptions o;
   mutable Net net{nullptr};  // forward in eval mode keeps no state: const calls are thread-safe
   torch::Tensor mean, std;  // [d]
   Eigen::VectorXf low, high;
   torch::Tensor low_t, high_t;  // [a]
   std::string encoder_hash;
 
-  explicit Impl(const DinoWmPredictorOptions& opt) : o(opt) {
+  explicit Impl(const LatentDynamicsOptions& opt) : o(opt) {
     o.validate();
     net = Net(o);
     net->eval();
@@ -172,12 +172,12 @@ struct DinoWmPredictor::Impl {
 
   void set_bounds(const Eigen::VectorXf& l, const Eigen::VectorXf& h) {
     if (l.size() != o.action_dim || h.size() != o.action_dim)
-      throw std::invalid_argument("DinoWmPredictor: action bounds must have action_dim = " +
+      throw std::invalid_argument("LatentDynamics: action bounds must have action_dim = " +
                                   std::to_string(o.action_dim) + " entries, got " +
                                   std::to_string(l.size()) + " / " + std::to_string(h.size()));
     for (int i = 0; i < o.action_dim; ++i)
       if (!(h[i] > l[i]))
-        throw std::invalid_argument("DinoWmPredictor: action bound " + std::to_string(i) +
+        throw std::invalid_argument("LatentDynamics: action bound " + std::to_string(i) +
                                     " has high <= low (" + std::to_string(l[i]) + ", " +
                                     std::to_string(h[i]) + ")");
     low = l;
@@ -197,7 +197,7 @@ struct DinoWmPredictor::Impl {
 
   /// History frames (raw) -> normalised [1, h, N, d], padded by repeating the oldest.
   torch::Tensor history_tensor(const std::vector<MatrixRowF>& hist) const {
-    if (hist.empty()) throw std::invalid_argument("DinoWmPredictor: empty history");
+    if (hist.empty()) throw std::invalid_argument("LatentDynamics: empty history");
     std::vector<MatrixRowF> frames;
     const int h = o.history;
     const int have = static_cast<int>(hist.size());
@@ -211,7 +211,7 @@ struct DinoWmPredictor::Impl {
 
   void check(const MatrixRowF& f, const std::string& what) const {
     if (f.rows() != o.tokens || f.cols() != o.feature_dim)
-      throw std::invalid_argument("DinoWmPredictor: " + what + " has shape " + shape(f) +
+      throw std::invalid_argument("LatentDynamics: " + what + " has shape " + shape(f) +
                                   ", the predictor was trained on " + std::to_string(o.tokens) +
                                   "x" + std::to_string(o.feature_dim) + " features");
   }
@@ -247,7 +247,7 @@ struct DinoWmPredictor::Impl {
                           const torch::Tensor& g, const std::vector<float>& w) const {
     const auto H = plan.size(1);
     if (!w.empty() && static_cast<int64_t>(w.size()) != H)
-      throw std::invalid_argument("DinoWmPredictor: " + std::to_string(w.size()) + " objective weights for " +
+      throw std::invalid_argument("LatentDynamics: " + std::to_string(w.size()) + " objective weights for " +
                                   std::to_string(H) + " chunks");
     if (w.empty()) return (roll(frames, past, plan) - g).pow(2).mean({1, 2});
     torch::Tensor cost;
@@ -286,39 +286,39 @@ struct DinoWmPredictor::Impl {
   }
 };
 
-DinoWmPredictor::DinoWmPredictor(const DinoWmPredictorOptions& options, uint64_t seed)
+LatentDynamics::LatentDynamics(const LatentDynamicsOptions& options, uint64_t seed)
     : impl_(std::make_unique<Impl>(options)) {
   impl_->net->init(seed);
 }
-DinoWmPredictor::~DinoWmPredictor() = default;
-DinoWmPredictor::DinoWmPredictor(DinoWmPredictor&&) noexcept = default;
-DinoWmPredictor& DinoWmPredictor::operator=(DinoWmPredictor&&) noexcept = default;
+LatentDynamics::~LatentDynamics() = default;
+LatentDynamics::LatentDynamics(LatentDynamics&&) noexcept = default;
+LatentDynamics& LatentDynamics::operator=(LatentDynamics&&) noexcept = default;
 
-const DinoWmPredictorOptions& DinoWmPredictor::options() const { return impl_->o; }
-int DinoWmPredictor::parameter_count() const {
+const LatentDynamicsOptions& LatentDynamics::options() const { return impl_->o; }
+int LatentDynamics::parameter_count() const {
   int64_t n = 0;
   for (const auto& p : impl_->net->parameters()) n += p.numel();
   return static_cast<int>(n);
 }
-const std::string& DinoWmPredictor::encoder_hash() const { return impl_->encoder_hash; }
-void DinoWmPredictor::set_encoder_hash(const std::string& hash) { impl_->encoder_hash = hash; }
-const Eigen::VectorXf& DinoWmPredictor::action_low() const { return impl_->low; }
-const Eigen::VectorXf& DinoWmPredictor::action_high() const { return impl_->high; }
-void DinoWmPredictor::set_action_bounds(const Eigen::VectorXf& low, const Eigen::VectorXf& high) {
+const std::string& LatentDynamics::encoder_hash() const { return impl_->encoder_hash; }
+void LatentDynamics::set_encoder_hash(const std::string& hash) { impl_->encoder_hash = hash; }
+const Eigen::VectorXf& LatentDynamics::action_low() const { return impl_->low; }
+const Eigen::VectorXf& LatentDynamics::action_high() const { return impl_->high; }
+void LatentDynamics::set_action_bounds(const Eigen::VectorXf& low, const Eigen::VectorXf& high) {
   impl_->set_bounds(low, high);
 }
-void DinoWmPredictor::set_feature_normalisation(const Eigen::VectorXf& mean, const Eigen::VectorXf& std) {
+void LatentDynamics::set_feature_normalisation(const Eigen::VectorXf& mean, const Eigen::VectorXf& std) {
   if (mean.size() != impl_->o.feature_dim || std.size() != impl_->o.feature_dim)
-    throw std::invalid_argument("DinoWmPredictor: normalisation needs feature_dim = " +
+    throw std::invalid_argument("LatentDynamics: normalisation needs feature_dim = " +
                                 std::to_string(impl_->o.feature_dim) + " entries");
   impl_->mean = to_tensor(mean);
   impl_->std = to_tensor(std).clamp_min(1e-6);
 }
-void DinoWmPredictor::check_features(const MatrixRowF& f, const std::string& what) const {
+void LatentDynamics::check_features(const MatrixRowF& f, const std::string& what) const {
   impl_->check(f, what);
 }
 
-void DinoWmPredictor::save(const fs::path& dir_or_file) const {
+void LatentDynamics::save(const fs::path& dir_or_file) const {
   fs::path file = dir_or_file;
   if (fs::is_directory(dir_or_file) || dir_or_file.extension() != ".pt") file = dir_or_file / kPredictorFile;
   if (file.has_parent_path()) fs::create_directories(file.parent_path());
@@ -333,17 +333,17 @@ void DinoWmPredictor::save(const fs::path& dir_or_file) const {
     ar.write("act_high", impl_->high_t);
     ar.save_to(tmp.string());
   } catch (const c10::Error& e) {
-    throw std::runtime_error("DinoWmPredictor: cannot write " + tmp.string() + ": " + e.what_without_backtrace());
+    throw std::runtime_error("LatentDynamics: cannot write " + tmp.string() + ": " + e.what_without_backtrace());
   }
   std::error_code ec;
   fs::rename(tmp, file, ec);
-  if (ec) throw std::runtime_error("DinoWmPredictor: cannot rename " + tmp.string() + " to " + file.string());
+  if (ec) throw std::runtime_error("LatentDynamics: cannot rename " + tmp.string() + " to " + file.string());
 }
 
-std::unique_ptr<DinoWmPredictor> DinoWmPredictor::load(const fs::path& dir_or_file) {
+std::unique_ptr<LatentDynamics> LatentDynamics::load(const fs::path& dir_or_file) {
   fs::path file = fs::is_directory(dir_or_file) ? dir_or_file / kPredictorFile : dir_or_file;
   if (!fs::exists(file))
-    throw std::runtime_error("DinoWmPredictor: no predictor file " + file.string() +
+    throw std::runtime_error("LatentDynamics: no predictor file " + file.string() +
                              " (train one with `stamo train-predictor`)");
   torch::serialize::InputArchive ar;
   nlohmann::json j;
@@ -351,17 +351,17 @@ std::unique_ptr<DinoWmPredictor> DinoWmPredictor::load(const fs::path& dir_or_fi
     ar.load_from(file.string());
     c10::IValue meta;
     if (!ar.try_read("meta", meta) || !meta.isString())
-      throw std::runtime_error("DinoWmPredictor: " + file.string() + " is not a DINO-WM predictor (no metadata)");
+      throw std::runtime_error("LatentDynamics: " + file.string() + " is not a DINO-WM predictor (no metadata)");
     j = nlohmann::json::parse(meta.toStringRef());
   } catch (const c10::Error& e) {
-    throw std::runtime_error("DinoWmPredictor: cannot read " + file.string() + ": " + e.what_without_backtrace());
+    throw std::runtime_error("LatentDynamics: cannot read " + file.string() + ": " + e.what_without_backtrace());
   } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error("DinoWmPredictor: bad metadata in " + file.string() + ": " + e.what());
+    throw std::runtime_error("LatentDynamics: bad metadata in " + file.string() + ": " + e.what());
   }
   if (j.value("kind", "") != kKind)
-    throw std::runtime_error("DinoWmPredictor: " + file.string() + " is not a DINO-WM predictor (kind '" +
+    throw std::runtime_error("LatentDynamics: " + file.string() + " is not a DINO-WM predictor (kind '" +
                              j.value("kind", "") + "')");
-  DinoWmPredictorOptions o;
+  LatentDynamicsOptions o;
   o.tokens = j.at("tokens");
   o.feature_dim = j.at("feature_dim");
   o.action_dim = j.at("action_dim");
@@ -371,7 +371,7 @@ std::unique_ptr<DinoWmPredictor> DinoWmPredictor::load(const fs::path& dir_or_fi
   o.layers = j.at("layers");
   o.heads = j.at("heads");
   o.mlp_dim = j.at("mlp_dim");
-  auto p = std::make_unique<DinoWmPredictor>(o, 0);
+  auto p = std::make_unique<LatentDynamics>(o, 0);
   auto& im = *p->impl_;
   try {
     im.net->load(ar);
@@ -387,7 +387,7 @@ std::unique_ptr<DinoWmPredictor> DinoWmPredictor::load(const fs::path& dir_or_fi
     std::copy(h.data_ptr<float>(), h.data_ptr<float>() + o.action_dim, hi.data());
     im.set_bounds(lo, hi);
   } catch (const c10::Error& e) {
-    throw std::runtime_error("DinoWmPredictor: truncated or inconsistent " + file.string() + ": " +
+    throw std::runtime_error("LatentDynamics: truncated or inconsistent " + file.string() + ": " +
                              e.what_without_backtrace());
   }
   im.encoder_hash = j.value("encoder_hash", "");
@@ -395,11 +395,11 @@ std::unique_ptr<DinoWmPredictor> DinoWmPredictor::load(const fs::path& dir_or_fi
   return p;
 }
 
-std::vector<MatrixRowF> DinoWmPredictor::predict(const std::vector<std::vector<MatrixRowF>>& histories,
+std::vector<MatrixRowF> LatentDynamics::predict(const std::vector<std::vector<MatrixRowF>>& histories,
                                                  const std::vector<MatrixRowF>& chunks) const {
   const auto& o = impl_->o;
   if (histories.size() != chunks.size())
-    throw std::invalid_argument("DinoWmPredictor::predict: " + std::to_string(histories.size()) +
+    throw std::invalid_argument("LatentDynamics::predict: " + std::to_string(histories.size()) +
                                 " histories but " + std::to_string(chunks.size()) + " chunks");
   if (histories.empty()) return {};
   c10::InferenceMode im;  // no autograd bookkeeping: less per-op dispatch on small batches
@@ -410,7 +410,7 @@ std::vector<MatrixRowF> DinoWmPredictor::predict(const std::vector<std::vector<M
     hs.push_back(impl_->history_tensor(histories[b]));
     const auto& c = chunks[b];
     if (c.rows() != o.frameskip || c.cols() != o.action_dim)
-      throw std::invalid_argument("DinoWmPredictor::predict: chunk " + std::to_string(b) + " is " + shape(c) +
+      throw std::invalid_argument("LatentDynamics::predict: chunk " + std::to_string(b) + " is " + shape(c) +
                                   ", expected " + std::to_string(o.frameskip) + "x" + std::to_string(o.action_dim));
     std::copy(c.data(), c.data() + c.size(), plan[b].data_ptr<float>());
   }
@@ -421,13 +421,13 @@ std::vector<MatrixRowF> DinoWmPredictor::predict(const std::vector<std::vector<M
   return out;
 }
 
-Eigen::VectorXf DinoWmPredictor::rollout_cost(const std::vector<MatrixRowF>& history, const Eigen::MatrixXf& plans,
+Eigen::VectorXf LatentDynamics::rollout_cost(const std::vector<MatrixRowF>& history, const Eigen::MatrixXf& plans,
                                               int horizon, const MatrixRowF& goal,
                                               const std::vector<float>& step_weights) const {
   const auto& o = impl_->o;
   const int64_t ka = o.frameskip * o.action_dim;
   if (horizon < 1 || plans.cols() != horizon * ka)
-    throw std::invalid_argument("DinoWmPredictor::rollout_cost: plans have " + std::to_string(plans.cols()) +
+    throw std::invalid_argument("LatentDynamics::rollout_cost: plans have " + std::to_string(plans.cols()) +
                                 " columns, expected horizon " + std::to_string(horizon) + " x " +
                                 std::to_string(ka));
   impl_->check(goal, "goal");
@@ -444,13 +444,13 @@ Eigen::VectorXf DinoWmPredictor::rollout_cost(const std::vector<MatrixRowF>& his
   return out;
 }
 
-double DinoWmPredictor::rollout_cost_grad(const std::vector<MatrixRowF>& history, const Eigen::RowVectorXf& plan,
+double LatentDynamics::rollout_cost_grad(const std::vector<MatrixRowF>& history, const Eigen::RowVectorXf& plan,
                                           int horizon, const MatrixRowF& goal, Eigen::RowVectorXf* grad,
                                           const std::vector<float>& step_weights) const {
   const auto& o = impl_->o;
   const int64_t ka = o.frameskip * o.action_dim;
   if (horizon < 1 || plan.size() != horizon * ka)
-    throw std::invalid_argument("DinoWmPredictor::rollout_cost_grad: plan has " + std::to_string(plan.size()) +
+    throw std::invalid_argument("LatentDynamics::rollout_cost_grad: plan has " + std::to_string(plan.size()) +
                                 " values, expected " + std::to_string(horizon * ka));
   impl_->check(goal, "goal");
   torch::AutoGradMode ag(true);
@@ -470,12 +470,12 @@ double DinoWmPredictor::rollout_cost_grad(const std::vector<MatrixRowF>& history
   return cost.item<double>();
 }
 
-MatrixRowF DinoWmPredictor::rollout(const std::vector<MatrixRowF>& history, const Eigen::RowVectorXf& plan,
+MatrixRowF LatentDynamics::rollout(const std::vector<MatrixRowF>& history, const Eigen::RowVectorXf& plan,
                                     int horizon) const {
   const auto& o = impl_->o;
   const int64_t ka = o.frameskip * o.action_dim;
   if (horizon < 1 || plan.size() != horizon * ka)
-    throw std::invalid_argument("DinoWmPredictor::rollout: plan has " + std::to_string(plan.size()) +
+    throw std::invalid_argument("LatentDynamics::rollout: plan has " + std::to_string(plan.size()) +
                                 " values, expected " + std::to_string(horizon * ka));
   c10::InferenceMode im;  // no autograd bookkeeping: less per-op dispatch on small batches
   auto p = impl_->norm_acts(impl_->plans_tensor(plan.data(), 1, horizon));
@@ -483,7 +483,7 @@ MatrixRowF DinoWmPredictor::rollout(const std::vector<MatrixRowF>& history, cons
   return to_matrix(fin[0] * impl_->std + impl_->mean);
 }
 
-double DinoWmPredictor::feature_mse(const MatrixRowF& a, const MatrixRowF& b) const {
+double LatentDynamics::feature_mse(const MatrixRowF& a, const MatrixRowF& b) const {
   impl_->check(a, "features");
   impl_->check(b, "features");
   c10::InferenceMode im;  // no autograd bookkeeping: less per-op dispatch on small batches
@@ -502,7 +502,7 @@ struct Packed {
   std::vector<int64_t> offset, length;
 };
 
-Packed pack(const DinoWmPredictor::Impl& im, const std::vector<FeatureEpisode>& eps) {
+Packed pack(const LatentDynamics::Impl& im, const std::vector<FeatureEpisode>& eps) {
   const auto& o = im.o;
   Packed p;
   int64_t total = 0;
@@ -537,7 +537,7 @@ void set_predictor_threads(int threads) {
   at::set_num_threads(threads);
 }
 
-double train_predictor(DinoWmPredictor& predictor, const std::vector<FeatureEpisode>& train,
+double train_predictor(LatentDynamics& predictor, const std::vector<FeatureEpisode>& train,
                        const PredictorTrainOptions& options, const TrainProgress& progress) {
   if (options.steps < 1 || options.batch < 1 || !(options.lr > 0))
     throw std::invalid_argument("train_predictor: steps, batch and lr must be positive (steps " +
@@ -602,7 +602,7 @@ double train_predictor(DinoWmPredictor& predictor, const std::vector<FeatureEpis
   return running;
 }
 
-PredictorEval evaluate_predictor(const DinoWmPredictor& predictor, const std::vector<FeatureEpisode>& valid,
+PredictorEval evaluate_predictor(const LatentDynamics& predictor, const std::vector<FeatureEpisode>& valid,
                                  int multi_steps, int stride) {
   if (multi_steps < 1 || stride < 1)
     throw std::invalid_argument("evaluate_predictor: multi_steps and stride must be >= 1 (got " +

@@ -1,5 +1,5 @@
 // Tests of the DINO-WM style dynamics predictor on the synthetic disc world.
-#include "stamo/planner/dinowm_predictor.h"
+#include "stamo/planner/latent_dynamics.h"
 
 #include <gtest/gtest.h>
 
@@ -15,12 +15,12 @@ namespace {
 using testing::disc_episodes;
 using testing::disc_predictor_options;
 
-const DinoWmPredictor& trained() {
-  static DinoWmPredictor p = testing::trained_disc_predictor();
+const LatentDynamics& trained() {
+  static LatentDynamics p = testing::trained_disc_predictor();
   return p;
 }
 
-TEST(DinoWmPredictor, LearnsDiscDynamicsFarBetterThanCopyingTheLastFrame) {
+TEST(LatentDynamics, LearnsDiscDynamicsFarBetterThanCopyingTheLastFrame) {
   const auto valid = disc_episodes(10, 30, 99);  // other seed: held-out episodes
   const PredictorEval ev = evaluate_predictor(trained(), valid, 5);
   EXPECT_GT(ev.one_step_samples, 100);
@@ -30,21 +30,21 @@ TEST(DinoWmPredictor, LearnsDiscDynamicsFarBetterThanCopyingTheLastFrame) {
   EXPECT_LT(ev.multi_step_mse, ev.multi_step_copy_mse) << ev.multi_step_mse << " vs " << ev.multi_step_copy_mse;
 }
 
-TEST(DinoWmPredictor, UntrainedPredictorStartsAsCopyLastFrame) {
-  DinoWmPredictor p(disc_predictor_options(), 1);
+TEST(LatentDynamics, UntrainedPredictorStartsAsCopyLastFrame) {
+  LatentDynamics p(disc_predictor_options(), 1);
   const auto ep = disc_episodes(1, 10, 3)[0];
   const auto out = p.predict({{ep.features[0]}}, {MatrixRowF(ep.actions.topRows(2))});
   ASSERT_EQ(out.size(), 1u);
   EXPECT_NEAR((out[0] - ep.features[0]).norm(), 0.0, 1e-5);
 }
 
-TEST(DinoWmPredictor, SaveAndLoadGiveIdenticalPredictionsAndMetadata) {
+TEST(LatentDynamics, SaveAndLoadGiveIdenticalPredictionsAndMetadata) {
   const auto dir = test_temp_dir();
-  DinoWmPredictor p = testing::trained_disc_predictor(50);
+  LatentDynamics p = testing::trained_disc_predictor(50);
   p.set_encoder_hash("0123456789abcdef");
   p.save(dir);
   ASSERT_TRUE(std::filesystem::exists(dir / kPredictorFile));
-  const auto q = DinoWmPredictor::load(dir);
+  const auto q = LatentDynamics::load(dir);
   EXPECT_EQ(q->encoder_hash(), "0123456789abcdef");
   EXPECT_EQ(q->options().frameskip, 2);
   EXPECT_EQ(q->parameter_count(), p.parameter_count());
@@ -57,7 +57,7 @@ TEST(DinoWmPredictor, SaveAndLoadGiveIdenticalPredictionsAndMetadata) {
   std::filesystem::remove_all(dir);
 }
 
-TEST(DinoWmPredictor, BatchedRolloutCostEqualsOneByOne) {
+TEST(LatentDynamics, BatchedRolloutCostEqualsOneByOne) {
   const auto& p = trained();
   const auto ep = disc_episodes(1, 30, 8)[0];
   std::mt19937_64 rng(1);
@@ -74,7 +74,7 @@ TEST(DinoWmPredictor, BatchedRolloutCostEqualsOneByOne) {
   }
 }
 
-TEST(DinoWmPredictor, CostGradientMatchesFiniteDifferences) {
+TEST(LatentDynamics, CostGradientMatchesFiniteDifferences) {
   const auto& p = trained();
   const auto ep = disc_episodes(1, 30, 9)[0];
   const int H = 2, D = H * 4;
@@ -99,7 +99,7 @@ TEST(DinoWmPredictor, CostGradientMatchesFiniteDifferences) {
 // The "all" objective: the cost with per-chunk weights is the weighted sum of the MSE of the
 // features after each chunk (the rollout of the plan's first i chunks) to the goal; its gradient
 // matches finite differences; weights of the wrong length are refused.
-TEST(DinoWmPredictor, WeightedObjectiveIsTheWeightedSumOverChunks) {
+TEST(LatentDynamics, WeightedObjectiveIsTheWeightedSumOverChunks) {
   const auto& p = trained();
   const auto ep = disc_episodes(1, 30, 11)[0];
   const int H = 3, ka = 4;
@@ -136,8 +136,8 @@ TEST(DinoWmPredictor, WeightedObjectiveIsTheWeightedSumOverChunks) {
   }
 }
 
-TEST(DinoWmPredictor, HistoryThreeTrainsAndBeatsCopyLast) {
-  DinoWmPredictor p = testing::trained_disc_predictor(300, 2, 3);
+TEST(LatentDynamics, HistoryThreeTrainsAndBeatsCopyLast) {
+  LatentDynamics p = testing::trained_disc_predictor(300, 2, 3);
   EXPECT_EQ(p.options().history, 3);
   const PredictorEval ev = evaluate_predictor(p, disc_episodes(6, 30, 77), 3);
   EXPECT_LT(ev.one_step_mse, 0.95 * ev.one_step_copy_mse) << ev.one_step_mse << " vs " << ev.one_step_copy_mse;
@@ -147,7 +147,7 @@ TEST(DinoWmPredictor, HistoryThreeTrainsAndBeatsCopyLast) {
   EXPECT_TRUE(c.allFinite());
 }
 
-TEST(DinoWmPredictor, FeaturesOfAnotherShapeAreRefusedNamingTheShapes) {
+TEST(LatentDynamics, FeaturesOfAnotherShapeAreRefusedNamingTheShapes) {
   const auto& p = trained();
   MatrixRowF wrong = MatrixRowF::Zero(16, 3);
   try {
@@ -161,17 +161,17 @@ TEST(DinoWmPredictor, FeaturesOfAnotherShapeAreRefusedNamingTheShapes) {
                std::invalid_argument);
 }
 
-TEST(DinoWmPredictor, MissingOrForeignFileIsRefusedNamingTheFile) {
+TEST(LatentDynamics, MissingOrForeignFileIsRefusedNamingTheFile) {
   const auto dir = test_temp_dir();
   try {
-    DinoWmPredictor::load(dir);
+    LatentDynamics::load(dir);
     FAIL() << "no exception";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("predictor.pt"), std::string::npos) << e.what();
   }
   { std::ofstream(dir / "predictor.pt") << "not a torch archive"; }
   try {
-    DinoWmPredictor::load(dir / "predictor.pt");
+    LatentDynamics::load(dir / "predictor.pt");
     FAIL() << "no exception";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("predictor.pt"), std::string::npos) << e.what();
@@ -179,7 +179,7 @@ TEST(DinoWmPredictor, MissingOrForeignFileIsRefusedNamingTheFile) {
   std::filesystem::remove_all(dir);
 }
 
-TEST(DinoWmPredictor, OptionsOutOfRangeThrowNamingTheValue) {
+TEST(LatentDynamics, OptionsOutOfRangeThrowNamingTheValue) {
   auto o = disc_predictor_options();
   o.heads = 5;
   try {
@@ -190,10 +190,10 @@ TEST(DinoWmPredictor, OptionsOutOfRangeThrowNamingTheValue) {
   }
   o = disc_predictor_options();
   o.frameskip = 0;
-  EXPECT_THROW(DinoWmPredictor(o, 0), std::invalid_argument);
+  EXPECT_THROW(LatentDynamics(o, 0), std::invalid_argument);
   PredictorTrainOptions t;
   t.steps = 0;
-  DinoWmPredictor p(disc_predictor_options(), 0);
+  LatentDynamics p(disc_predictor_options(), 0);
   EXPECT_THROW(train_predictor(p, disc_episodes(2, 10, 1), t), std::invalid_argument);
   t.steps = 10;
   EXPECT_THROW(train_predictor(p, disc_episodes(2, 2, 1), t), std::invalid_argument);  // too short for k = 2

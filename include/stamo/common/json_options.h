@@ -1,5 +1,5 @@
-// Private to planner/: the shared reader of JSON option objects (refiner
-// options, DINO-WM / search options, a bundle manifest's "planner" object).
+// The shared reader of JSON option objects (refiner options, dynamics search options, a bundle
+// manifest's "planner" object). Header only; its user links nlohmann_json.
 #pragma once
 
 #include <nlohmann/json.hpp>

@@ -12,13 +12,14 @@
 
 namespace stamo {
 
-/// Shape of the DINO-WM style dynamics predictor: a small ViT over patch
-/// tokens. Each of `history` frames contributes `tokens` patch tokens; the
-/// embedded action chunk (frameskip x action_dim) of that frame is added to
+/// Shape of the latent dynamics model (the DINO-WM predictor's architecture): a small ViT over
+/// tokens, either dense patch features (the DINO-WM baseline, bundle part "predictor") or the compact
+/// StaMo latent (the Planner's "cem" search, bundle part "latent_predictor"). Each of `history`
+/// frames contributes `tokens` tokens; the embedded action chunk (frameskip x action_dim) of that frame is added to
 /// every one of its tokens; attention is causal over frames (a token sees its
 /// own and earlier frames). The output for frame j is the prediction of the
 /// features `frameskip` steps after frame j (residual on frame j).
-struct DinoWmPredictorOptions {
+struct LatentDynamicsOptions {
   int tokens = 64;       ///< N patch tokens per frame
   int feature_dim = 64;  ///< d per patch token
   int action_dim = 2;    ///< a
@@ -60,26 +61,26 @@ struct PredictorEval {
   int multi_step_samples = 0;
 };
 
-/// Learned dynamics over dense patch features (libtorch inside, pimpl).
+/// Learned dynamics over N x d token features (libtorch inside, pimpl).
 /// Feature and action normalisation (per-channel mean/std of the training
 /// features; action bounds to [-1, 1]) live inside: callers pass raw features
 /// and raw actions. Const methods are thread-safe.
-class DinoWmPredictor {
+class LatentDynamics {
  public:
   /// A freshly initialised predictor; weights drawn from `seed`.
-  explicit DinoWmPredictor(const DinoWmPredictorOptions& options, uint64_t seed = 0);
-  ~DinoWmPredictor();
-  DinoWmPredictor(DinoWmPredictor&&) noexcept;
-  DinoWmPredictor& operator=(DinoWmPredictor&&) noexcept;
+  explicit LatentDynamics(const LatentDynamicsOptions& options, uint64_t seed = 0);
+  ~LatentDynamics();
+  LatentDynamics(LatentDynamics&&) noexcept;
+  LatentDynamics& operator=(LatentDynamics&&) noexcept;
 
   /// Loads a predictor file (or a bundle folder holding predictor.pt). Throws
   /// std::runtime_error naming the file if it is missing or not a predictor.
-  static std::unique_ptr<DinoWmPredictor> load(const std::filesystem::path& dir_or_file);
+  static std::unique_ptr<LatentDynamics> load(const std::filesystem::path& dir_or_file);
   /// Writes the predictor (weights, options, normalisation, encoder hash)
   /// atomically; a folder gets predictor.pt.
   void save(const std::filesystem::path& dir_or_file) const;
 
-  const DinoWmPredictorOptions& options() const;
+  const LatentDynamicsOptions& options() const;
   int parameter_count() const;
   /// Hash of the encoder whose dense features this predictor was trained on:
   /// the bundle manifest's encoder file hash (EncoderSpec::hash), "" = unknown.
@@ -107,7 +108,7 @@ class DinoWmPredictor {
   /// row-major (k x a per chunk). Returns the mean squared error (normalised
   /// units) between the predicted final features and `goal`, per candidate.
   /// With `step_weights` (H values), the cost is instead the weighted sum of
-  /// the MSE after every chunk (DinoWmPlanOptions::step_weights); throws
+  /// the MSE after every chunk (DynamicsSearchOptions::step_weights); throws
   /// std::invalid_argument if it has neither 0 nor H entries.
   Eigen::VectorXf rollout_cost(const std::vector<MatrixRowF>& history, const Eigen::MatrixXf& plans,
                                int horizon, const MatrixRowF& goal,
@@ -128,10 +129,10 @@ class DinoWmPredictor {
   struct Impl;
 
  private:
-  friend double train_predictor(DinoWmPredictor&, const std::vector<FeatureEpisode>&,
+  friend double train_predictor(LatentDynamics&, const std::vector<FeatureEpisode>&,
                                 const PredictorTrainOptions&,
                                 const std::function<void(int, int, double)>&);
-  friend PredictorEval evaluate_predictor(const DinoWmPredictor&, const std::vector<FeatureEpisode>&, int,
+  friend PredictorEval evaluate_predictor(const LatentDynamics&, const std::vector<FeatureEpisode>&, int,
                                           int);
   std::unique_ptr<Impl> impl_;
 };
@@ -144,13 +145,13 @@ using TrainProgress = std::function<void(int, int, double)>;
 /// Sets the feature normalisation from `train` first. Throws
 /// std::invalid_argument if no episode is long enough or shapes disagree.
 /// Returns the final running training loss.
-double train_predictor(DinoWmPredictor& predictor, const std::vector<FeatureEpisode>& train,
+double train_predictor(LatentDynamics& predictor, const std::vector<FeatureEpisode>& train,
                        const PredictorTrainOptions& options, const TrainProgress& progress = {});
 
 /// Held-out one-step and `multi_steps`-chunk autoregressive error, and the
 /// copy-last-frame baseline, over every window of `valid` (start times every
 /// `stride` steps).
-PredictorEval evaluate_predictor(const DinoWmPredictor& predictor,
+PredictorEval evaluate_predictor(const LatentDynamics& predictor,
                                  const std::vector<FeatureEpisode>& valid, int multi_steps = 5,
                                  int stride = 1);
 

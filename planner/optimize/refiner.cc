@@ -8,7 +8,7 @@
 #include <nlopt.hpp>
 #include <stdexcept>
 
-#include "json_options.h"
+#include "stamo/common/json_options.h"
 
 namespace stamo {
 

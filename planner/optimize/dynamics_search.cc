@@ -1,5 +1,5 @@
-// DINO-WM style planning: CEM / gradient descent over action chunks through the predictor.
-#include "stamo/planner/dinowm_planner.h"
+// Search for action chunks through learned latent dynamics: CEM or gradient descent (as DINO-WM).
+#include "stamo/planner/dynamics_search.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,8 +10,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "json_options.h"
-#include "stamo/latent/bundle.h"
+#include "stamo/common/json_options.h"
 
 namespace stamo {
 namespace {
@@ -22,12 +21,12 @@ double ms_since(Clock::time_point t0) {
 }
 
 void need(bool ok, const std::string& what) {
-  if (!ok) throw std::invalid_argument("DinoWmPlanOptions: " + what);
+  if (!ok) throw std::invalid_argument("DynamicsSearchOptions: " + what);
 }
 
 }  // namespace
 
-void DinoWmPlanOptions::validate() const {
+void DynamicsSearchOptions::validate() const {
   need(method == "cem" || method == "gd", "method must be \"cem\" or \"gd\", got \"" + method + "\"");
   need(horizon >= 1 && horizon <= 50, "horizon must be in [1, 50], got " + std::to_string(horizon));
   need(samples >= 2 && samples <= 100000, "samples must be in [2, 100000], got " + std::to_string(samples));
@@ -47,7 +46,7 @@ void DinoWmPlanOptions::validate() const {
        "objective_base must be in (0, 100], got " + std::to_string(objective_base));
 }
 
-std::vector<float> DinoWmPlanOptions::step_weights() const {
+std::vector<float> DynamicsSearchOptions::step_weights() const {
   if (objective != "all") return {};
   std::vector<double> w(static_cast<size_t>(std::max(0, horizon)));
   double sum = 0;
@@ -57,8 +56,8 @@ std::vector<float> DinoWmPlanOptions::step_weights() const {
   return out;
 }
 
-void from_json(const nlohmann::json& j, DinoWmPlanOptions& o) {
-  read_json_options(j, "DinoWmPlanOptions", [&](JsonFields& f) {
+void from_json(const nlohmann::json& j, DynamicsSearchOptions& o) {
+  read_json_options(j, "DynamicsSearchOptions", [&](JsonFields& f) {
     f("method", o.method)
         ("horizon", o.horizon)
         ("samples", o.samples)
@@ -74,57 +73,10 @@ void from_json(const nlohmann::json& j, DinoWmPlanOptions& o) {
   });
 }
 
-DinoWmPlanner::DinoWmPlanner(std::shared_ptr<const Encoder> encoder, std::shared_ptr<const DinoWmPredictor> predictor)
-    : encoder_(std::move(encoder)), predictor_(std::move(predictor)) {
-  if (!encoder_ || !predictor_) throw std::invalid_argument("DinoWmPlanner: null encoder or predictor");
-  const auto info = encoder_->info();
-  const auto& o = predictor_->options();
-  if (info.dense_tokens != o.tokens || info.dense_dim != o.feature_dim)
-    throw std::invalid_argument("DinoWmPlanner: the encoder's dense features are " + std::to_string(info.dense_tokens) +
-                                "x" + std::to_string(info.dense_dim) + " but the predictor was trained on " +
-                                std::to_string(o.tokens) + "x" + std::to_string(o.feature_dim));
-}
-
-PlanResult DinoWmPlanner::plan(const cv::Mat& start, const cv::Mat& goal, const DinoWmPlanOptions& options,
-                               std::mt19937_64& rng, DinoWmPlanInfo* info) const {
-  options.validate();
-  const auto t0 = Clock::now();
-  PlanResult r;
-  if (start.empty() || goal.empty() || start.type() != CV_8UC3 || goal.type() != CV_8UC3) {
-    r.status = PlanStatus::kInvalidInput;
-    r.message = std::string("DinoWmPlanner: ") + (start.empty() || start.type() != CV_8UC3 ? "start" : "goal") +
-                " image is empty or not RGB CV_8UC3";
-    return r;
-  }
-  std::vector<MatrixRowF> f;
-  try {
-    f = encoder_->dense_features_batch({start, goal});
-  } catch (const std::invalid_argument& e) {
-    r.status = PlanStatus::kInvalidInput;
-    r.message = e.what();
-    return r;
-  }
-  const double enc = ms_since(t0);
-  DinoWmPlanInfo local;
-  DinoWmPlanInfo* inf = info ? info : &local;
-  r = plan_features({f[0]}, f[1], options, rng, inf);
-  inf->encode_ms = enc;
-  inf->total_ms = ms_since(t0);
-  r.timings.encode_ms = enc;
-  r.timings.total_ms = inf->total_ms;
-  return r;
-}
-
-PlanResult DinoWmPlanner::plan_features(const std::vector<MatrixRowF>& history, const MatrixRowF& goal,
-                                        const DinoWmPlanOptions& options, std::mt19937_64& rng,
-                                        DinoWmPlanInfo* info, const Eigen::MatrixXd* warm_start) const {
-  return predictor_search(*predictor_, history, goal, options, rng, info, warm_start);
-}
-
-PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<MatrixRowF>& history,
-                            const MatrixRowF& goal, const DinoWmPlanOptions& options, std::mt19937_64& rng,
-                            DinoWmPlanInfo* info, const Eigen::MatrixXd* warm_start,
-                            const Deadline& deadline, double step_ms_estimate) {
+PlanResult dynamics_search(const LatentDynamics& predictor, const std::vector<MatrixRowF>& history,
+                           const MatrixRowF& goal, const DynamicsSearchOptions& options, std::mt19937_64& rng,
+                           DynamicsSearchInfo* info, const Eigen::MatrixXd* warm_start,
+                           const Deadline& deadline, double step_ms_estimate) {
   options.validate();
   const auto t0 = Clock::now();
   PlanResult r;
@@ -132,7 +84,7 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
   const int k = po.frameskip, a = po.action_dim, H = options.horizon, D = H * k * a;
   auto invalid = [&](const std::string& msg) {
     r.status = PlanStatus::kInvalidInput;
-    r.message = "DinoWmPlanner: " + msg;
+    r.message = "dynamics search: " + msg;
     return r;
   };
   if (history.empty()) return invalid("empty feature history");
@@ -166,8 +118,8 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
       mu[i] = std::clamp(2.f * (raw - lo[i]) / span[i] - 1.f, -1.f, 1.f);
     }
   }
-  DinoWmPlanInfo local;
-  DinoWmPlanInfo* inf = info ? info : &local;
+  DynamicsSearchInfo local;
+  DynamicsSearchInfo* inf = info ? info : &local;
   inf->cost_trace.clear();
   inf->rollouts = 0;
   inf->longest_step_ms = 0;
@@ -292,38 +244,6 @@ PlanResult predictor_search(const DinoWmPredictor& predictor, const std::vector<
   r.timings.path_ms = inf->search_ms;
   r.timings.total_ms = inf->search_ms;
   return r;
-}
-
-DinoWmPlanner load_dinowm_planner(const std::string& bundle_dir) {
-  const Manifest m = read_manifest(bundle_dir);
-  if (!m.has_part("predictor")) {
-    std::string have;
-    for (const auto& [name, spec] : m.parts) have += (have.empty() ? "" : ", ") + name;
-    throw std::runtime_error("bundle " + bundle_dir + " has no \"predictor\" part (parts: " +
-                             (have.empty() ? "none" : have) +
-                             "); train one with `stamo train-predictor --model " + bundle_dir + " --data FILE`");
-  }
-  check_part(m, "predictor");
-  const auto& part = m.part("predictor");
-  const std::filesystem::path file = std::filesystem::path(bundle_dir) / (part.file.empty() ? kPredictorFile : part.file);
-  if (!part.hash.empty() && std::filesystem::exists(file) && file_hash(file) != part.hash)
-    throw std::runtime_error("predictor file " + file.string() + " has hash " + file_hash(file) +
-                             " but the manifest lists " + part.hash);
-  auto predictor = std::shared_ptr<const DinoWmPredictor>(DinoWmPredictor::load(file));
-  if (!predictor->encoder_hash().empty() && predictor->encoder_hash() != m.encoder.id)
-    throw std::runtime_error("predictor " + file.string() + " was trained for encoder " + predictor->encoder_hash() +
-                             " but bundle " + bundle_dir + " has encoder " + m.encoder.id);
-  auto encoder = std::shared_ptr<const Encoder>(load_encoder(bundle_dir, m));
-  const auto info = encoder->info();
-  const auto& o = predictor->options();
-  if (info.dense_tokens != o.tokens || info.dense_dim != o.feature_dim)
-    throw std::runtime_error("predictor " + file.string() + " expects " + std::to_string(o.tokens) + "x" +
-                             std::to_string(o.feature_dim) + " dense features but the encoder of " + bundle_dir +
-                             " gives " + std::to_string(info.dense_tokens) + "x" + std::to_string(info.dense_dim));
-  if (o.action_dim != m.action.dim)
-    throw std::runtime_error("predictor " + file.string() + " has action_dim " + std::to_string(o.action_dim) +
-                             " but bundle " + bundle_dir + " has action dim " + std::to_string(m.action.dim));
-  return DinoWmPlanner(encoder, predictor);
 }
 
 }  // namespace stamo

@@ -1,0 +1,63 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <nlohmann/json_fwd.hpp>
+#include <opencv2/core.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "stamo/latent/encoder.h"
+#include "stamo/planner/deadline.h"
+#include "stamo/planner/dynamics_search.h"
+#include "stamo/planner/latent_dynamics.h"
+#include "stamo/planner/plan.h"
+
+namespace stamo {
+
+/// DINO-WM style planner: dense patch features, the learned predictor, and
+/// CEM (or gradient descent) over H action chunks minimising the MSE between
+/// the predicted final features and the goal's ("last" objective; "all" as an
+/// option, DynamicsSearchOptions::objective). Actions
+/// are clipped to the predictor's action bounds. Const methods are
+/// thread-safe; randomness comes only from the generator passed in.
+class DinoWmPlanner {
+ public:
+  /// `encoder` provides dense_features; throws std::invalid_argument if its
+  /// dense shape (EncoderInfo::dense_tokens x dense_dim) differs from the
+  /// predictor's, naming both shapes. (The encoder hash is checked by
+  /// load_dinowm_planner against the bundle manifest.)
+  DinoWmPlanner(std::shared_ptr<const Encoder> encoder, std::shared_ptr<const LatentDynamics> predictor);
+
+  const LatentDynamics& predictor() const { return *predictor_; }
+  const Encoder& encoder() const { return *encoder_; }
+
+  /// Plans from a start and a goal image. PlanResult::actions has H*k rows
+  /// (environment steps), chunk = k; waypoints hold nothing (no compact
+  /// latent). Bad images give status kInvalidInput with a message; bad
+  /// options throw std::invalid_argument.
+  PlanResult plan(const cv::Mat& start, const cv::Mat& goal, const DynamicsSearchOptions& options,
+                  std::mt19937_64& rng, DynamicsSearchInfo* info = nullptr) const;
+
+  /// Plans from features: `history` frames (oldest first; the newest is the
+  /// current one) and the goal's features. `warm_start` (optional, (H*k) x a
+  /// raw actions) seeds the CEM mean / the GD initialisation (MPC re-use of
+  /// the previous plan shifted by the executed chunks).
+  PlanResult plan_features(const std::vector<MatrixRowF>& history, const MatrixRowF& goal,
+                           const DynamicsSearchOptions& options, std::mt19937_64& rng,
+                           DynamicsSearchInfo* info = nullptr, const Eigen::MatrixXd* warm_start = nullptr) const;
+
+ private:
+  std::shared_ptr<const Encoder> encoder_;
+  std::shared_ptr<const LatentDynamics> predictor_;
+};
+
+/// Loads the DINO-WM parts of a bundle: the bundle's encoder and its
+/// "predictor" part (predictor.pt). Throws std::runtime_error naming what is
+/// missing (no predictor part / file) or mismatched (predictor trained for
+/// another encoder hash or feature shape), both sides named.
+DinoWmPlanner load_dinowm_planner(const std::string& bundle_dir);
+
+}  // namespace stamo
