@@ -3,6 +3,9 @@
 // while its bundle does not exist yet.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -293,6 +296,57 @@ TEST(PlanLimits, FarApartHugeAndNonFiniteLatentsAndHugeWaypointCountsAreRefusedN
   r = planner->plan(start, goal, o);
   EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
   EXPECT_NE(r.message.find(std::to_string(kMaxSegments)), std::string::npos) << r.message;
+}
+
+/// The wall example's plan by `path_planner` with `seed`, as bytes (status, actions, waypoints).
+std::string example_plan_bytes(const Planner& planner, const std::string& path_planner, unsigned long long seed) {
+  PlanOptions o;
+  o.path_planner = path_planner;
+  o.seed = seed;
+  const PlanResult r = planner.plan(example_image("wall", "start"), example_image("wall", "goal"), o);
+  std::string out = std::string(to_string(r.status)) + " " + r.message + "\n";
+  out.append(reinterpret_cast<const char*>(r.actions.data()), sizeof(double) * static_cast<size_t>(r.actions.size()));
+  for (const auto& w : r.waypoints)
+    out.append(reinterpret_cast<const char*>(w.matrix().data()), sizeof(float) * static_cast<size_t>(w.size()));
+  return out;
+}
+
+constexpr const char* kPlanSeedChildEnv = "STAMO_PLAN_SEED_CHILD_OUT";
+
+// Issue 23 section 3: a plan depends only on its request. Two processes with different histories
+// (this one planned other rrtconnect and bitstar requests first, on another OMPL global seed; the
+// child plans the request first) give the same rrtconnect and bitstar plans, byte for byte.
+TEST(PlanSeeding, TheSameRequestGivesTheSamePlanInTwoProcessesWithDifferentHistories) {
+  if (!has_bundle("wall")) GTEST_SKIP() << "no bundle at " << bundle("wall");
+  const auto planner = Planner::load(bundle("wall"));
+  for (const unsigned long long s : {3ull, 4ull}) example_plan_bytes(*planner, "bitstar", s);
+  for (const unsigned long long s : {5ull, 6ull}) example_plan_bytes(*planner, "rrtconnect", s);
+  const std::string here = example_plan_bytes(*planner, "rrtconnect", 11) + example_plan_bytes(*planner, "bitstar", 11);
+  ASSERT_EQ(here.rfind("ok ", 0), 0u) << here.substr(0, here.find('\n'));
+  const fs::path file = test_temp_dir() / "child.bin";
+  const std::string cmd = std::string(kPlanSeedChildEnv) + "=" + file.string() + " " +
+                          fs::read_symlink("/proc/self/exe").string() +
+                          " --gtest_also_run_disabled_tests"
+                          " --gtest_filter=PlanSeeding.DISABLED_ChildPlansTheRequestFirst > /dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  std::ifstream in(file, std::ios::binary);
+  const std::string there((std::istreambuf_iterator<char>(in)), {});
+  ASSERT_FALSE(there.empty()) << "the child wrote nothing";
+  EXPECT_TRUE(there == here) << "the other process planned another path";
+  // The seed is what decides: another seed, another rrtconnect plan.
+  EXPECT_NE(example_plan_bytes(*planner, "rrtconnect", 12), example_plan_bytes(*planner, "rrtconnect", 11));
+}
+
+// Not a test of its own: the child process of PlanSeeding.TheSameRequestGivesTheSamePlanInTwoProcesses...
+// (a fresh process, another OMPL global seed, the request first). DISABLED_ so that neither gtest nor
+// ctest runs it alone; run alone anyway, it skips.
+TEST(PlanSeeding, DISABLED_ChildPlansTheRequestFirst) {
+  const char* out = std::getenv(kPlanSeedChildEnv);
+  if (!out) GTEST_SKIP() << "run by PlanSeeding.TheSameRequestGivesTheSamePlanInTwoProcessesWithDifferentHistories";
+  configure_ompl(987654321, false);
+  const auto planner = Planner::load(bundle("wall"));
+  std::ofstream(out, std::ios::binary) << example_plan_bytes(*planner, "rrtconnect", 11)
+                                       << example_plan_bytes(*planner, "bitstar", 11);
 }
 
 }  // namespace
