@@ -186,7 +186,16 @@ TEST_F(ServiceBundleTest, PlanOverDdsEqualsTheInProcessPlannerBitForBit) {
     auto planner = Planner::load(b);
     const Manifest m = read_manifest(b);
     const fs::path a_png = out_dir() / (name + "_start.png"), g_png = out_dir() / (name + "_goal.png");
-    const cv::Mat a_rgb = picture(m.image.width, m.image.height, 0), g_rgb = picture(m.image.width, m.image.height, 12);
+    // The bundle's example images (on its data, so the plans are OK ones); synthetic pictures, which
+    // lie far off a shipped bundle's data (kInvalidInput on both sides), only for other bundles.
+    auto image = [&](const char* which, int shift) {
+      const fs::path file = fs::path(STAMO_SOURCE_DIR) / "examples" / "data" / (name + "_" + which + ".png");
+      cv::Mat bgr = fs::exists(file) ? cv::imread(file.string(), cv::IMREAD_COLOR) : cv::Mat(), rgb;
+      if (bgr.cols != m.image.width || bgr.rows != m.image.height) return picture(m.image.width, m.image.height, shift);
+      cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+      return rgb;
+    };
+    const cv::Mat a_rgb = image("start", 0), g_rgb = image("goal", 12);
     cv::Mat bgr;
     cv::cvtColor(a_rgb, bgr, cv::COLOR_RGB2BGR);
     ASSERT_TRUE(cv::imwrite(a_png.string(), bgr));
