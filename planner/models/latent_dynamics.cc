@@ -1,4 +1,4 @@
-// DINO-WM style dynamics predictor over dense patch features (libtorch).
+// LatentDynamics: the ViT dynamics model over N x d tokens (the DINO-WM predictor's architecture; libtorch).
 #include "stamo/planner/latent_dynamics.h"
 
 #include <ATen/CPUGeneratorImpl.h>
