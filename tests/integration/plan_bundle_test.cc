@@ -3,17 +3,23 @@
 // while its bundle does not exist yet.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "stamo/planner/latent_path.h"
 #include "stamo/planner/manifold.h"
 #include "stamo/planner/planner.h"
 #include "stamo/planner/runner.h"
 #include "stamo/sim/environment.h"
+#include "test_temp_dir.h"
 
 namespace stamo {
 namespace {
@@ -24,11 +30,11 @@ fs::path bundle(const std::string& env) { return fs::path(STAMO_SOURCE_DIR) / "m
 
 bool has_bundle(const std::string& env) { return fs::exists(bundle(env) / "manifest.json"); }
 
-/// A copy of bundle `env` in the temp folder `name` (replaced if present), its manifest changed by `edit`.
+/// A copy of bundle `env` in a fresh temp folder of the running test (named by the test, `name` and the
+/// process id), its manifest changed by `edit`.
 fs::path bundle_copy(const std::string& env, const std::string& name,
                      const std::function<void(nlohmann::json&)>& edit) {
-  const fs::path dir = fs::temp_directory_path() / name;
-  fs::remove_all(dir);
+  const fs::path dir = test_temp_dir(name) / "bundle";
   fs::copy(bundle(env), dir, fs::copy_options::recursive);
   nlohmann::json m = nlohmann::json::parse(std::ifstream(dir / "manifest.json"));
   edit(m);
@@ -47,7 +53,7 @@ std::string load_error_with_planner(const std::string& env, const nlohmann::json
   } catch (const std::runtime_error& e) {
     error = e.what();
   }
-  fs::remove_all(dir);
+  fs::remove_all(dir.parent_path());
   return error;
 }
 
@@ -92,6 +98,38 @@ TEST(PlanWall, OppositeSidesStraightLineInvalidOmplPathValidAndExecutionSucceeds
   EXPECT_GT(run.ompl_plans, 0);
 }
 
+/// examples/data/<env>_<which>.png as RGB (the images `stamo plan` is shown with in the docs).
+cv::Mat example_image(const std::string& env, const std::string& which) {
+  const auto file = fs::path(STAMO_SOURCE_DIR) / "examples" / "data" / (env + "_" + which + ".png");
+  cv::Mat bgr = cv::imread(file.string(), cv::IMREAD_COLOR), rgb;
+  if (bgr.empty()) return bgr;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  return rgb;
+}
+
+// `stamo plan --model models/wall --path prm` on the example images returned a path that left the
+// data manifold ("the subdivided path grazes the edge of the manifold"): OMPL's PRM joined
+// milestones however far apart. Every OMPL planner's path must keep every chord on the manifold.
+TEST(PlanWall, EveryOmplPlannerDetoursOnTheManifoldFromTheExampleImages) {
+  if (!has_bundle("wall")) GTEST_SKIP() << "no bundle at " << bundle("wall");
+  const auto planner = Planner::load(bundle("wall"));
+  const cv::Mat start = example_image("wall", "start"), goal = example_image("wall", "goal");
+  ASSERT_FALSE(start.empty() || goal.empty()) << "no examples/data/wall_{start,goal}.png";
+  for (const std::string name : {"rrtconnect", "prm", "bitstar"}) {
+    PlanOptions o;
+    o.path_planner = name;
+    const PlanResult r = planner->plan(start, goal, o);
+    ASSERT_EQ(r.status, PlanStatus::kOk) << name << ": " << r.message;
+    EXPECT_EQ(r.mode, PathMode::kOmpl) << name;
+    EXPECT_EQ(r.message, "") << name;  // the planner's own check: "... grazes the edge of the manifold"
+    // The chords between interior waypoints, checked strictly (the end chords may enter an end that
+    // lies off the data, which the planner's check allows for).
+    for (size_t i = 2; i + 1 < r.waypoints.size(); ++i)
+      EXPECT_TRUE(planner->manifold()->segment_valid(r.waypoints[i - 1].flat(), r.waypoints[i].flat()))
+          << name << ": chord " << i << " of " << r.waypoints.size() - 1 << " leaves the manifold";
+  }
+}
+
 TEST(PlanWall, AStartOffTheDataFailsOverToRrtConnectOrJoinsTheNearestRoadmapNodes) {
   // Episode 5 of `stamo compare --env wall --seed 1000`: its start has no valid chord to any nearby
   // roadmap node. By default RRTConnect tries from there, for the bundle's fallback budget, and finds
@@ -101,7 +139,7 @@ TEST(PlanWall, AStartOffTheDataFailsOverToRrtConnectOrJoinsTheNearestRoadmapNode
   const fs::path dir = bundle_copy("wall", "stamo_plan_bundle_join_test",
                                    [](nlohmann::json& m) { m["planner"]["path_roadmap_join_nearest"] = true; });
   const auto plain = Planner::load(bundle("wall")), joining = Planner::load(dir);
-  fs::remove_all(dir);
+  fs::remove_all(dir.parent_path());
 
   auto env = sim::make_environment("wall");
   const auto render = render_for(*plain);
@@ -174,8 +212,7 @@ TEST(PlanPushCube, CemSearchThroughLatentDynamicsBeatsTheStraightLineClosedLoop)
 TEST(PlanBundle, HeadForAnotherEncoderIsRefusedNamingBothHashes) {
   if (!has_bundle("reach")) GTEST_SKIP() << "no bundle at " << bundle("reach");
   // Copy the bundle and change the encoder hash a head part was trained for.
-  const fs::path dir = fs::temp_directory_path() / "stamo_plan_bundle_test";
-  fs::remove_all(dir);
+  const fs::path dir = test_temp_dir() / "bundle";
   fs::copy(bundle("reach"), dir, fs::copy_options::recursive);
   std::ifstream in(dir / "manifest.json");
   std::string text((std::istreambuf_iterator<char>(in)), {});
@@ -191,7 +228,7 @@ TEST(PlanBundle, HeadForAnotherEncoderIsRefusedNamingBothHashes) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("ffffffffffffffff"), std::string::npos) << e.what();
   }
-  fs::remove_all(dir);
+  fs::remove_all(dir.parent_path());
 }
 
 TEST(PlanBundle, BadSearchSettingsInTheManifestAreRefusedNamingThem) {
@@ -202,7 +239,7 @@ TEST(PlanBundle, BadSearchSettingsInTheManifestAreRefusedNamingThem) {
   e = load_with({{"search", "cem"}, {"search_options", {{"horizon", 0}}}});
   EXPECT_NE(e.find("horizon"), std::string::npos) << e;
   e = load_with({{"search", "cem"}, {"search_options", {{"samples", "many"}}}});
-  EXPECT_NE(e.find("search_options: DinoWmPlanOptions: 'samples' must be an integer"), std::string::npos) << e;
+  EXPECT_NE(e.find("search_options: DynamicsSearchOptions: 'samples' must be an integer"), std::string::npos) << e;
   e = load_with({{"search", "mppi"}});
   EXPECT_NE(e.find("unknown search 'mppi'"), std::string::npos) << e;
   EXPECT_EQ(load_with({{"search", "none"}}), "");  // a valid setting loads
@@ -259,6 +296,57 @@ TEST(PlanLimits, FarApartHugeAndNonFiniteLatentsAndHugeWaypointCountsAreRefusedN
   r = planner->plan(start, goal, o);
   EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
   EXPECT_NE(r.message.find(std::to_string(kMaxSegments)), std::string::npos) << r.message;
+}
+
+/// The wall example's plan by `path_planner` with `seed`, as bytes (status, actions, waypoints).
+std::string example_plan_bytes(const Planner& planner, const std::string& path_planner, unsigned long long seed) {
+  PlanOptions o;
+  o.path_planner = path_planner;
+  o.seed = seed;
+  const PlanResult r = planner.plan(example_image("wall", "start"), example_image("wall", "goal"), o);
+  std::string out = std::string(to_string(r.status)) + " " + r.message + "\n";
+  out.append(reinterpret_cast<const char*>(r.actions.data()), sizeof(double) * static_cast<size_t>(r.actions.size()));
+  for (const auto& w : r.waypoints)
+    out.append(reinterpret_cast<const char*>(w.matrix().data()), sizeof(float) * static_cast<size_t>(w.size()));
+  return out;
+}
+
+constexpr const char* kPlanSeedChildEnv = "STAMO_PLAN_SEED_CHILD_OUT";
+
+// Issue 23 section 3: a plan depends only on its request. Two processes with different histories
+// (this one planned other rrtconnect and bitstar requests first, on another OMPL global seed; the
+// child plans the request first) give the same rrtconnect and bitstar plans, byte for byte.
+TEST(PlanSeeding, TheSameRequestGivesTheSamePlanInTwoProcessesWithDifferentHistories) {
+  if (!has_bundle("wall")) GTEST_SKIP() << "no bundle at " << bundle("wall");
+  const auto planner = Planner::load(bundle("wall"));
+  for (const unsigned long long s : {3ull, 4ull}) example_plan_bytes(*planner, "bitstar", s);
+  for (const unsigned long long s : {5ull, 6ull}) example_plan_bytes(*planner, "rrtconnect", s);
+  const std::string here = example_plan_bytes(*planner, "rrtconnect", 11) + example_plan_bytes(*planner, "bitstar", 11);
+  ASSERT_EQ(here.rfind("ok ", 0), 0u) << here.substr(0, here.find('\n'));
+  const fs::path file = test_temp_dir() / "child.bin";
+  const std::string cmd = std::string(kPlanSeedChildEnv) + "=" + file.string() + " " +
+                          fs::read_symlink("/proc/self/exe").string() +
+                          " --gtest_also_run_disabled_tests"
+                          " --gtest_filter=PlanSeeding.DISABLED_ChildPlansTheRequestFirst > /dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  std::ifstream in(file, std::ios::binary);
+  const std::string there((std::istreambuf_iterator<char>(in)), {});
+  ASSERT_FALSE(there.empty()) << "the child wrote nothing";
+  EXPECT_TRUE(there == here) << "the other process planned another path";
+  // The seed is what decides: another seed, another rrtconnect plan.
+  EXPECT_NE(example_plan_bytes(*planner, "rrtconnect", 12), example_plan_bytes(*planner, "rrtconnect", 11));
+}
+
+// Not a test of its own: the child process of PlanSeeding.TheSameRequestGivesTheSamePlanInTwoProcesses...
+// (a fresh process, another OMPL global seed, the request first). DISABLED_ so that neither gtest nor
+// ctest runs it alone; run alone anyway, it skips.
+TEST(PlanSeeding, DISABLED_ChildPlansTheRequestFirst) {
+  const char* out = std::getenv(kPlanSeedChildEnv);
+  if (!out) GTEST_SKIP() << "run by PlanSeeding.TheSameRequestGivesTheSamePlanInTwoProcessesWithDifferentHistories";
+  configure_ompl(987654321, false);
+  const auto planner = Planner::load(bundle("wall"));
+  std::ofstream(out, std::ios::binary) << example_plan_bytes(*planner, "rrtconnect", 11)
+                                       << example_plan_bytes(*planner, "bitstar", 11);
 }
 
 }  // namespace
