@@ -48,7 +48,7 @@ json parse_object(const std::string& text, const std::string& origin, const std:
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number too large for a double
     fail(origin, what + " is not valid JSON (" + e.what() + ")");
   }
   if (!j.is_object()) fail(origin, what + " is not a JSON object");

@@ -61,7 +61,7 @@ TorchScriptSidecar TorchScriptSidecar::from_json(const std::string& text, const 
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number too large for a double
     fail(origin, std::string("sidecar is not valid JSON (") + e.what() + ")");
   }
   if (!j.is_object()) fail(origin, "sidecar is not a JSON object");

@@ -35,7 +35,8 @@ ASAN_TESTS=(
 if [ "$MODE" != --fuzz-only ]; then
   echo "[proof] ASan + UBSan build of the torch-free tests (build-asan)"
   cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSTAMO_SANITIZE=address,undefined \
-    -DSTAMO_BUILD_BENCHMARKS=OFF -DSTAMO_WERROR="${STAMO_WERROR:-OFF}" >build-asan.configure.log
+    -DSTAMO_BUILD_BENCHMARKS=OFF -DSTAMO_WERROR="${STAMO_WERROR:-OFF}" >/tmp/stamo-build-asan.configure.log \
+    || { cat /tmp/stamo-build-asan.configure.log; exit 1; }
   targets=()
   for t in "${ASAN_TESTS[@]}"; do targets+=("$(basename "$t")"); done
   # The process tests start these helpers.
@@ -67,7 +68,7 @@ if [ "$MODE" != --asan-only ]; then
   echo "[proof] libFuzzer build (build-fuzz, clang-14)"
   cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang-14 \
     -DCMAKE_CXX_COMPILER=clang++-14 -DSTAMO_FUZZ=ON -DSTAMO_BUILD_TESTS=OFF -DSTAMO_BUILD_BENCHMARKS=OFF \
-    >build-fuzz.configure.log
+    >/tmp/stamo-build-fuzz.configure.log || { cat /tmp/stamo-build-fuzz.configure.log; exit 1; }
   cmake --build build-fuzz -j "$JOBS" --target fuzz_all
   bash fuzz/run.sh build-fuzz -max_total_time="$FUZZ_SECONDS"
 fi

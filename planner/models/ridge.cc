@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace stamo {
 namespace {
@@ -74,10 +75,33 @@ void RidgeRegression::fit(const Eigen::MatrixXd& x_train, const Eigen::MatrixXd&
   const Eigen::RowVectorXd ymean = y_train.colwise().mean();
   const Eigen::MatrixXd yc = y_train.rowwise() - ymean;
 
-  const Eigen::MatrixXd gram = (xs.transpose() * xs) / n;
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(gram);
-  const Eigen::MatrixXd& v = eig.eigenvectors();
-  const Eigen::VectorXd s = eig.eigenvalues().cwiseMax(0.0);
+  // The eigenvectors v and eigenvalues s of the F x F gram X'X / n. With more features than samples
+  // (a real StaMo export's dense features: F = 6144 against a few hundred samples) they come from
+  // the N x N kernel XX' / n instead: its eigenpairs (u, s) with s > 0 give gram's as v = X'u /
+  // sqrt(n s), and gram's other directions are null ones, where q is 0 (O(N^3) instead of O(F^3)).
+  Eigen::MatrixXd v;
+  Eigen::VectorXd s;
+  if (xs.cols() > xs.rows()) {
+    const Eigen::MatrixXd kernel = (xs * xs.transpose()) / n;
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(kernel);
+    const Eigen::VectorXd ks = eig.eigenvalues().cwiseMax(0.0);
+    const double floor = 1e-12 * std::max(1.0, ks.maxCoeff());
+    std::vector<Eigen::Index> keep;
+    for (Eigen::Index i = 0; i < ks.size(); ++i)
+      if (ks[i] > floor) keep.push_back(i);
+    v.resize(xs.cols(), static_cast<Eigen::Index>(keep.size()));
+    s.resize(static_cast<Eigen::Index>(keep.size()));
+    for (size_t c = 0; c < keep.size(); ++c) {
+      const Eigen::Index i = keep[c];
+      s[static_cast<Eigen::Index>(c)] = ks[i];
+      v.col(static_cast<Eigen::Index>(c)) = xs.transpose() * eig.eigenvectors().col(i) / std::sqrt(n * ks[i]);
+    }
+  } else {
+    const Eigen::MatrixXd gram = (xs.transpose() * xs) / n;
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(gram);
+    v = eig.eigenvectors();
+    s = eig.eigenvalues().cwiseMax(0.0);
+  }
   const Eigen::MatrixXd q = v.transpose() * (xs.transpose() * yc / n);  // F x out
   const Eigen::MatrixXd xvs =
       (x_val.rowwise() - st.mean).array().rowwise() / st.sd.array();

@@ -189,6 +189,10 @@ TEST(Manifest, MalformedManifestsAreRefusedNamingTheFileAndTheKey) {
   write_text(dir / "manifest.json", "{\"schema_version\": 1,");
   msg = error_of([&] { read_manifest(dir); });
   EXPECT_TRUE(contains(msg, "manifest.json") && contains(msg, "not valid JSON")) << msg;
+  // A number beyond a double (found by fuzz_manifest): refused like any invalid JSON, not a crash.
+  write_text(dir / "manifest.json", "{\"schema_version\": 1, \"chunk\": 41e308}");
+  msg = error_of([&] { read_manifest(dir); });
+  EXPECT_TRUE(contains(msg, "manifest.json") && contains(msg, "not valid JSON") && contains(msg, "41e308")) << msg;
 }
 
 TEST(Manifest, OversizedOrDeepManifestsAreRefusedBeforeParsing) {

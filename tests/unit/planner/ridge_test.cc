@@ -89,5 +89,28 @@ TEST(RidgeTest, BadInputThrowsInvalidArgument) {
   EXPECT_THROW(RidgeRegression::from_json(nlohmann::json{{"input_dim", 2}}), std::runtime_error);
 }
 
+// More features than samples (a real StaMo export's dense features): fit() solves in the sample
+// dimension; its weights for each lambda equal the direct solve of (X'X/n + lambda I) w = X'y/n.
+TEST(RidgeTest, MoreFeaturesThanSamplesFitsAsTheDirectSolve) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> n01(0, 1);
+  Eigen::MatrixXd w(2, 300);
+  for (Eigen::Index i = 0; i < w.size(); ++i) w.data()[i] = n01(rng) / 10;
+  const Eigen::VectorXd c = Eigen::VectorXd::Constant(2, 0.3);
+  Eigen::MatrixXd x, y, xv, yv;
+  make_linear(80, w, c, 0.1, 3, &x, &y);
+  make_linear(40, w, c, 0.1, 4, &xv, &yv);
+  for (const double lambda : {1e-3, 0.1, 10.0}) {
+    RidgeOptions o;
+    o.lambdas = {lambda};
+    RidgeRegression dual, direct;
+    dual.fit(x, y, xv, yv, o);
+    direct.fit_fixed(x, y, lambda, o.standardize);
+    EXPECT_LT((dual.weights() - direct.weights()).cwiseAbs().maxCoeff(), 1e-8 * (1 + direct.weights().cwiseAbs().maxCoeff()))
+        << "lambda " << lambda;
+    EXPECT_LT((dual.bias() - direct.bias()).cwiseAbs().maxCoeff(), 1e-8) << "lambda " << lambda;
+  }
+}
+
 }  // namespace
 }  // namespace stamo
