@@ -1,10 +1,13 @@
 #include "stamo/latent/bundle.h"
 
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 #include "stamo/common/atomic_file.h"
+#include "stamo/common/json_integer.h"
 #include "stamo/common/json_text.h"
 #include "stamo/common/text.h"
 
@@ -30,6 +33,11 @@ const json& key(const json& j, const char* k, const std::string& origin, const s
 template <class T>
 T get(const json& j, const char* k, const std::string& origin, const std::string& where) {
   const json& v = key(j, k, origin, where);
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    if (const auto x = json_integer<T>(v)) return *x;
+    fail(origin, "key '" + where + k + "' must be an integer within [" + std::to_string(std::numeric_limits<T>::min()) +
+                     ", " + std::to_string(std::numeric_limits<T>::max()) + "] (" + v.dump() + ")");
+  }
   try {
     return v.get<T>();
   } catch (const json::exception&) {

@@ -2,12 +2,15 @@
 // apart from the encoder so that it builds without libtorch (fuzz/fuzz_sidecar.cc).
 #include <array>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
+#include "stamo/common/json_integer.h"
 #include "stamo/latent/torchscript_encoder.h"
 
 namespace stamo {
@@ -24,6 +27,12 @@ template <class T>
 T get(const json& j, const char* k, const std::string& origin) {
   auto it = j.find(k);
   if (it == j.end()) fail(origin, "missing key '" + std::string(k) + "'");
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    if (const auto x = json_integer<T>(*it)) return *x;
+    fail(origin, "key '" + std::string(k) + "' must be an integer within [" +
+                     std::to_string(std::numeric_limits<T>::min()) + ", " +
+                     std::to_string(std::numeric_limits<T>::max()) + "] (" + it->dump() + ")");
+  }
   try {
     return it->get<T>();
   } catch (const json::exception&) {

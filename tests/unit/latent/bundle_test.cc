@@ -189,6 +189,22 @@ TEST(Manifest, MalformedManifestsAreRefusedNamingTheFileAndTheKey) {
   write_text(dir / "manifest.json", "{\"schema_version\": 1,");
   msg = error_of([&] { read_manifest(dir); });
   EXPECT_TRUE(contains(msg, "manifest.json") && contains(msg, "not valid JSON")) << msg;
+  // An integer key holding a number beyond int (found by fuzz_manifest: nlohmann's conversion of
+  // 2.2e24 to int is undefined behaviour), or not an integer: refused naming the key.
+  {
+    auto j = nlohmann::json::parse(good.to_json());
+    for (const char* v : {"2.2e24", "4294967296", "2.5", "-1e300"}) {
+      std::string text = j.dump();
+      const std::string key = "\"chunk\":";
+      const size_t at = text.find(key);
+      ASSERT_NE(at, std::string::npos);
+      const size_t end = text.find_first_of(",}", at);
+      text = text.substr(0, at + key.size()) + v + text.substr(end);
+      write_text(dir / "manifest.json", text);
+      msg = error_of([&] { read_manifest(dir); });
+      EXPECT_TRUE(contains(msg, "manifest.json") && contains(msg, "'chunk' must be an integer")) << v << ": " << msg;
+    }
+  }
   // A number beyond a double (found by fuzz_manifest): refused like any invalid JSON, not a crash.
   write_text(dir / "manifest.json", "{\"schema_version\": 1, \"chunk\": 41e308}");
   msg = error_of([&] { read_manifest(dir); });
