@@ -39,7 +39,9 @@ for t in "${TARGETS[@]}"; do
         -artifact_prefix="$work/")
   [ -f "fuzz/dict/$name.dict" ] && args+=(-dict="fuzz/dict/$name.dict")
   start=$(date +%s)
-  ASAN_OPTIONS="$ASAN_BASE${ASAN_EXTRA[$t]:-}" "$bin" "${args[@]}" "$work/corpus" "fuzz/corpus/$name" >"$work.log" 2>&1
+  seeds=()
+  [ -d "fuzz/corpus/$name" ] && seeds+=("fuzz/corpus/$name")
+  ASAN_OPTIONS="$ASAN_BASE${ASAN_EXTRA[$t]:-}" "$bin" "${args[@]}" "$work/corpus" "${seeds[@]}" >"$work.log" 2>&1
   rc=$?
   secs=$(( $(date +%s) - start ))
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$work.log" | tail -1 | grep -o '[0-9]*$')

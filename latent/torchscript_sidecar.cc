@@ -24,6 +24,24 @@ namespace {
 }
 
 template <class T>
+T get(const json& j, const char* k, const std::string& origin);
+
+/// An array of ints (a shape): every element an integer within int's range.
+template <>
+std::vector<int> get<std::vector<int>>(const json& j, const char* k, const std::string& origin) {
+  auto it = j.find(k);
+  if (it == j.end()) fail(origin, "missing key '" + std::string(k) + "'");
+  if (!it->is_array()) fail(origin, "key '" + std::string(k) + "' must be an array of integers (" + it->dump() + ")");
+  std::vector<int> out;
+  for (const json& e : *it) {
+    const auto x = json_integer<int>(e);
+    if (!x) fail(origin, "key '" + std::string(k) + "' must hold integers within int's range (" + e.dump() + ")");
+    out.push_back(*x);
+  }
+  return out;
+}
+
+template <class T>
 T get(const json& j, const char* k, const std::string& origin) {
   auto it = j.find(k);
   if (it == j.end()) fail(origin, "missing key '" + std::string(k) + "'");

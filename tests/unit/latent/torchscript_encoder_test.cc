@@ -277,6 +277,30 @@ TEST(TorchScriptSidecar, RoundTripsThroughJson) {
   EXPECT_EQ(r.dense_dim, 384);
 }
 
+// Hostile sidecars (found by fuzz_sidecar): numbers beyond a double or beyond int in a size or a
+// shape are refused naming the key, never converted out of range.
+TEST(TorchScriptSidecar, OutOfRangeNumbersAreRefusedNamingTheKey) {
+  const std::string good = mean_sidecar(224, 2, 1024).to_json();
+  auto with = [&](const std::string& key, const std::string& value) {
+    nlohmann::json j = nlohmann::json::parse(good);
+    j[key] = nlohmann::json::parse(value);
+    try {
+      TorchScriptSidecar::from_json(j.dump(), "enc.pt.json");
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  for (const auto& [key, value] : std::vector<std::pair<std::string, std::string>>{
+           {"width", "2.2e24"}, {"width", "4294967296"}, {"height", "2.5"},
+           {"output_shape", "[1, 2, 3.3e35]"}, {"output_shape", "[1, 2, -1e300]"}, {"output_shape", "[1, \"2\", 3]"}}) {
+    const std::string msg = with(key, value);
+    EXPECT_NE(msg.find("enc.pt.json"), std::string::npos) << key << " = " << value << ": " << msg;
+    EXPECT_NE(msg.find(key), std::string::npos) << key << " = " << value << ": " << msg;
+  }
+  EXPECT_THROW(TorchScriptSidecar::from_json("{\"width\": 221e3084}", "enc.pt.json"), std::runtime_error);
+}
+
 // ---- Files saved by PyTorch itself (tests/fixtures/make_torchscript_encoder.py).
 
 const char* kSystemPython = "/usr/bin/python3";
