@@ -117,12 +117,12 @@ void latent_to_msg(const LatentState& z, stamo_msg_Latent& out) {
 
 ImageData image_from_msg(const stamo_msg_Image& m, const char* which, std::string& err) {
   ImageData d;
-  switch (m.format) {
+  switch (raw_format(m)) {
     case stamo_msg_IMAGE_NONE: d.format = ImageData::Format::kNone; break;
     case stamo_msg_IMAGE_ENCODED: d.format = ImageData::Format::kEncoded; break;
     case stamo_msg_IMAGE_RAW_RGB8: d.format = ImageData::Format::kRawRgb8; break;
     default:
-      if (err.empty()) err = std::string(which) + " image has unknown format " + std::to_string(static_cast<int>(m.format));
+      if (err.empty()) err = std::string(which) + " image has unknown format " + std::to_string(raw_format(m));
       return d;
   }
   d.width = static_cast<int>(std::min<uint32_t>(m.width, 1u << 30));
@@ -258,7 +258,7 @@ PlanReplyData reply_from_msg(const stamo_msg_PlanReply& m) {
   PlanReplyData d;
   d.guid = m.header.guid;
   d.seq = m.header.seq;
-  const int st = static_cast<int>(m.status);
+  const int32_t st = raw_enum(m.status);
   d.status = (st >= 0 && st <= 5) ? static_cast<ReplyStatus>(st) : ReplyStatus::kInternalError;
   d.message = m.message ? m.message : "";
   PlanResult& r = d.result;
@@ -283,8 +283,9 @@ PlanReplyData reply_from_msg(const stamo_msg_PlanReply& m) {
       r.waypoints.emplace_back(std::move(mat));
     }
   }
-  r.mode = m.mode == stamo_msg_PATH_OMPL      ? PathMode::kOmpl
-           : m.mode == stamo_msg_PATH_ROADMAP ? PathMode::kRoadmap
+  const int32_t mode = raw_enum(m.mode);
+  r.mode = mode == stamo_msg_PATH_OMPL      ? PathMode::kOmpl
+           : mode == stamo_msg_PATH_ROADMAP ? PathMode::kRoadmap
                                               : PathMode::kStraight;
   r.confidence = m.confidence;
   r.timings.encode_ms = m.timings.encode_ms;

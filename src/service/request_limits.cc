@@ -58,7 +58,7 @@ std::string check_image(const stamo_msg_Image& img, const char* which, const Ser
   const std::string w = which;
   uint64_t width = 0, height = 0;
   const char* source = "";
-  switch (img.format) {
+  switch (raw_format(img)) {
     case stamo_msg_IMAGE_NONE: return w + " image is missing";
     case stamo_msg_IMAGE_ENCODED: {
       if (img.data._length == 0 || img.data._buffer == nullptr) return w + " image: no bytes";
@@ -91,7 +91,7 @@ std::string check_image(const stamo_msg_Image& img, const char* which, const Ser
       }
       break;
     }
-    default: return w + " image has unknown format " + std::to_string(static_cast<long long>(img.format));
+    default: return w + " image has unknown format " + std::to_string(raw_format(img));
   }
   if (model && (width != static_cast<uint64_t>(model->width) || height != static_cast<uint64_t>(model->height))) {
     return w + " image is " + size_str(width, height) + " but model '" + printable(model->name) + "' expects " +
@@ -147,7 +147,7 @@ struct Digest {
   }
   void str(const char* s) { bytes(s ? s : "", bounded_strlen(s)); }
   void image(const stamo_msg_Image& m) {
-    word(static_cast<uint64_t>(m.format));
+    word(static_cast<uint64_t>(static_cast<uint32_t>(raw_format(m))));
     word((static_cast<uint64_t>(m.width) << 32) | m.height);
     bytes(m.data._buffer, m.data._buffer ? m.data._length : 0);
   }
@@ -192,7 +192,7 @@ std::string check_request(const stamo_msg_PlanRequest& m, const ServiceLimits& l
   if (!std::isfinite(o.deadline_ms) || o.deadline_ms < 0) {
     return "options: deadline_ms must be finite and >= 0, got " + std::to_string(o.deadline_ms);
   }
-  const bool imgs = m.start.format != stamo_msg_IMAGE_NONE || m.goal.format != stamo_msg_IMAGE_NONE;
+  const bool imgs = raw_format(m.start) != stamo_msg_IMAGE_NONE || raw_format(m.goal) != stamo_msg_IMAGE_NONE;
   const bool lats = m.start_latent.values._length > 0 || m.goal_latent.values._length > 0;
   if (imgs && lats) return "request carries both images and latents; send one kind";
   if (!imgs && !lats) return "request carries neither images nor latents";
