@@ -1,6 +1,7 @@
 // TorchScriptSidecar: the JSON sidecar of a TorchScript encoder (torchscript_encoder.h). Kept
 // apart from the encoder so that it builds without libtorch (fuzz/fuzz_sidecar.cc).
 #include <array>
+#include <cmath>
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -58,13 +59,21 @@ T get(const json& j, const char* k, const std::string& origin) {
   }
 }
 
+/// `x` (the value of key `k`) as a float: finite and within float's range (a double beyond it
+/// would become inf, or, converted, undefined behaviour).
+float to_float(double x, const char* k, const std::string& origin) {
+  if (!std::isfinite(x) || std::fabs(x) > static_cast<double>(std::numeric_limits<float>::max()))
+    fail(origin, "key '" + std::string(k) + "' holds " + std::to_string(x) + ", not a finite float");
+  return static_cast<float>(x);
+}
+
 std::array<float, 3> get3(const json& j, const char* k, std::array<float, 3> fallback,
                           const std::string& origin) {
   if (!j.contains(k)) return fallback;
-  const auto v = get<std::vector<float>>(j, k, origin);
+  const auto v = get<std::vector<double>>(j, k, origin);
   if (v.size() != 3)
     fail(origin, "key '" + std::string(k) + "' must have 3 values, got " + std::to_string(v.size()));
-  return {v[0], v[1], v[2]};
+  return {to_float(v[0], k, origin), to_float(v[1], k, origin), to_float(v[2], k, origin)};
 }
 
 }  // namespace
@@ -101,7 +110,7 @@ TorchScriptSidecar TorchScriptSidecar::from_json(const std::string& text, const 
   if (j.contains("channel_order")) s.channel_order = get<std::string>(j, "channel_order", origin);
   if (s.channel_order != "rgb" && s.channel_order != "bgr")
     fail(origin, "channel_order '" + s.channel_order + "' is not 'rgb' or 'bgr'");
-  if (j.contains("scale")) s.scale = get<float>(j, "scale", origin);
+  if (j.contains("scale")) s.scale = to_float(get<double>(j, "scale", origin), "scale", origin);
   s.mean = get3(j, "mean", s.mean, origin);
   s.std = get3(j, "std", s.std, origin);
   for (float v : s.std)

@@ -293,7 +293,8 @@ TEST(TorchScriptSidecar, OutOfRangeNumbersAreRefusedNamingTheKey) {
   };
   for (const auto& [key, value] : std::vector<std::pair<std::string, std::string>>{
            {"width", "2.2e24"}, {"width", "4294967296"}, {"height", "2.5"},
-           {"output_shape", "[1, 2, 3.3e35]"}, {"output_shape", "[1, 2, -1e300]"}, {"output_shape", "[1, \"2\", 3]"}}) {
+           {"output_shape", "[1, 2, 3.3e35]"}, {"output_shape", "[1, 2, -1e300]"}, {"output_shape", "[1, \"2\", 3]"},
+           {"std", "[2.151e307, 0.25, 0.25]"}, {"mean", "[0.5, 1e39, 0.5]"}, {"scale", "1e300"}}) {
     const std::string msg = with(key, value);
     EXPECT_NE(msg.find("enc.pt.json"), std::string::npos) << key << " = " << value << ": " << msg;
     EXPECT_NE(msg.find(key), std::string::npos) << key << " = " << value << ": " << msg;
