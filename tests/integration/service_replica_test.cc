@@ -175,7 +175,9 @@ TEST_F(ServiceReplicaTest, ReplicaKilledMidRunLosesNoRequest) {
   constexpr int kDomain = 162;
   constexpr int kClients = 4, kRequests = 100;
   Replica a = start_replica(kDomain, "A", {"m1", "m2"}, 5);
-  Replica b = start_replica(kDomain, "B", {"m1", "m2"}, 5);
+  // B plans slowly (60 ms a request), so that a request is almost always in flight there when it
+  // is killed (with 5 ms, a clean-clone CI run killed it between two of its requests).
+  Replica b = start_replica(kDomain, "B", {"m1", "m2"}, 60);
   Replica c = start_replica(kDomain, "C", {"m1", "m2"}, 5);
   ASSERT_TRUE(wait_for_replicas(kDomain, 3));
   std::map<std::string, Replica*> ids{{"A", &a}, {"B", &b}, {"C", &c}};
