@@ -131,6 +131,26 @@ cv::Mat picture(int w, int h, int shift) {
   return m;
 }
 
+/// examples/data/<name>_<which>.png, the shipped bundle <name>'s example frame.
+fs::path example_png(const std::string& name, const char* which) {
+  return fs::path(STAMO_SOURCE_DIR) / "examples" / "data" / (name + "_" + which + ".png");
+}
+
+/// An image file as RGB (the planner's input).
+cv::Mat read_rgb(const fs::path& file) {
+  cv::Mat rgb;
+  cv::cvtColor(cv::imread(file.string(), cv::IMREAD_COLOR), rgb, cv::COLOR_BGR2RGB);
+  return rgb;
+}
+
+/// The test's client: its domain, a 60 s timeout.
+ClientOptions client_options() {
+  ClientOptions co;
+  co.domain = kDomain;
+  co.timeout = 60s;
+  return co;
+}
+
 class Server {
  public:
   explicit Server(const fs::path& models, std::vector<std::string> extra = {}) {
@@ -179,10 +199,7 @@ TEST_F(ServiceBundleTest, PlanOverDdsEqualsTheInProcessPlannerBitForBit) {
   ASSERT_FALSE(bundles.empty()) << "no usable bundle in " << dir;
 
   Server server(dir);
-  ClientOptions co;
-  co.domain = kDomain;
-  co.timeout = 60s;
-  PlanClient client(co);
+  PlanClient client(client_options());
   ASSERT_TRUE(client.wait_for_service(60s)) << "stamo serve did not come up; see bundle_serve.log";
 
   int ok_plans = 0;
@@ -193,12 +210,11 @@ TEST_F(ServiceBundleTest, PlanOverDdsEqualsTheInProcessPlannerBitForBit) {
     // A shipped bundle plans its example pair (frames of its environment: a synthetic picture lies
     // far off its data and is refused before planning); the fixture bundle, which has no manifold,
     // plans synthetic pictures.
-    const fs::path examples = fs::path(STAMO_SOURCE_DIR) / "examples" / "data";
-    fs::path a_png = examples / (name + "_start.png"), g_png = examples / (name + "_goal.png");
+    fs::path a_png = example_png(name, "start"), g_png = example_png(name, "goal");
     cv::Mat a_rgb, g_rgb, bgr;
     if (fs::exists(a_png) && fs::exists(g_png)) {
-      cv::cvtColor(cv::imread(a_png.string(), cv::IMREAD_COLOR), a_rgb, cv::COLOR_BGR2RGB);
-      cv::cvtColor(cv::imread(g_png.string(), cv::IMREAD_COLOR), g_rgb, cv::COLOR_BGR2RGB);
+      a_rgb = read_rgb(a_png);
+      g_rgb = read_rgb(g_png);
     } else {
       a_png = out_dir() / (name + "_start.png");
       g_png = out_dir() / (name + "_goal.png");
@@ -271,14 +287,10 @@ TEST_F(ServiceBundleTest, PlanOverDdsEqualsTheInProcessPlannerBitForBit) {
 // answers the same request with the same cap.
 TEST_F(ServiceBundleTest, APathSearchPastTheServiceWorkCapIsNoPathNamingTheCap) {
   const fs::path dir = bundles_dir(), b = dir / "wall";
-  const fs::path a_png = fs::path(STAMO_SOURCE_DIR) / "examples" / "data" / "wall_start.png";
-  const fs::path g_png = fs::path(STAMO_SOURCE_DIR) / "examples" / "data" / "wall_goal.png";
+  const fs::path a_png = example_png("wall", "start"), g_png = example_png("wall", "goal");
   if (!usable_bundle(b) || !fs::exists(a_png)) GTEST_SKIP() << "no shipped wall bundle in " << dir;
   Server server(dir, {"--max-path-checks", "40"});
-  ClientOptions co;
-  co.domain = kDomain;
-  co.timeout = 60s;
-  PlanClient client(co);
+  PlanClient client(client_options());
   ASSERT_TRUE(client.wait_for_service(60s)) << "the server did not come up; see bundle_serve.log";
   PlanRequestData q;
   q.model = "wall";
@@ -290,9 +302,7 @@ TEST_F(ServiceBundleTest, APathSearchPastTheServiceWorkCapIsNoPathNamingTheCap) 
   EXPECT_NE(r.message.find("max_path_checks"), std::string::npos) << r.message;
 
   auto planner = Planner::load(b);
-  cv::Mat a_rgb, g_rgb;
-  cv::cvtColor(cv::imread(a_png.string(), cv::IMREAD_COLOR), a_rgb, cv::COLOR_BGR2RGB);
-  cv::cvtColor(cv::imread(g_png.string(), cv::IMREAD_COLOR), g_rgb, cv::COLOR_BGR2RGB);
+  const cv::Mat a_rgb = read_rgb(a_png), g_rgb = read_rgb(g_png);
   PlanOptions o = q.options;
   o.max_path_checks = 40;
   const PlanResult want = planner->plan(a_rgb, g_rgb, o);
@@ -308,20 +318,14 @@ TEST_F(ServiceBundleTest, APathSearchPastTheServiceWorkCapIsNoPathNamingTheCap) 
 // DEADLINE_EXCEEDED, within 20% of the deadline as the client measures the round trip.
 TEST_F(ServiceBundleTest, AShortDeadlineOnARealBundleIsAnsweredWithinTwentyPercentOfIt) {
   const fs::path dir = bundles_dir(), b = dir / "push_cube";
-  const fs::path a_png = fs::path(STAMO_SOURCE_DIR) / "examples" / "data" / "push_cube_start.png";
-  const fs::path g_png = fs::path(STAMO_SOURCE_DIR) / "examples" / "data" / "push_cube_goal.png";
+  const fs::path a_png = example_png("push_cube", "start"), g_png = example_png("push_cube", "goal");
   if (!usable_bundle(b) || !fs::exists(a_png)) GTEST_SKIP() << "no shipped push_cube bundle in " << dir;
   auto planner = Planner::load(b);
-  cv::Mat a_rgb, g_rgb;
-  cv::cvtColor(cv::imread(a_png.string(), cv::IMREAD_COLOR), a_rgb, cv::COLOR_BGR2RGB);
-  cv::cvtColor(cv::imread(g_png.string(), cv::IMREAD_COLOR), g_rgb, cv::COLOR_BGR2RGB);
+  const cv::Mat a_rgb = read_rgb(a_png), g_rgb = read_rgb(g_png);
   const PlanResult full = planner->plan(a_rgb, g_rgb, PlanOptions{});
   ASSERT_TRUE(full) << full.message;
   Server server(dir);
-  ClientOptions co;
-  co.domain = kDomain;
-  co.timeout = 60s;
-  PlanClient client(co);
+  PlanClient client(client_options());
   ASSERT_TRUE(client.wait_for_service(60s)) << "the server did not come up; see bundle_serve.log";
   PlanRequestData q;
   q.model = "push_cube";
