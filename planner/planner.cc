@@ -15,6 +15,7 @@
 #include "stamo/planner/action_head.h"
 #include "stamo/planner/forward_model.h"
 #include "stamo/planner/manifold.h"
+#include "stamo/planner/transition_graph.h"
 #include "stamo/planner/tuples.h"
 #include "stamo/common/json_options.h"
 
@@ -139,6 +140,20 @@ Planner::Planner(PlannerParts parts) : impl_(std::make_unique<Impl>()) {
     throw std::invalid_argument(who + ": unknown search '" + p.search + "' (none, cem)");
   if (p.search == "cem" && !p.latent_predictor)
     throw std::invalid_argument(who + ": default search 'cem' needs a latent predictor");
+  if (p.search_seed != "line" && p.search_seed != "graph")
+    throw std::invalid_argument(who + ": unknown search seed '" + p.search_seed + "' (line, graph)");
+  if (p.search_seed == "graph" && !p.transitions)
+    throw std::invalid_argument(who + ": search seed 'graph' needs the '" + std::string(kTransitionsPart) +
+                                "' part (run `stamo build-transitions`)");
+  if (p.search_seed_spacing != "steps" && p.search_seed_spacing != "length")
+    throw std::invalid_argument(who + ": unknown search seed spacing '" + p.search_seed_spacing + "' (steps, length)");
+  if (p.search_seed_join < 1 || p.search_seed_join > 64)
+    throw std::invalid_argument(who + ": search_seed_join must be in [1, 64], got " +
+                                std::to_string(p.search_seed_join));
+  if (p.transitions && (p.transitions->tokens() != impl_->tokens || p.transitions->dim() != impl_->dim))
+    throw std::invalid_argument(who + ": transition graph latents are " +
+                                shape(p.transitions->tokens(), p.transitions->dim()) + ", the head expects " +
+                                shape(impl_->tokens, impl_->dim));
   try {
     p.search_options.validate();
   } catch (const std::invalid_argument& e) {
@@ -207,6 +222,10 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
     p.manifold = std::make_shared<const LatentManifold>(LatentManifold::load(dir / m.part(kLatentsPart).file));
     p.motion_length = p.manifold->motion_length();
   }
+  if (m.has_part(kTransitionsPart) && !m.part(kTransitionsPart).file.empty()) {
+    check_part(m, kTransitionsPart);
+    p.transitions = std::make_shared<const TransitionGraph>(TransitionGraph::load(dir / m.part(kTransitionsPart).file));
+  }
   if (m.has_part(kLatentPredictorPart) && !m.part(kLatentPredictorPart).file.empty()) {
     check_part(m, kLatentPredictorPart);
     const fs::path f = dir / m.part(kLatentPredictorPart).file;
@@ -229,7 +248,10 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
             ("path_range", p.path.range)
             ("motion_length", p.motion_length)
             ("search", p.search)
-            ("search_cap_to_path", p.search_cap_to_path);
+            ("search_cap_to_path", p.search_cap_to_path)
+            ("search_seed", p.search_seed)
+            ("search_seed_join", p.search_seed_join)
+            ("search_seed_spacing", p.search_seed_spacing);
         if (const auto* r = f.object("refiner")) from_json(*r, p.refiner);
         if (const auto* so = f.object("search_options")) {
           try {
@@ -409,19 +431,22 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
   const int K = static_cast<int>(r.waypoints.size()) - 1;
   const int k = p.chunk, a = impl_->action_dim;
   const HeadSpec& hs = head->spec();
-  Eigen::MatrixXd inputs(K, hs.input_dim);
-  for (int i = 0; i < K; ++i) {
-    const LatentState dz = r.waypoints[static_cast<size_t>(i)].motion_to(r.waypoints[static_cast<size_t>(i) + 1]);
-    inputs.row(i) = head_input(r.waypoints[static_cast<size_t>(i)], dz, hs.with_state).transpose();
-  }
-  const Eigen::MatrixXd flat = head->predict_rows(inputs);  // K x (k*a), step after step
-  Eigen::MatrixXd actions(K * k, a);
-  for (int i = 0; i < K; ++i)
-    for (int s = 0; s < k; ++s)
-      for (int j = 0; j < a; ++j) {
-        const double v = flat(i, s * a + j);
-        actions(i * k + s, j) = std::clamp(v, p.action_low[j], p.action_high[j]);
-      }
+  // The head's chunks for the motions between consecutive waypoints, clipped to the bounds.
+  auto decode = [&](const std::vector<LatentState>& wps) {
+    const int segments = static_cast<int>(wps.size()) - 1;
+    Eigen::MatrixXd inputs(segments, hs.input_dim);
+    for (int i = 0; i < segments; ++i) {
+      const LatentState dz = wps[static_cast<size_t>(i)].motion_to(wps[static_cast<size_t>(i) + 1]);
+      inputs.row(i) = head_input(wps[static_cast<size_t>(i)], dz, hs.with_state).transpose();
+    }
+    const Eigen::MatrixXd flat = head->predict_rows(inputs);  // segments x (k*a), step after step
+    Eigen::MatrixXd out(segments * k, a);
+    for (int i = 0; i < segments; ++i)
+      for (int s = 0; s < k; ++s)
+        for (int j = 0; j < a; ++j) out(i * k + s, j) = std::clamp(flat(i, s * a + j), p.action_low[j], p.action_high[j]);
+    return out;
+  };
+  const Eigen::MatrixXd actions = decode(r.waypoints);
   r.timings.head_ms = ms_since(th);
   if (!actions.allFinite()) return done(PlanStatus::kInvalidInput, "the head produced a non-finite action");
   r.actions = actions;
@@ -458,23 +483,58 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
   // the head decoded them, with their path waypoints.
   if (search == "cem") {
     const auto ts = Clock::now();
+    // The first mean: the actions so far along the latent path, or (search_seed "graph") the head's
+    // actions along the data's transition graph, whose K segments then cap the horizon.
+    int seed_k = K;
+    Eigen::MatrixXd seed_actions = r.actions;
+    std::vector<LatentState> seed_waypoints = r.waypoints;
+    if (p.search_seed == "graph" && p.transitions) {
+      const GraphPath gp = p.transitions->shortest_path(z0.flat(), zg.flat(), p.search_seed_join);
+      if (gp.found) {
+        std::vector<LatentState> line{z0};
+        for (int node : gp.nodes)
+          line.push_back(LatentState::from_flat(p.transitions->points().row(node).transpose(), impl_->tokens, impl_->dim));
+        line.push_back(zg);
+        if (p.search_seed_spacing == "steps") {
+          // Waypoints at every chunk-th node (each a recorded step of the data), the goal last.
+          const int stride = std::max(1, p.chunk / std::max(1, p.transitions->stride()));
+          const int nodes = static_cast<int>(gp.nodes.size());
+          seed_k = std::clamp((nodes + stride - 1) / stride, o.min_waypoints, o.max_waypoints);
+          seed_waypoints.assign({z0});
+          for (int i = 1; i < seed_k; ++i) {
+            const int at = std::min(nodes - 1, (i * nodes) / seed_k);
+            seed_waypoints.push_back(line[static_cast<size_t>(at) + 1]);
+          }
+          seed_waypoints.push_back(zg);
+        } else {
+          seed_k = choose_segments(path_length(line), impl_->path->motion_length(), o.min_waypoints, o.max_waypoints);
+          seed_waypoints = resample_by_arc_length(line, seed_k);
+        }
+        seed_actions = decode(seed_waypoints);
+        r.message += std::string(r.message.empty() ? "" : "; ") + "search seeded by the transition graph (" +
+                     std::to_string(gp.nodes.size()) + " nodes, " + std::to_string(gp.links) + " links, " +
+                     std::to_string(seed_k) + " segments)";
+      } else {
+        r.message += std::string(r.message.empty() ? "" : "; ") + "search seeded by the line: " + gp.message;
+      }
+    }
     DynamicsSearchOptions so = p.search_options;
-    if (p.search_cap_to_path) so.horizon = std::clamp(K, 1, so.horizon);
+    if (p.search_cap_to_path) so.horizon = std::clamp(seed_k, 1, so.horizon);
     const int H = so.horizon;
     std::mt19937_64 rng(o.seed ^ 0x5EA2C4ull);
     DynamicsSearchInfo info;
     const PlanResult s = dynamics_search(*p.latent_predictor, {z0.matrix()}, zg.matrix(), so, rng, &info,
-                                          &r.actions, deadline, impl_->cem_iteration_ms_per_chunk.load() * H);
+                                          &seed_actions, deadline, impl_->cem_iteration_ms_per_chunk.load() * H);
     if (info.longest_step_ms > 0) impl_->cem_iteration_ms_per_chunk.store(info.longest_step_ms / H);
     if (s.status == PlanStatus::kDeadlineExceeded) {
       r.timings.search_ms = ms_since(ts);
       return too_late(("the CEM search (" + s.message + ")").c_str());
     }
     if (!s) return done(s.status, "search: " + s.message);
-    const int rows = std::max(H, K) * k;
+    const int rows = std::max(H, seed_k) * k;
     Eigen::MatrixXd acts(rows, a);
     acts.topRows(H * k) = s.actions;
-    if (K > H) acts.bottomRows((K - H) * k) = r.actions.bottomRows((K - H) * k);
+    if (seed_k > H) acts.bottomRows((seed_k - H) * k) = seed_actions.bottomRows((seed_k - H) * k);
     std::vector<LatentState> wps{z0};
     const Eigen::RowVectorXf flat_plan = [&] {
       Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> f = s.actions.cast<float>();
@@ -484,7 +544,7 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
       if (over_deadline()) break;
       wps.emplace_back(p.latent_predictor->rollout({z0.matrix()}, flat_plan.head(h * k * a), h));
     }
-    for (int i = H + 1; i <= K; ++i) wps.push_back(r.waypoints[static_cast<size_t>(i)]);
+    for (int i = H + 1; i <= seed_k; ++i) wps.push_back(seed_waypoints[static_cast<size_t>(i)]);
     r.timings.search_ms = ms_since(ts);
     if (over_deadline()) return too_late("the search's waypoints");
     r.actions = std::move(acts);
@@ -497,6 +557,7 @@ const Encoder* Planner::encoder() const { return impl_->p.encoder.get(); }
 const LatentManifold* Planner::manifold() const { return impl_->p.manifold.get(); }
 const ForwardModel* Planner::forward() const { return impl_->p.forward.get(); }
 const LatentDynamics* Planner::latent_predictor() const { return impl_->p.latent_predictor.get(); }
+const TransitionGraph* Planner::transitions() const { return impl_->p.transitions.get(); }
 const std::string& Planner::default_search() const { return impl_->p.search; }
 const DynamicsSearchOptions& Planner::search_options() const { return impl_->p.search_options; }
 const RefinerOptions& Planner::refiner_options() const { return impl_->p.refiner; }

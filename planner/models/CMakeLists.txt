@@ -5,7 +5,7 @@
 # Library stamo_plan_types: the plan values' names and checks (plan.cc: PlanStatus / PathMode
 # names, validate_plan_options), torch- and OMPL-free: the service and its client validate
 # requests with it without linking the planner.
-add_library(stamo_plan_types STATIC plan.cc)
+add_library(stamo_plan_types STATIC plan.cc plan_warnings.cc)
 target_link_libraries(stamo_plan_types PUBLIC stamo_headers stamo_latent_state)
 stamo_warnings(stamo_plan_types)
 

@@ -21,6 +21,7 @@ set(STAMO_CLI_SOURCES
   plan_viz.cc
   cmd_eval.cc
   cmd_build_manifold.cc
+  cmd_build_transitions.cc
   cmd_init_bundle.cc
   cmd_render.cc
 )

@@ -15,6 +15,7 @@
 #include "stamo/latent/stamo_encoder.h"
 #include "stamo/planner/latent_path.h"
 #include "stamo/planner/manifold.h"
+#include "stamo/planner/plan_warnings.h"
 #include "stamo/planner/planner.h"
 
 namespace stamo::cli {
@@ -138,6 +139,7 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
     o.deadline_ms = a->deadline_ms;
     o.seed = a->seed;
     const PlanResult r = planner->plan(start, goal, o);
+    const std::vector<std::string> warnings = plan_warnings(r, planner->action_low(), planner->action_high());
     if (!a->viz.empty() && r) write_rgb(a->viz, render_plan_picture(*planner, start, goal, r), a->force);
     if (g.json) {
       nlohmann::json j = plan_json(r, *planner);
@@ -146,11 +148,13 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
       j["path_planner"] = o.path_planner;
       j["search"] = o.search.empty() ? planner->default_search() : o.search;
       if (!a->viz.empty() && r) j["viz"] = a->viz;
+      j["warnings"] = warnings;
       std::printf("%s\n", j.dump(2).c_str());
     } else {
       print_plan(r);
       if (!a->viz.empty() && r) std::printf("\npicture     %s\n", a->viz.c_str());
     }
+    for (const std::string& w : warnings) std::fprintf(stderr, "stamo: warning: %s\n", w.c_str());
     if (r.status == PlanStatus::kInvalidInput) throw UsageError(r.message);
     if (!r)
       throw CommandFailed(std::string("no plan: ") + to_string(r.status) + (r.message.empty() ? "" : ": ") +

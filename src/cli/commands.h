@@ -48,6 +48,7 @@ void add_compare_command(CLI::App& app, GlobalOptions& g);
 void add_plan_command(CLI::App& app, GlobalOptions& g);
 void add_eval_command(CLI::App& app, GlobalOptions& g);
 void add_build_manifold_command(CLI::App& app, GlobalOptions& g);
+void add_build_transitions_command(CLI::App& app, GlobalOptions& g);
 void add_init_bundle_command(CLI::App& app, GlobalOptions& g);
 void add_render_command(CLI::App& app, GlobalOptions& g);
 // STAMO_CLI_COMMANDS

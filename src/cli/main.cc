@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
   add_plan_command(app, g);
   add_eval_command(app, g);
   add_build_manifold_command(app, g);
+  add_build_transitions_command(app, g);
   add_init_bundle_command(app, g);
   add_render_command(app, g);
   // STAMO_CLI_REGISTER

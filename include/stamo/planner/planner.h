@@ -21,6 +21,7 @@ namespace stamo {
 class ActionHead;
 class ForwardModel;
 class LatentManifold;
+class TransitionGraph;
 struct Manifest;
 
 /// The planner's default CEM settings for its "cem" search: horizon 5 chunks, 100 samples,
@@ -48,6 +49,19 @@ struct PlannerParts {
   DynamicsSearchOptions search_options = default_latent_search_options();
   /// Cap the search horizon at the latent path's K segments (manifest planner.search_cap_to_path).
   bool search_cap_to_path = true;
+  /// The data's transition graph (bundle part "transitions"); null: none.
+  std::shared_ptr<const TransitionGraph> transitions;
+  /// Where the "cem" search's first mean comes from (manifest planner.search_seed): "line", the
+  /// head's (refined) actions along the latent path; or "graph", the head's actions along the
+  /// shortest path through `transitions` (the data's own motions), its K segments capping the
+  /// horizon; if the graph has no path, the line's. "graph" needs `transitions`.
+  std::string search_seed = "line";
+  /// "graph": graph nodes nearest to the start (goal) joined to it.
+  int search_seed_join = 4;
+  /// "graph": how the graph path becomes waypoints (manifest planner.search_seed_spacing): "steps",
+  /// every chunk-th node of the path (the data's own timing: a recorded step per node); "length",
+  /// evenly by latent arc length, one typical chunk motion per segment.
+  std::string search_seed_spacing = "steps";
   Eigen::VectorXd action_low, action_high;  ///< a each
   int chunk = 0;                            ///< k actions per segment
   /// Typical latent length of one chunk's motion (sets K); 0: the manifold's.
@@ -100,6 +114,8 @@ class Planner {
   const ForwardModel* forward() const;
   /// Learned latent dynamics of the "cem" search; null if absent.
   const LatentDynamics* latent_predictor() const;
+  /// The data's transition graph; null if absent.
+  const TransitionGraph* transitions() const;
   /// The default search ("none" or "cem") and its CEM settings.
   const std::string& default_search() const;
   const DynamicsSearchOptions& search_options() const;

@@ -75,3 +75,13 @@ stamo_test(deadline_test
   SERIAL
   LABELS unit planner bundle
   TIMEOUT 300)
+
+stamo_test(transition_graph_test
+  SOURCES transition_graph_test.cc
+  LIBS stamo_path
+  LABELS unit planner)
+
+stamo_test(plan_warnings_test
+  SOURCES plan_warnings_test.cc
+  LIBS stamo_plan_types
+  LABELS unit planner)
