@@ -488,7 +488,11 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
     int seed_k = K;
     Eigen::MatrixXd seed_actions = r.actions;
     std::vector<LatentState> seed_waypoints = r.waypoints;
-    if (p.search_seed == "graph" && p.transitions) {
+    const std::string& seed_from = o.search_seed.empty() ? p.search_seed : o.search_seed;
+    if (seed_from == "graph" && !p.transitions)
+      return done(PlanStatus::kInvalidInput, "search seed 'graph' needs the model's '" + std::string(kTransitionsPart) +
+                                                 "' part (run `stamo build-transitions`)");
+    if (seed_from == "graph") {
       const GraphPath gp = p.transitions->shortest_path(z0.flat(), zg.flat(), p.search_seed_join);
       if (gp.found) {
         std::vector<LatentState> line{z0};
@@ -559,6 +563,7 @@ const ForwardModel* Planner::forward() const { return impl_->p.forward.get(); }
 const LatentDynamics* Planner::latent_predictor() const { return impl_->p.latent_predictor.get(); }
 const TransitionGraph* Planner::transitions() const { return impl_->p.transitions.get(); }
 const std::string& Planner::default_search() const { return impl_->p.search; }
+const std::string& Planner::default_search_seed() const { return impl_->p.search_seed; }
 const DynamicsSearchOptions& Planner::search_options() const { return impl_->p.search_options; }
 const RefinerOptions& Planner::refiner_options() const { return impl_->p.refiner; }
 const ActionHead* Planner::head(const std::string& name) const {

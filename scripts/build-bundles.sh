@@ -40,5 +40,10 @@ for e in "${envs[@]}"; do
       --threads 2 --viz "models/$e/latent_predictor_nn.png" --force
     "$B" bundle set "models/$e" search=cem \
       --json '{"search_options": {"horizon": 5, "samples": 200, "topk": 20, "iterations": 12, "init_std": 0.5}}'
+    # The data's transition graph; the CEM search starts from the head's actions along its shortest path
+    # (going round the cube as the recorded pushes do). Chosen on tuning seed 100, 40 episodes: graph
+    # seed 22/40 against the line's 13/40 (docs/results.md).
+    "$B" build-transitions --model "models/$e" --data "data/$e.hdf5" --force
+    "$B" bundle set "models/$e" search_seed=graph
   fi
 done

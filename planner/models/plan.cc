@@ -58,6 +58,8 @@ std::string validate_plan_options(const PlanOptions& o) {
     return "unknown head '" + printable(o.head) + "' (linear, mlp, or empty for the model's default)";
   if (!o.search.empty() && o.search != "none" && o.search != "cem")
     return "unknown search '" + printable(o.search) + "' (none, cem)";
+  if (!o.search_seed.empty() && o.search_seed != "line" && o.search_seed != "graph")
+    return "unknown search seed '" + printable(o.search_seed) + "' (line, graph)";
   if (o.max_path_checks < 0)
     return "max_path_checks must be >= 0 (0: no cap), got " + std::to_string(o.max_path_checks);
   const auto names = path_planner_names();

@@ -24,7 +24,7 @@ namespace stamo::cli {
 namespace {
 
 struct EvalArgs {
-  std::string env, model, mode = "mpc", goals = "dset", path = PlanOptions{}.path_planner, head, out, search;
+  std::string env, model, mode = "mpc", goals = "dset", path = PlanOptions{}.path_planner, head, out, search, search_seed;
   int episodes = 100;
   uint64_t seed = 1;
   bool no_refine = false;
@@ -93,6 +93,10 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--search", a->search,
                 "After the head: none, or cem through the bundle's latent dynamics (default: the bundle's)")
       ->check(CLI::IsMember({"none", "cem"}));
+  c->add_option("--search-seed", a->search_seed,
+                "cem: start from the head's actions along the latent line or along the bundle's transition graph "
+                "(default: the bundle's)")
+      ->check(CLI::IsMember({"line", "graph"}));
   c->add_option("--replan-every", a->replan_every, "mpc: chunks executed between plans")
       ->check(CLI::PositiveNumber);
   c->add_option("--max-steps", a->max_steps, "Step budget per episode (0: the environment's)");
@@ -140,6 +144,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
     ro.plan.head = a->head;
     ro.plan.path_planner = a->path;
     ro.plan.search = a->search;
+    ro.plan.search_seed = a->search_seed;
     ro.plan.max_waypoints = a->max_waypoints;
     ro.plan.seed = a->seed;
     GoalOptions go;
@@ -193,6 +198,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
                         {"head", a->head.empty() ? planner->default_head() : a->head},
                         {"refine", !a->no_refine},
                         {"search", a->search.empty() ? planner->default_search() : a->search},
+                        {"search_seed", a->search_seed.empty() ? planner->default_search_seed() : a->search_seed},
                         {"replan_every", a->replan_every},
                         {"successes", successes},
                         {"success_rate", rate},

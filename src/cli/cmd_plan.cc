@@ -23,7 +23,7 @@ namespace stamo::cli {
 namespace {
 
 struct PlanArgs {
-  std::string model, start, goal, viz, head, path = PlanOptions{}.path_planner, search;
+  std::string model, start, goal, viz, head, path = PlanOptions{}.path_planner, search, search_seed;
   bool no_refine = false;
   bool force = false;
   int max_waypoints = 32;
@@ -102,6 +102,10 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--search", a->search,
                 "After the head: none, or cem through the bundle's latent dynamics (default: the bundle's)")
       ->check(CLI::IsMember({"none", "cem"}));
+  c->add_option("--search-seed", a->search_seed,
+                "cem: start from the head's actions along the latent line or along the bundle's transition graph "
+                "(default: the bundle's)")
+      ->check(CLI::IsMember({"line", "graph"}));
   c->add_option("--max-waypoints", a->max_waypoints, "Upper bound on the number of segments")
       ->check(CLI::PositiveNumber);
   c->add_option("--deadline-ms", a->deadline_ms, "Planning deadline in ms (0: none)");
@@ -135,6 +139,7 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
     o.head = a->head;
     o.path_planner = a->path;
     o.search = a->search;
+    o.search_seed = a->search_seed;
     o.max_waypoints = a->max_waypoints;
     o.deadline_ms = a->deadline_ms;
     o.seed = a->seed;

@@ -181,8 +181,8 @@ TEST(PlanReach, ClosedLoopSucceedsInAtLeast90PercentOf50SeededEpisodes) {
 
 // push_cube: the straight latent line moves effector and cube together and fails; the bundle's
 // default CEM search through its learned latent dynamics finds pushes. Measured on these 12
-// episodes (seed 7): CEM 3/12, straight line 0/12 (`stamo eval --env push_cube --seed 7
-// --episodes 12 [--search none]`); 100 episodes of seed 100 in the README: 30% vs 2%.
+// episodes (seed 7): CEM 7/12 (from the graph seed; 3/12 from the line), straight line 0/12
+// (`stamo eval --env push_cube --seed 7 --episodes 12 [--search none]`).
 TEST(PlanPushCube, CemSearchThroughLatentDynamicsBeatsTheStraightLineClosedLoop) {
   if (!has_bundle("push_cube")) GTEST_SKIP() << "no bundle at " << bundle("push_cube");
   configure_ompl(1, false);
@@ -207,6 +207,37 @@ TEST(PlanPushCube, CemSearchThroughLatentDynamicsBeatsTheStraightLineClosedLoop)
   }
   EXPECT_GE(ok_cem, 2) << "cem " << ok_cem << "/12";
   EXPECT_GT(ok_cem, ok_none) << "cem " << ok_cem << "/12, straight line " << ok_none << "/12";
+}
+
+// push_cube: the bundle's CEM search starts from the head's actions along the data's transition graph
+// (planner.search_seed "graph"): the effector goes round the cube as the recorded pushes did, where
+// the latent line moves the cube without a push. Measured on these 12 episodes (seed 7):
+// graph 7/12, line 3/12 (`stamo eval --env push_cube --seed 7 --episodes 12
+// --search-seed graph|line`).
+TEST(PlanPushCube, GraphSeededSearchSucceedsInAtLeast5Of12ClosedLoopEpisodesAndBeatsTheLineSeed) {
+  if (!has_bundle("push_cube")) GTEST_SKIP() << "no bundle at " << bundle("push_cube");
+  configure_ompl(1, false);
+  const auto planner = Planner::load(bundle("push_cube"));
+  ASSERT_NE(planner->transitions(), nullptr) << "the push_cube bundle has no transitions part";
+  ASSERT_EQ(planner->default_search_seed(), "graph");
+  auto env = sim::make_environment("push_cube");
+  const auto render = render_for(*planner);
+  GoalOptions g;
+  g.kind = "dset";
+  int ok_graph = 0, ok_line = 0;
+  for (const std::string seed_from : {"graph", "line"}) {
+    RunOptions o;
+    o.mode = "mpc";
+    o.plan.search_seed = seed_from;
+    for (int i = 0; i < 12; ++i) {
+      const uint64_t seed = 7 * 1000003ull + static_cast<uint64_t>(i);
+      const Eigen::VectorXd goal = make_episode_goal(*env, seed, g);
+      const RunResult r = run_episode(*planner, *env, render_state(*env, goal, render), o, render);
+      (seed_from == "graph" ? ok_graph : ok_line) += r.success;
+    }
+  }
+  EXPECT_GE(ok_graph, 5) << "graph " << ok_graph << "/12";
+  EXPECT_GT(ok_graph, ok_line) << "graph " << ok_graph << "/12, line " << ok_line << "/12";
 }
 
 TEST(PlanBundle, HeadForAnotherEncoderIsRefusedNamingBothHashes) {

@@ -51,6 +51,9 @@ struct PlanOptions {
   /// After the head (and refiner): "none", "cem" (search the first chunks through the bundle's
   /// learned latent dynamics, warm-started from the head's actions), or "" for the bundle's default.
   std::string search = "";
+  /// Where the "cem" search starts: "line" (the head's actions along the latent path), "graph" (along
+  /// the bundle's transition graph, see PlannerParts::search_seed), or "" for the bundle's default.
+  std::string search_seed = "";
   int max_waypoints = 32;       ///< upper bound on K segments, in [min_waypoints, kMaxSegments]
   int min_waypoints = 1;        ///< >= 1
   /// A hard budget in milliseconds, counted from the call's start (> 0), or 0 for none (library use;

@@ -118,6 +118,8 @@ class Planner {
   const TransitionGraph* transitions() const;
   /// The default search ("none" or "cem") and its CEM settings.
   const std::string& default_search() const;
+  /// Where the "cem" search starts by default ("line" or "graph").
+  const std::string& default_search_seed() const;
   const DynamicsSearchOptions& search_options() const;
   /// The refiner's options (RefinerOptions defaults, then the manifest's planner.refiner).
   const RefinerOptions& refiner_options() const;
