@@ -251,7 +251,8 @@ std::unique_ptr<Planner> Planner::load(const fs::path& dir) {
             ("search_cap_to_path", p.search_cap_to_path)
             ("search_seed", p.search_seed)
             ("search_seed_join", p.search_seed_join)
-            ("search_seed_spacing", p.search_seed_spacing);
+            ("search_seed_spacing", p.search_seed_spacing)
+            ("segments_fit_bounds", p.segments_fit_bounds);
         if (const auto* r = f.object("refiner")) from_json(*r, p.refiner);
         if (const auto* so = f.object("search_options")) {
           try {
@@ -431,8 +432,9 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
   const int K = static_cast<int>(r.waypoints.size()) - 1;
   const int k = p.chunk, a = impl_->action_dim;
   const HeadSpec& hs = head->spec();
-  // The head's chunks for the motions between consecutive waypoints, clipped to the bounds.
-  auto decode = [&](const std::vector<LatentState>& wps) {
+  // The head's chunks for the motions between consecutive waypoints, clipped to the bounds; *over (if
+  // given) is set to the largest factor by which a raw action exceeds its bound (<= 1: none does).
+  auto decode = [&](const std::vector<LatentState>& wps, double* over = nullptr) {
     const int segments = static_cast<int>(wps.size()) - 1;
     Eigen::MatrixXd inputs(segments, hs.input_dim);
     for (int i = 0; i < segments; ++i) {
@@ -441,12 +443,38 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
     }
     const Eigen::MatrixXd flat = head->predict_rows(inputs);  // segments x (k*a), step after step
     Eigen::MatrixXd out(segments * k, a);
+    double worst = 0;
     for (int i = 0; i < segments; ++i)
       for (int s = 0; s < k; ++s)
-        for (int j = 0; j < a; ++j) out(i * k + s, j) = std::clamp(flat(i, s * a + j), p.action_low[j], p.action_high[j]);
+        for (int j = 0; j < a; ++j) {
+          const double v = flat(i, s * a + j);
+          if (v > 0 && p.action_high[j] > 0 && std::isfinite(p.action_high[j])) worst = std::max(worst, v / p.action_high[j]);
+          if (v < 0 && p.action_low[j] < 0 && std::isfinite(p.action_low[j])) worst = std::max(worst, v / p.action_low[j]);
+          out(i * k + s, j) = std::clamp(v, p.action_low[j], p.action_high[j]);
+        }
+    if (over) *over = worst;
     return out;
   };
-  const Eigen::MatrixXd actions = decode(r.waypoints);
+  double over = 0;
+  Eigen::MatrixXd actions = decode(r.waypoints, &over);
+  if (p.segments_fit_bounds && over > 1 + 1e-9 && K < o.max_waypoints) {
+    // The same query with enough segments that each chunk's motion fits the bounds.
+    PathOptions fit = po;
+    fit.min_segments = std::min(o.max_waypoints, static_cast<int>(std::ceil(K * over)));
+    LatentPathResult again;
+    try {
+      again = impl_->path->plan(z0, zg, fit);
+    } catch (const std::invalid_argument&) {
+      again.found = false;
+    }
+    r.path_checks += again.checks;
+    if (again.deadline_exceeded || over_deadline()) return too_late("the latent path (fitting the bounds)");
+    if (again.found) {
+      r.waypoints = std::move(again.waypoints);
+      actions = decode(r.waypoints);
+    }
+  }
+  const int K_head = static_cast<int>(r.waypoints.size()) - 1;
   r.timings.head_ms = ms_since(th);
   if (!actions.allFinite()) return done(PlanStatus::kInvalidInput, "the head produced a non-finite action");
   r.actions = actions;
@@ -485,7 +513,7 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
     const auto ts = Clock::now();
     // The first mean: the actions so far along the latent path, or (search_seed "graph") the head's
     // actions along the data's transition graph, whose K segments then cap the horizon.
-    int seed_k = K;
+    int seed_k = K_head;
     Eigen::MatrixXd seed_actions = r.actions;
     std::vector<LatentState> seed_waypoints = r.waypoints;
     const std::string& seed_from = o.search_seed.empty() ? p.search_seed : o.search_seed;

@@ -66,6 +66,11 @@ struct PlannerParts {
   int chunk = 0;                            ///< k actions per segment
   /// Typical latent length of one chunk's motion (sets K); 0: the manifold's.
   double motion_length = 0;
+  /// Choose the segment count so the head's actions fit the bounds (manifest planner.segments_fit_bounds):
+  /// when the head asks for more than a bound allows (by a factor f > 1, the largest over the plan's
+  /// actions), the path is queried again with f x K segments (at most max_waypoints), so the plan does
+  /// not stop short with clipped actions. Off: K from the latent length alone.
+  bool segments_fit_bounds = false;
   /// Defaults of the latent path queries (time limit, resolution, range);
   /// planner name, segment bounds and seed come from PlanOptions.
   PathOptions path;
