@@ -1,10 +1,15 @@
-# Library stamo_eval: measuring planners, above the planner and the baseline. The closed-loop
-# episode runner (on the simulated environments) and the action probes.
+# Library stamo_eval: measuring planners, above the planner and the baseline. The one closed-loop
+# episode loop (on the simulated environments) with an EpisodePlanner adapter per planner, the
+# report schema of eval and compare (reading, merging, tables) and the action probes.
 add_library(stamo_eval STATIC
   runner.cc
+  episode_planner.cc
+  report.cc
+  report_table.cc
+  training_seeds.cc
   probe.cc
 )
-target_link_libraries(stamo_eval PUBLIC stamo_planner stamo_dinowm PRIVATE spdlog::spdlog)
+target_link_libraries(stamo_eval PUBLIC stamo_planner stamo_dinowm nlohmann_json::nlohmann_json PRIVATE stamo_data spdlog::spdlog)
 if(TARGET stamo_sim)
   target_link_libraries(stamo_eval PUBLIC stamo_sim)
 endif()

@@ -6,6 +6,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "stamo/eval/episode_planner.h"
 #include "stamo/planner/planner.h"
 
 namespace stamo {
@@ -25,8 +26,8 @@ double goal_distance(const sim::Environment& env, const Eigen::VectorXd& goal_st
   return std::sqrt(d2);
 }
 
-RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::Mat& goal_image,
-                      const RunOptions& o, const sim::RenderOptions& render) {
+RunResult run_episode(EpisodePlanner& planner, sim::Environment& env, const cv::Mat& goal_image,
+                      uint64_t episode_seed, const RunOptions& o, const sim::RenderOptions& render) {
   if (o.mode != "open" && o.mode != "mpc")
     throw std::invalid_argument("run_episode: mode must be 'open' or 'mpc', got '" + o.mode + "'");
   if (o.replan_every < 1)
@@ -35,6 +36,7 @@ RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::M
   RunResult r;
   const int budget = o.max_steps > 0 ? o.max_steps : env.max_episode_steps();
   const Eigen::VectorXd goal = env.goal();
+  planner.begin_episode(goal_image, episode_seed, o);
   auto finish = [&](std::string msg) {
     if (o.keep_frames) r.frames.push_back(env.render(render).clone());
     r.success = env.success();
@@ -46,18 +48,14 @@ RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::M
   while (r.steps < budget) {
     const cv::Mat now = env.render(render).clone();
     if (o.keep_frames) r.frames.push_back(now);
-    PlanOptions po = o.plan;
     const auto t0 = std::chrono::steady_clock::now();
-    PlanResult plan = planner.plan(now, goal_image, po);
+    const PlanResult plan = planner.plan(now);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     ++r.plans;
+    r.call_ms.push_back(ms);
+    r.plan_ms += ms;
     if (!plan.message.empty())  // why a detour fell back or failed (stamo -v)
-      spdlog::debug("runner: plan {} ({}, {:.0f} ms): {}", r.plans, to_string(plan.status), plan.timings.total_ms,
-                    plan.message);
-    if (!plan && plan.status == PlanStatus::kNoPath && o.straight_fallback && o.mode == "mpc") {
-      po.path_planner = "none";
-      plan = planner.plan(now, goal_image, po);
-    }
-    r.plan_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      spdlog::debug("runner: plan {} ({}, {:.0f} ms): {}", r.plans, to_string(plan.status), ms, plan.message);
     if (!plan) {
       ++r.failed_plans;
       return finish(std::string("plan failed: ") + to_string(plan.status) + ": " + plan.message);
@@ -71,9 +69,17 @@ RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::M
       ++r.steps;
       if (s.success || env.success()) return finish("");
     }
+    spdlog::debug("runner: plan {}: {} steps executed, goal distance {:.4f}", r.plans, r.steps,
+                  goal_distance(env, goal));
     if (o.mode == "open") return finish("open-loop plan executed without reaching the goal");
   }
   return finish("step budget of " + std::to_string(budget) + " used up");
+}
+
+RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::Mat& goal_image,
+                      const RunOptions& o, const sim::RenderOptions& render) {
+  StamoEpisodePlanner stamo(planner, StamoEpisodeOptions{o.plan, o.straight_fallback, false});
+  return run_episode(stamo, env, goal_image, 0, o, render);
 }
 
 Eigen::VectorXd make_episode_goal(sim::Environment& env, uint64_t seed, const GoalOptions& g) {

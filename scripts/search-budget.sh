@@ -12,5 +12,5 @@ mkdir -p "$O"; rm -rf "$O/b_$n"; cp -r models/push_cube "$O/b_$n"
   ${5:+"search_options.init_std=$5"} > /dev/null
 OMP_NUM_THREADS=1 "$B" eval --env push_cube --model "$O/b_$n" --episodes "${EPISODES:-40}" --seed "${SEED:-1}" \
   --mode mpc --out "$O/eval_$n.json" --force > "$O/eval_$n.log" 2>&1
-python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(sys.argv[2], d['successes'], d['success_rate'], round(d['mean_plan_ms'], 1))" \
+python3 -c "import json,sys; d=json.load(open(sys.argv[1]))['aggregates']['stamo-mpc']; print(sys.argv[2], d['successes'], d['success_rate'], round(d['mean_plan_ms'], 1))" \
   "$O/eval_$n.json" "$n"

@@ -23,6 +23,7 @@ set(STAMO_CLI_SOURCES
   cmd_build_manifold.cc
   cmd_init_bundle.cc
   cmd_render.cc
+  cmd_report.cc
 )
 add_executable(stamo ${STAMO_CLI_SOURCES})
 target_include_directories(stamo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

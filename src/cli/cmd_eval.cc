@@ -13,6 +13,8 @@
 
 #include "cli_util.h"
 #include "commands.h"
+#include "stamo/eval/episode_planner.h"
+#include "stamo/eval/report.h"
 #include "stamo/latent/bundle.h"
 #include "stamo/planner/latent_path.h"
 #include "stamo/planner/planner.h"
@@ -146,9 +148,25 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
     go.kind = a->goals;
     go.segment_steps = a->segment_steps;
 
-    int successes = 0, steps = 0, plans = 0, failed = 0, ompl = 0;
-    double plan_ms = 0, dist = 0;
-    nlohmann::json episodes = nlohmann::json::array();
+    StamoEpisodePlanner stamo(*planner, StamoEpisodeOptions{ro.plan, ro.straight_fallback, false});
+    const int budget = a->max_steps > 0 ? a->max_steps : env->max_episode_steps();
+    Report report;
+    report.header = report_header("eval", g.command_line);
+    report.header.update({{"env", a->env},
+                          {"model", a->model},
+                          {"seed", a->seed},
+                          {"first_episode", 0},
+                          {"episodes", a->episodes},
+                          {"goals", a->goals},
+                          {"segment_steps", a->segment_steps},
+                          {"step_budget", budget},
+                          {"replan_every_chunks", a->replan_every},
+                          {"success_threshold", env->success_threshold()}});
+    MethodReport& method = report.methods.emplace_back();
+    method.name = "stamo-" + a->mode;
+    method.settings = stamo.settings();
+    method.settings["mode"] = a->mode;
+    int successes = 0;
     ProgressBar bar("eval " + a->env, a->episodes);
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<std::pair<RunResult, cv::Mat>> viz_rows;
@@ -158,66 +176,31 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
       const cv::Mat goal_img = render_state(*env, goal, render);
       RunOptions eo = ro;
       eo.keep_frames = !a->viz.empty() && i < a->viz_episodes;
-      RunResult r = run_episode(*planner, *env, goal_img, eo, render);
+      RunResult r = run_episode(stamo, *env, goal_img, s, eo, render);
       successes += r.success;
-      steps += r.steps;
-      plans += r.plans;
-      failed += r.failed_plans;
-      ompl += r.ompl_plans;
-      plan_ms += r.plan_ms;
-      dist += r.final_distance;
-      episodes.push_back({{"seed", s},
-                          {"success", r.success},
-                          {"steps", r.steps},
-                          {"plans", r.plans},
-                          {"ompl_plans", r.ompl_plans},
-                          {"final_distance", r.final_distance},
-                          {"message", r.message}});
+      method.episodes.push_back(episode_record(r, i, s));
       if (!r.success) spdlog::debug("episode {} (seed {}): {}", i, s, r.message);
       if (eo.keep_frames) viz_rows.emplace_back(std::move(r), goal_img);
       char suffix[64];
       std::snprintf(suffix, sizeof(suffix), "success %d/%d", successes, i + 1);
       bar.update(i + 1, suffix);
     }
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    report.header["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     bar.finish();
-    const double rate = static_cast<double>(successes) / a->episodes;
-    nlohmann::json j = {{"env", a->env},
-                        {"model", a->model},
-                        {"episodes", a->episodes},
-                        {"seed", a->seed},
-                        {"mode", a->mode},
-                        {"goals", a->goals},
-                        {"path_planner", a->path},
-                        {"head", a->head.empty() ? planner->default_head() : a->head},
-                        {"refine", !a->no_refine},
-                        {"search", a->search.empty() ? planner->default_search() : a->search},
-                        {"replan_every", a->replan_every},
-                        {"successes", successes},
-                        {"success_rate", rate},
-                        {"mean_steps", static_cast<double>(steps) / a->episodes},
-                        {"plans", plans},
-                        {"failed_plans", failed},
-                        {"ompl_plans", ompl},
-                        {"mean_plan_ms", plans ? plan_ms / plans : 0.0},
-                        {"mean_final_distance", dist / a->episodes},
-                        {"success_threshold", env->success_threshold()},
-                        {"seconds", seconds},
-                        {"per_episode", episodes}};
+    const nlohmann::json j = report_to_json(report);
     if (!a->out.empty()) write_text_atomic(a->out, j.dump(2) + "\n", a->force);
     if (!a->viz.empty()) write_rgb(a->viz, episodes_picture(viz_rows), a->force);
     if (g.json) {
       std::printf("%s\n", j.dump(2).c_str());
     } else {
+      const MethodAggregate s = aggregate(method);
       std::printf("| env | mode | goals | path | head | refine | search | episodes | success | mean steps | detour plans | mean plan ms |\n");
       std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
       std::printf("| %s | %s | %s | %s | %s | %s | %s | %d | %.1f%% (%d/%d) | %.1f | %d/%d | %.2f |\n",
                   a->env.c_str(), a->mode.c_str(), a->goals.c_str(), a->path.c_str(),
-                  j["head"].get<std::string>().c_str(), a->no_refine ? "no" : "yes",
-                  j["search"].get<std::string>().c_str(), a->episodes,
-                  100.0 * rate, successes, a->episodes, static_cast<double>(steps) / a->episodes, ompl,
-                  plans, plans ? plan_ms / plans : 0.0);
+                  method.settings["head"].get<std::string>().c_str(), a->no_refine ? "no" : "yes",
+                  method.settings["search"].get<std::string>().c_str(), a->episodes, 100.0 * s.success_rate,
+                  s.successes, s.episodes, s.steps_mean, s.ompl_plans, s.plans, s.call_ms_mean);
     }
   });
 }

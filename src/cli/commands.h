@@ -11,6 +11,7 @@ namespace stamo::cli {
 struct GlobalOptions {
   int verbosity = 0;   ///< -v count
   bool json = false;   ///< --json where a command reports results
+  std::string command_line;  ///< the program's arguments joined by spaces (reports record it)
 };
 
 /// Bad usage or bad input: exit code 2 with a one-line message.
@@ -50,6 +51,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g);
 void add_build_manifold_command(CLI::App& app, GlobalOptions& g);
 void add_init_bundle_command(CLI::App& app, GlobalOptions& g);
 void add_render_command(CLI::App& app, GlobalOptions& g);
+void add_report_command(CLI::App& app, GlobalOptions& g);
 // STAMO_CLI_COMMANDS
 
 }  // namespace stamo::cli

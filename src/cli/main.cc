@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <exception>
 #include <iostream>
+#include <string>
 
 #include "commands.h"
 #include "stamo/latent/stamo_encoder.h"
@@ -17,6 +18,10 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_help_all_flag("--help-all", "Help for every subcommand");
   GlobalOptions g;
+  for (int i = 0; i < argc; ++i) {
+    const std::string arg = i == 0 ? std::string("stamo") : std::string(argv[i]);
+    g.command_line += (i ? " " : "") + (arg.find_first_of(" \t\"'") == std::string::npos ? arg : "'" + arg + "'");
+  }
   app.add_flag("-v,--verbose", g.verbosity, "More logging (repeat for more)");
   app.add_flag("--json", g.json, "Machine-readable output where a command reports results");
   app.fallthrough();
@@ -42,6 +47,7 @@ int main(int argc, char** argv) {
   add_build_manifold_command(app, g);
   add_init_bundle_command(app, g);
   add_render_command(app, g);
+  add_report_command(app, g);
   // STAMO_CLI_REGISTER
 
   app.parse_complete_callback([&] {

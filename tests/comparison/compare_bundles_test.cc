@@ -48,11 +48,11 @@ nlohmann::json compare(const std::string& env, const std::string& methods = "sta
 void check(const std::string& env) {
   if (!shipped(env)) GTEST_SKIP() << "models/" << env << " has no heads + predictor yet";
   const auto j = compare(env);
-  const auto& s = j["methods"]["stamo-open"];
-  const auto& d = j["methods"]["dinowm-open"];
+  const auto& s = j["aggregates"]["stamo-open"];
+  const auto& d = j["aggregates"]["dinowm-open"];
   EXPECT_GE(s["success_rate"].get<double>(), d["success_rate"].get<double>()) << j.dump(2);
   // Same process, same machine: StaMo's call is faster.
-  EXPECT_GT(j["speed_ratio_open_p50"].get<double>(), 1.0) << j.dump(2);
+  EXPECT_GT(j["aggregates"]["speed_ratio_open_p50"].get<double>(), 1.0) << j.dump(2);
 }
 
 // DISABLED: on reach DINO-WM's open-loop CEM succeeds more often than StaMo's one open-loop plan:
@@ -70,10 +70,10 @@ TEST(CompareBundles, StamoSucceedsAtLeastAsOftenAndPlansFasterOnWall) { check("w
 TEST(CompareBundles, StamoMpcSucceedsAtLeastAsOftenAsDinoWmMpcAndPlansFasterOnReach) {
   if (!shipped("reach")) GTEST_SKIP() << "models/reach has no heads + predictor yet";
   const auto j = compare("reach", "stamo-mpc,dinowm-mpc", "--dinowm-objective all");
-  const auto& s = j["methods"]["stamo-mpc"];
-  const auto& d = j["methods"]["dinowm-mpc"];
+  const auto& s = j["aggregates"]["stamo-mpc"];
+  const auto& d = j["aggregates"]["dinowm-mpc"];
   EXPECT_GE(s["success_rate"].get<double>(), d["success_rate"].get<double>()) << j.dump(2);
-  EXPECT_GT(j["speed_ratio_mpc_p50"].get<double>(), 1.0) << j.dump(2);
+  EXPECT_GT(j["aggregates"]["speed_ratio_mpc_p50"].get<double>(), 1.0) << j.dump(2);
 }
 
 }  // namespace

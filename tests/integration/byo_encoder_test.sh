@@ -76,9 +76,10 @@ PY
 $PY - "$SCRATCH/eval.json" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
-assert r["episodes"] == 3 and len(r["per_episode"]) == 3, r
-assert r["failed_plans"] == 0, r
-assert all(e["plans"] > 0 and e["steps"] > 0 for e in r["per_episode"]), r["per_episode"]
+eps, agg = r["per_episode"]["stamo-mpc"], r["aggregates"]["stamo-mpc"]
+assert r["header"]["episodes"] == 3 and len(eps) == 3, r
+assert agg["failed_plans"] == 0, r
+assert all(e["plans"] > 0 and e["steps"] > 0 for e in eps), eps
 PY
 
 # Served over DDS: the same plan as in process, for start/goal images at the encoder's size.

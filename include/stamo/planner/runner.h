@@ -13,15 +13,19 @@
 namespace stamo {
 
 class Planner;
+class EpisodePlanner;
 
 /// How plans are executed in an environment.
 struct RunOptions {
   std::string mode = "mpc";  ///< "open" (plan once, execute it) or "mpc" (closed loop)
   int replan_every = 1;      ///< mpc: chunks executed between two plans (>= 1)
   int max_steps = 0;         ///< step budget (0: the environment's max_episode_steps())
-  PlanOptions plan;          ///< options of every planning call
-  /// mpc: when a plan finds no latent path, replan with the straight line
-  /// instead of giving up.
+  /// The Planner overload of run_episode: options of every planning call
+  /// (StamoEpisodeOptions::plan).
+  PlanOptions plan;
+  /// The Planner overload of run_episode: mpc, when a plan finds no latent
+  /// path, replan with the straight line instead of giving up
+  /// (StamoEpisodeOptions::straight_fallback).
   bool straight_fallback = true;
   /// Keep the image observed at every planning call, and the last one, in RunResult::frames.
   bool keep_frames = false;
@@ -34,7 +38,8 @@ struct RunResult {
   int plans = 0;         ///< planning calls made
   int failed_plans = 0;  ///< calls that did not return kOk
   int ompl_plans = 0;    ///< plans whose path was a detour (OMPL or roadmap)
-  double plan_ms = 0;    ///< total planning time
+  double plan_ms = 0;    ///< total planning time (the sum of call_ms)
+  std::vector<double> call_ms;  ///< wall-clock time of each planning call, in order
   std::string message;   ///< why the episode ended if not by success
   /// Distance over the goal indices at the end.
   double final_distance = 0;
@@ -50,11 +55,19 @@ cv::Mat render_state(sim::Environment& env, const Eigen::VectorXd& state,
 /// Distance between the current state and `goal_state` over goal_indices().
 double goal_distance(const sim::Environment& env, const Eigen::VectorXd& goal_state);
 
-/// Executes plans from `planner` in `env` (already reset, with its goal set
-/// to the episode's goal state) towards `goal_image` until env.success(), the
-/// step budget, or (open loop) the end of the plan. Images are rendered with
-/// `render` (the planner's input size). Throws std::invalid_argument on bad
-/// options.
+/// The episode loop of every planner: starts `planner`'s episode
+/// (begin_episode with `goal_image`, `episode_seed`, `options`), then in `env`
+/// (already reset, with its goal set to the episode's goal state) renders the
+/// current image with `render` (the planner's input size), plans, and executes
+/// the whole plan (open) or replan_every x chunk actions (mpc), until
+/// env.success(), the step budget, a failed plan, or (open loop) the end of the
+/// plan. Each planning call is timed (RunResult::call_ms). Throws
+/// std::invalid_argument on bad options.
+RunResult run_episode(EpisodePlanner& planner, sim::Environment& env, const cv::Mat& goal_image,
+                      uint64_t episode_seed, const RunOptions& options, const sim::RenderOptions& render = {});
+
+/// run_episode with the StaMo planner: a StamoEpisodePlanner with
+/// options.plan and options.straight_fallback (PlanOptions::seed as given).
 RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::Mat& goal_image,
                       const RunOptions& options, const sim::RenderOptions& render = {});
 
