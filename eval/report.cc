@@ -95,7 +95,7 @@ Report from_current(const json& j) {
   return r;
 }
 
-/// `stamo compare --json-out` and scripts/merge-compare.py before the common schema.
+/// `stamo compare --json-out` and the former scripts/merge-compare.py, before the common schema.
 Report from_old_compare(const json& j) {
   Report r;
   for (const char* k : {"env", "model", "seed", "first_episode", "episodes", "goals", "step_budget",
@@ -103,7 +103,7 @@ Report from_old_compare(const json& j) {
     if (j.contains(k)) r.header[k] = j[k];
   r.header["kind"] = j.contains("merged_from") ? "merge" : "compare";
   if (!r.header.contains("first_episode")) r.header["first_episode"] = 0;
-  // Reports written before a key existed ran with the default of their day (as merge-compare.py read them).
+  // Reports written before a key existed ran with the default of their day (as the former merge-compare.py read them).
   const json stamo = {{"path_planner", j.value("stamo_path", std::string("rrtconnect"))},
                       {"refiner", j.value("stamo_refiner", std::string("slsqp"))}};
   const json dwm = j.value("dinowm_options", json::object());

@@ -1,8 +1,7 @@
 #include "stamo/eval/training_seeds.h"
 
-#include <spdlog/spdlog.h>
-
 #include <algorithm>
+#include <cstdio>
 #include <set>
 #include <stdexcept>
 
@@ -18,6 +17,12 @@ constexpr uint64_t kSeedMultiplier = 1000003ull;
 
 nlohmann::json training_data_record(const TrainingSeeds& s) {
   return {{"seed", s.seed}, {"episodes", s.episodes}, {"file", s.source}};
+}
+
+nlohmann::json training_json(const std::vector<TrainingSeeds>& seeds) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const auto& s : seeds) j.push_back(training_data_record(s));
+  return j;
 }
 
 std::optional<TrainingSeeds> dataset_training_seeds(const std::filesystem::path& path) {
@@ -47,12 +52,19 @@ std::vector<TrainingSeeds> bundle_training_seeds(const Manifest& m, const std::f
     if (!p.is_object() || !p.contains("data") || !p["data"].is_string()) continue;
     const fs::path named = p["data"].get<std::string>();
     if (named.empty()) continue;
-    for (const fs::path& c : {named, dir / named, fs::path("data") / named.filename()}) {
+    const fs::path root = dir / ".." / "..";  // a bundle in models/<env> of a checkout with data/
+    for (const fs::path& c : {named, dir / named, fs::path("data") / named.filename(), root / named,
+                              root / "data" / named.filename()}) {
       std::error_code ec;
       if (!fs::is_regular_file(c, ec)) continue;
       const std::string key = fs::weakly_canonical(c, ec).string();
       if (!seen.insert(key).second) break;
-      if (auto s = dataset_training_seeds(c)) out.push_back(*s);
+      try {
+        if (auto s = dataset_training_seeds(c)) out.push_back(*s);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "stamo: warning: training data %s of bundle %s unreadable, its seeds are not checked: %s\n",
+                     c.string().c_str(), dir.string().c_str(), e.what());
+      }
       break;
     }
   }
@@ -83,7 +95,8 @@ long long check_training_seeds(const std::vector<TrainingSeeds>& data, uint64_t 
                              " episodes): " + std::to_string(n) + " of the " + std::to_string(episodes) +
                              " episodes start from training episodes";
     if (!allow) throw std::invalid_argument(what + "; pick another --seed or pass --allow-training-seeds");
-    spdlog::warn("!!! --allow-training-seeds: {}; these results are NOT held-out !!!", what);
+    // stderr, never stdout: --json reports go there.
+    std::fprintf(stderr, "stamo: WARNING: --allow-training-seeds: %s; these results are NOT held-out\n", what.c_str());
   }
   return total;
 }

@@ -5,7 +5,7 @@
 # stopped run (or the next session) picks up where it left off; PART=1 loses at most one episode when stopped.
 # Several drivers of one environment may run at once (one per core): each claims its episodes first
 # ($OUT/.claims, under a lock; a dead driver's claims are taken over), so no episode runs twice.
-# When every episode of 0..EPISODES-1 is there, scripts/merge-compare.py joins the parts into $OUT/<env>.json/.md
+# When every episode of 0..EPISODES-1 is there, `stamo report merge` joins the parts into $OUT/<env>.json/.md
 # and `stamo compare --chart-from` draws $OUT/<env>.png; until then the contiguous episodes from 0 are merged
 # into $OUT/<env>.first<N>.{json,md,png} (other first<M> files of the environment are removed).
 # MERGE_ONLY=1 runs nothing and only merges what is there.
@@ -93,12 +93,12 @@ drop_firsts() {  # remove the environment's first<M> merges other than first$1 (
 }
 if (( k == N )); then
   drop_firsts ""
-  python3 scripts/merge-compare.py "$OUT/$e.json" "${parts[@]}" | tee "$OUT/$e.md"
+  "$B" report merge "${parts[@]}" --out "$OUT/$e.json" --md "$OUT/$e.md" --force
   "$B" compare --chart-from "$OUT/$e.json" --out "$OUT/$e.png" --force
 elif (( k > 0 )); then
   echo "compare-parts: episode $k of $e is not there yet (another driver, or a failed part): merging the first $k"
   drop_firsts "$k"
-  python3 scripts/merge-compare.py "$OUT/$e.first$k.json" "${parts[@]}" | tee "$OUT/$e.first$k.md"
+  "$B" report merge "${parts[@]}" --out "$OUT/$e.first$k.json" --md "$OUT/$e.first$k.md" --force
   "$B" compare --chart-from "$OUT/$e.first$k.json" --out "$OUT/$e.first$k.png" --force
 else
   echo "compare-parts: episode 0 of $e is not there yet: nothing to merge"

@@ -1,5 +1,5 @@
 # Each part owns one folder below; folders are added once they exist.
-foreach(dir unit/common unit/sim unit/data unit/latent unit/planner unit/service integration comparison)
+foreach(dir unit/common unit/sim unit/data unit/latent unit/planner unit/eval unit/service integration comparison)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
@@ -10,7 +10,7 @@ endif()
 
 # scripts/compare-parts.sh (the resumable long comparison) with a stand-in stamo: no bundles needed.
 add_test(NAME CompareParts.ReusesExistingPartsAndRunsOnlyTheMissingEpisodes
-         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/compare_parts_test.sh)
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/compare_parts_test.sh $<TARGET_FILE:stamo>)
 set_tests_properties(CompareParts.ReusesExistingPartsAndRunsOnlyTheMissingEpisodes PROPERTIES LABELS unit TIMEOUT 120)
 
 # Layering (docs/architecture.md): the StaMo planner links nothing of the DINO-WM baseline or of

@@ -26,6 +26,7 @@
 #include "stamo/dinowm/dinowm_planner.h"
 #include "stamo/eval/episode_planner.h"
 #include "stamo/eval/report.h"
+#include "stamo/eval/training_seeds.h"
 #include "stamo/planner/planner.h"
 #include "stamo/planner/runner.h"
 #include "stamo/sim/environment.h"
@@ -65,6 +66,7 @@ struct CompareArgs {
   std::string data;       // optional: recompute predictor errors + NN picture
   std::string nn_out;
   std::string chart_from;  // re-draw the chart from this report JSON instead of running
+  bool allow_training_seeds = false;
 };
 
 std::vector<std::string> split(const std::string& s) {
@@ -202,6 +204,8 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   auto env = sim::make_environment(a.env);
   if (!manifest.env.empty() && manifest.env != a.env)
     throw UsageError("bundle " + model + " is for env '" + manifest.env + "', not '" + a.env + "'");
+  const std::vector<TrainingSeeds> training = bundle_training_seeds(manifest, model);
+  const long long overlap = check_training_seeds(training, a.seed, a.first_episode, a.episodes, a.allow_training_seeds);
   const sim::RenderOptions ro{manifest.image.width, manifest.image.height,
                               manifest.image.camera.empty() ? "top" : manifest.image.camera};
   const int budget = a.budget > 0 ? a.budget : env->max_episode_steps();
@@ -259,7 +263,9 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
                         {"episodes", a.episodes},
                         {"goals", a.goals},
                         {"step_budget", budget},
-                        {"replan_every_chunks", a.replan_every}});
+                        {"replan_every_chunks", a.replan_every},
+                        {"training_data", training_json(training)},
+                        {"training_seed_overlap", overlap}});
   for (const auto& m : methods) {
     MethodReport mr;
     mr.name = m;
@@ -363,6 +369,8 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
       ->check(CLI::IsMember(path_planner_names()));
   c->add_option("--data", a->data, "Dataset: recompute the predictor's held-out errors and the NN picture");
   c->add_option("--nn-out", a->nn_out, "With --data: write the nearest-neighbour picture (PNG)");
+  c->add_flag("--allow-training-seeds", a->allow_training_seeds,
+              "Run episodes whose seeds the bundle's training data was collected from (warns loudly)");
   c->add_option("--chart-from", a->chart_from,
                 "Run nothing: draw the chart (--out) of a report JSON (--json-out, or merged by `stamo report merge`)");
   c->callback([a, &g] {

@@ -15,6 +15,7 @@
 #include "commands.h"
 #include "stamo/eval/episode_planner.h"
 #include "stamo/eval/report.h"
+#include "stamo/eval/training_seeds.h"
 #include "stamo/latent/bundle.h"
 #include "stamo/planner/latent_path.h"
 #include "stamo/planner/planner.h"
@@ -37,6 +38,7 @@ struct EvalArgs {
   std::string viz;
   int viz_episodes = 6;
   bool force = false;
+  bool allow_training_seeds = false;
 };
 
 /// One row per episode: what the planner saw at up to `cols` evenly spaced planning calls, the
@@ -105,6 +107,8 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--viz", a->viz, "Write a PNG of the first --viz-episodes episodes (frames at planning calls, goal)");
   c->add_option("--viz-episodes", a->viz_episodes, "Episodes in the --viz picture")->check(CLI::PositiveNumber);
   add_force_flag(c, a->force);
+  c->add_flag("--allow-training-seeds", a->allow_training_seeds,
+              "Run episodes whose seeds the bundle's training data was collected from (warns loudly)");
   c->add_flag("--json", g.json, "Print the report as JSON");
   c->callback([a, &g] {
     check_outputs({a->out, a->viz}, a->force);
@@ -128,6 +132,9 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
       throw UsageError("--search cem needs learned latent dynamics, and model " + a->model +
                        " has no latent_predictor part (run `stamo train-predictor --model " + a->model +
                        " --data FILE --features latent`)");
+    std::vector<TrainingSeeds> training;
+    if (m) training = bundle_training_seeds(*m, a->model);
+    const long long overlap = check_training_seeds(training, a->seed, 0, a->episodes, a->allow_training_seeds);
     sim::RenderOptions render;
     const EncoderInfo info = planner->encoder()->info();
     render.width = info.width;
@@ -161,7 +168,9 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
                           {"segment_steps", a->segment_steps},
                           {"step_budget", budget},
                           {"replan_every_chunks", a->replan_every},
-                          {"success_threshold", env->success_threshold()}});
+                          {"success_threshold", env->success_threshold()},
+                          {"training_data", training_json(training)},
+                          {"training_seed_overlap", overlap}});
     MethodReport& method = report.methods.emplace_back();
     method.name = "stamo-" + a->mode;
     method.settings = stamo.settings();

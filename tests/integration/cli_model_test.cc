@@ -276,7 +276,7 @@ TEST_F(CliInterpolate, WritesTheStrip) {
 TEST_F(CliEval, MpcThreeEpisodesReportsSuccessRate) {
   const fs::path report = dir_ / "eval.json";
   const CmdResult r = stamo("eval --env reach --model " + q(kModel) +
-                            " --episodes 3 --seed 1 --mode mpc --path none --json --out " + q(report));
+                            " --episodes 3 --seed 3 --mode mpc --path none --json --out " + q(report));
   ASSERT_EQ(r.code, 0) << r.err;
   const json j = parse_json(r.out);
   ASSERT_TRUE(j.is_object());

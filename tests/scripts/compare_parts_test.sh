@@ -3,12 +3,17 @@
 # parts of any size are reused, only the missing episodes run (in parts of at most PART, stopping before the
 # next existing part), the merge covers every episode once, and a second run runs nothing; two drivers at once
 # run each episode once, a live driver's claim is skipped (the contiguous prefix is merged meanwhile) and a dead
-# driver's claim is taken over.
+# driver's claim is taken over. The merges are the real `stamo report merge` (argument 1: the stamo binary).
+# usage: compare_parts_test.sh STAMO_BINARY
 set -euo pipefail
+real=$(realpath "$1")
 src=$(cd "$(dirname "$0")/../.." && pwd)
 t=$(mktemp -d); trap 'rm -rf "$t"' EXIT
-cat > "$t/stamo" <<'FAKE'
+cat > "$t/stamo" <<FAKE
 #!/usr/bin/env bash
+if [ "\$1" = report ]; then exec "$real" "\$@"; fi
+FAKE
+cat >> "$t/stamo" <<'FAKE'
 # Stand-in for `stamo -v compare ...`: episode k succeeds when k is even; `compare --chart-from` touches --out.
 first=0; n=1; md=; js=; out=
 while [ $# -gt 0 ]; do
@@ -46,8 +51,8 @@ grep -q "wall.e5-5.json exists, reused" "$t/log" || fail "e5-5 not reused"
 python3 - "$o/wall.json" <<'PY' || fail "merged report wrong"
 import json, sys
 j = json.load(open(sys.argv[1]))
-assert j["episode_indices"] == list(range(9)), j["episode_indices"]
-assert j["methods"]["stamo-mpc"]["successes"] == 5, j["methods"]["stamo-mpc"]["successes"]
+assert j["header"]["episode_indices"] == list(range(9)), j["header"]["episode_indices"]
+assert j["aggregates"]["stamo-mpc"]["successes"] == 5, j["aggregates"]["stamo-mpc"]["successes"]
 PY
 [ -s "$o/wall.png" ] || fail "no chart"
 rm -f "$o/runs.txt"
@@ -78,7 +83,7 @@ kill "$live"; wait "$live" 2> /dev/null || true
 [ "$(cat "$o/runs.txt")" = "$(printf '0 1\n1 1\n3 1')" ] || fail "ran $(tr '\n' ';' < "$o/runs.txt"), expected 0, 1, 3"
 grep -q "episode 2 is being run by driver $live, skipped" "$t/log" || fail "claimed episode 2 not skipped"
 [ -s "$o/wall.first2.json" ] && [ ! -e "$o/wall.json" ] || fail "expected wall.first2.json only: $(ls "$o")"
-python3 -c "import json,sys; assert json.load(open(sys.argv[1]))['episode_indices'] == [0, 1]" "$o/wall.first2.json" \
+python3 -c "import json,sys; assert json.load(open(sys.argv[1]))['header']['episode_indices'] == [0, 1]" "$o/wall.first2.json" \
   || fail "first2 merge wrong"
 # That driver is gone now: its claim is taken over, only episode 2 runs, the full merge replaces first2.
 rm -f "$o/runs.txt"
