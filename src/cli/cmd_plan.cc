@@ -27,6 +27,7 @@ struct PlanArgs {
   bool force = false;
   int max_waypoints = 32;
   double deadline_ms = 0;
+  long long max_path_checks = 0;
   unsigned long long seed = 1;
 };
 
@@ -104,6 +105,8 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--max-waypoints", a->max_waypoints, "Upper bound on the number of segments")
       ->check(CLI::PositiveNumber);
   c->add_option("--deadline-ms", a->deadline_ms, "Planning deadline in ms (0: none)");
+  c->add_option("--max-path-checks", a->max_path_checks,
+                "Work cap of the latent path search in manifold point checks (0: none); past it: no_path");
   c->add_option("--seed", a->seed, "Seed for OMPL");
   c->add_option("--viz", a->viz, "Write a picture of the plan (PNG)");
   add_force_flag(c, a->force);
@@ -136,6 +139,7 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
     o.search = a->search;
     o.max_waypoints = a->max_waypoints;
     o.deadline_ms = a->deadline_ms;
+    o.max_path_checks = a->max_path_checks;
     o.seed = a->seed;
     const PlanResult r = planner->plan(start, goal, o);
     if (!a->viz.empty() && r) write_rgb(a->viz, render_plan_picture(*planner, start, goal, r), a->force);

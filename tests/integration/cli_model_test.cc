@@ -230,18 +230,19 @@ TEST_F(CliPlan, JsonPlanIsOkBoundedAndDrawsThePicture) {
 }
 
 TEST_F(CliPlan, NoPathIsAOneLineFailureNotAnInternalError) {
-  // Wall episode 5 of `stamo compare --seed 1000`: the start joins no roadmap node and RRTConnect finds
-  // nothing in the bundle's fallback budget (PlanWall.AStartOffTheData... checks the planner's side).
-  const fs::path wall = fs::path(STAMO_SOURCE_DIR) / "models" / "wall";
-  if (!fs::exists(wall / "manifest.json")) GTEST_SKIP() << "no bundle at " << wall;
-  const fs::path s = dir_ / "s.png", g = dir_ / "g.png";
-  ASSERT_EQ(stamo("render --env wall --seed 1000003005 --out " + q(s) + " --goal-out " + q(g)).code, 0);
-  const CmdResult r = stamo("plan --model " + q(wall) + " --start " + q(s) + " --goal " + q(g));
+  // Any plan whose latent path search gives up (here: a work cap of one manifold check, which the
+  // straight line's check alone exceeds) ends with exit 1 and one line naming the status and why,
+  // and still prints the plan table.
+  const CmdResult r = stamo(plan_args() + " --max-path-checks 1");
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_EQ(count_lines(r.err), 1) << r.err;
-  EXPECT_NE(r.err.find("stamo: no plan: no_path: the start joins no roadmap node"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("stamo: no plan: no_path: the latent path search reached its work limit of 1 manifold checks"),
+            std::string::npos)
+      << r.err;
   EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
   EXPECT_NE(r.out.find("status      no_path"), std::string::npos) << r.out;  // the plan table still prints
+  // Without the cap the same request plans.
+  EXPECT_EQ(stamo(plan_args()).code, 0);
 }
 
 TEST_F(CliPlan, NoRefineAlsoPlans) {
@@ -309,7 +310,7 @@ TEST_F(CliEval, VizDrawsOneRowPerEpisodeAndTheReportNamesTheSearch) {
                             " --viz-episodes 2");
   ASSERT_EQ(r.code, 0) << r.err;
   const json j = parse_json(r.out);
-  EXPECT_EQ(j["search"], "none");  // reach's bundle default
+  EXPECT_EQ(j["header"]["methods"][0]["settings"]["search"], "none");  // reach's bundle default
   const cv::Mat img = cv::imread(png.string());
   ASSERT_FALSE(img.empty()) << "no picture at " << png;
   // Two rows of 64-pixel frames (label 14 + frame 64 + pad 4 each, 4 on top); ten columns.
