@@ -347,7 +347,9 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--env", a->env, "Built-in environment (required unless --chart-from)");
   c->add_option("--model", a->model, "Bundle with encoder, heads and predictor (default models/<env>)");
   c->add_option("--episodes", a->episodes, "Episodes (each method runs the same start/goal pairs)");
-  c->add_option("--seed", a->seed, "Episode seeds: seed * 1000003 + i");
+  c->add_option("--seed", a->seed,
+                "Episode seeds: seed * 1000003 + i (refused where the bundle's training data was collected: see "
+                "--allow-training-seeds)");
   c->add_option("--first-episode", a->first_episode,
                 "Run episodes i = first .. first + episodes - 1 (split a long run; `stamo report merge` joins)");
   c->add_option("--out", a->out, "Chart (PNG)");

@@ -84,7 +84,9 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--env", a->env, "Environment (reach, push_cube, wall, point_maze)")->required();
   c->add_option("--model", a->model, "Model bundle directory")->required();
   c->add_option("--episodes", a->episodes, "Episodes")->check(CLI::PositiveNumber);
-  c->add_option("--seed", a->seed, "Seed of the episode seeds");
+  c->add_option("--seed", a->seed,
+                "Episode i starts from env seed seed * 1000003 + i (refused where the bundle's training data was "
+                "collected: see --allow-training-seeds)");
   c->add_option("--mode", a->mode, "open (plan once) or mpc (replan every --replan-every chunks)")
       ->check(CLI::IsMember({"open", "mpc"}));
   c->add_option("--goals", a->goals, "dset (end of an expert segment) or random (env sampler)")
