@@ -354,6 +354,49 @@ Report merge_reports(const std::vector<Report>& reports, const std::vector<std::
   return out;
 }
 
+Report combine_reports(const std::vector<Report>& reports, const std::vector<std::string>& sources) {
+  if (reports.empty()) throw std::invalid_argument("combine: no reports");
+  if (sources.size() != reports.size()) throw std::invalid_argument("combine: one source name per report");
+  const Report& first = reports.front();
+  auto indices = [](const MethodReport& m) {
+    std::set<int> e;
+    for (const auto& r : m.episodes) e.insert(r.episode);
+    return e;
+  };
+  std::set<int> episodes;
+  bool have = false;
+  Report out;
+  out.header = first.header;
+  out.extra = first.extra;
+  json from = json::object();
+  for (size_t i = 0; i < reports.size(); ++i) {
+    const Report& r = reports[i];
+    for (const char* k : kMergeKeys) {
+      const json mine = r.header.value(k, json()), theirs = first.header.value(k, json());
+      if (mine != theirs)
+        throw std::invalid_argument(sources[i] + ": " + k + " is " + mine.dump() + ", the first report has " +
+                                    theirs.dump());
+    }
+    for (const auto& m : r.methods) {
+      const std::set<int> e = indices(m);
+      if (!have) {
+        episodes = e;
+        have = true;
+      } else if (e != episodes) {
+        throw std::invalid_argument(sources[i] + ": " + m.name + " covers " + std::to_string(e.size()) +
+                                    " episodes, not the same ones as the others (" + std::to_string(episodes.size()) + ")");
+      }
+      auto same = std::find_if(out.methods.begin(), out.methods.end(), [&](const MethodReport& x) { return x.name == m.name; });
+      if (same != out.methods.end()) *same = m;
+      else out.methods.push_back(m);
+      from[m.name] = sources[i];
+    }
+  }
+  out.header["kind"] = "combine";
+  out.header["combined_from"] = from;
+  return out;
+}
+
 json machine_record() {
   std::string cpu = "unknown";
   std::ifstream in("/proc/cpuinfo");

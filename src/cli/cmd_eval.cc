@@ -29,7 +29,7 @@ namespace {
 struct EvalArgs {
   std::string env, model, mode = "mpc", goals = "dset", path = PlanOptions{}.path_planner, head, out, search, search_seed;
   int episodes = 100;
-  uint64_t seed = 1;
+  uint64_t seed = 100;  // the evaluation seed of the README's figures; 1 collected the shipped datasets
   bool no_refine = false;
   int replan_every = 1;
   int max_steps = 0;

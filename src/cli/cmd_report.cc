@@ -1,5 +1,6 @@
 // `stamo report`: reports of `stamo eval` and `stamo compare` (any schema they ever wrote):
-// `merge` joins the parts of one run split into episode ranges, `table` prints the results table
+// `merge` joins the parts of one run split into episode ranges, `combine` joins the methods of runs
+// over the same episodes, `table` prints the results table
 // of the 50-episode comparison.
 #include <iostream>
 #include <memory>
@@ -21,10 +22,10 @@ struct MergeArgs {
   bool force = false;
 };
 
-void merge(const MergeArgs& a, const GlobalOptions& g) {
+void merge(const MergeArgs& a, const GlobalOptions& g, bool combine) {
   std::vector<Report> reports;
   for (const auto& p : a.parts) reports.push_back(read_report(p));
-  Report m = merge_reports(reports, a.parts);
+  Report m = combine ? combine_reports(reports, a.parts) : merge_reports(reports, a.parts);
   m.header["command"] = g.command_line;
   m.header["date"] = utc_now_iso();
   const nlohmann::json j = report_to_json(m);
@@ -52,7 +53,19 @@ void add_report_command(CLI::App& app, GlobalOptions& g) {
   add_force_flag(m, a->force);
   m->callback([a, &g] {
     check_outputs({a->out, a->md}, a->force);
-    merge(*a, g);
+    merge(*a, g, false);
+  });
+  auto b = std::make_shared<MergeArgs>();
+  auto* cb = c->add_subcommand("combine",
+                               "Join reports of the same episodes method by method (a later report's method replaces "
+                               "an earlier one's: a re-run after its settings changed)");
+  cb->add_option("reports", b->parts, "Report JSON files, earliest first")->required()->check(CLI::ExistingFile);
+  cb->add_option("--out", b->out, "Combined report (JSON)")->required();
+  cb->add_option("--md", b->md, "Also write its Markdown table here");
+  add_force_flag(cb, b->force);
+  cb->callback([b, &g] {
+    check_outputs({b->out, b->md}, b->force);
+    merge(*b, g, true);
   });
   auto dir = std::make_shared<std::string>("results/compare50");
   auto* t = c->add_subcommand("table",

@@ -93,6 +93,14 @@ Report read_report(const std::string& path);
 /// total count, episode_indices and merged_from (`sources`).
 Report merge_reports(const std::vector<Report>& reports, const std::vector<std::string>& sources);
 
+/// Joins reports of the same episodes measured by different runs, method by method: the same env,
+/// model, seed, goals, step budget and replan interval, and every method over the same episode
+/// indices (else std::invalid_argument naming the source and the value). A method of a later report
+/// replaces the method of the same name of an earlier one (a re-run after its settings changed; the
+/// others are kept as measured). The header is the first report's, with kind "combine" and
+/// "combined_from" {method: source}.
+Report combine_reports(const std::vector<Report>& reports, const std::vector<std::string>& sources);
+
 /// DINO-WM plan call p50 / StaMo plan call p50 for "open" or "mpc" (0 when
 /// either method is missing or StaMo's p50 is 0).
 double speed_ratio(const Report& r, const std::string& mode);

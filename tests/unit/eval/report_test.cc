@@ -94,6 +94,27 @@ TEST(Report, MergeJoinsPartsInEpisodeOrderAndRefusesOverlapOrOtherSettings) {
   EXPECT_THROW(merge_reports({a, report_from_json(other, "e")}, {"a", "e"}), std::invalid_argument);
 }
 
+TEST(Report, CombineReplacesTheRerunMethodAndKeepsTheOthersAsMeasured) {
+  const Report old = report_from_json(old_part(0, 4, 2, 2000), "old");
+  json rerun = old_part(0, 4, 5, 2000);
+  rerun["methods"].erase("dinowm-mpc");
+  for (auto& e : rerun["methods"]["stamo-mpc"]["per_episode"]) e["success"] = true;  // the re-run succeeds everywhere
+  const Report c = combine_reports({old, report_from_json(rerun, "new")}, {"old", "new"});
+  EXPECT_EQ(c.header["kind"], "combine");
+  EXPECT_EQ(c.header["combined_from"], json({{"stamo-mpc", "new"}, {"dinowm-mpc", "old"}}));
+  ASSERT_NE(c.method("stamo-mpc"), nullptr);
+  ASSERT_NE(c.method("dinowm-mpc"), nullptr);
+  EXPECT_EQ(aggregate(*c.method("stamo-mpc")).successes, 4);
+  EXPECT_EQ(aggregate(*c.method("dinowm-mpc")).successes, 2);
+  // Other episodes, or another seed, are refused.
+  json fewer = rerun;
+  fewer["methods"]["stamo-mpc"]["per_episode"].erase(3);
+  EXPECT_THROW(combine_reports({old, report_from_json(fewer, "f")}, {"old", "f"}), std::invalid_argument);
+  json seed = rerun;
+  seed["seed"] = 7;
+  EXPECT_THROW(combine_reports({old, report_from_json(seed, "s")}, {"old", "s"}), std::invalid_argument);
+}
+
 TEST(Report, WhatIsNotAReportIsRefusedNamingTheSource) {
   try {
     report_from_json(json{{"env", "reach"}}, "x.json");
