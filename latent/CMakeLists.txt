@@ -8,6 +8,7 @@ add_library(stamo_latent STATIC
   encoder.cc
   bundle.cc
   bundle_update.cc
+  bundle_init.cc
   torchscript_encoder.cc
   torchscript_sidecar.cc
   stamo_encoder.cc

@@ -16,6 +16,8 @@ add_library(stamo_models STATIC
   mlp_head.cc
   forward_model.cc
   features.cc
+  head_training.cc
+  predictor_training.cc
   latent_dynamics.cc
 )
 target_link_libraries(stamo_models

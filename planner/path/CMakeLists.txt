@@ -4,6 +4,7 @@ add_library(stamo_path STATIC
   manifold.cc
   roadmap.cc
   latent_path.cc
+  manifold_build.cc
 )
 target_link_libraries(stamo_path PUBLIC stamo_models PRIVATE stamo_ompl)
 stamo_warnings(stamo_path)

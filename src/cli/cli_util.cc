@@ -47,6 +47,21 @@ void ProgressBar::finish(const std::string& suffix) {
                secs, suffix.c_str());
 }
 
+void LazyProgress::update(int done, int total, const std::string& suffix) {
+  if (!bar_) bar_.emplace(label_, total);
+  bar_->update(done, suffix);
+  if (done >= total) finish();
+}
+
+std::function<void(int, int)> LazyProgress::callback() {
+  return [this](int done, int total) { update(done, total); };
+}
+
+void LazyProgress::finish() {
+  if (bar_) bar_->finish();
+  bar_.reset();
+}
+
 cv::Mat read_rgb(const std::filesystem::path& path) {
   require_file(path, "image");
   cv::Mat bgr = cv::imread(path.string(), cv::IMREAD_COLOR);

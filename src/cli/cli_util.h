@@ -3,6 +3,8 @@
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <filesystem>
+#include <functional>
+#include <optional>
 #include <initializer_list>
 #include <opencv2/core.hpp>
 #include <string>
@@ -24,6 +26,24 @@ class ProgressBar {
   long last_decile_ = -1;
   bool tty_;
   std::chrono::steady_clock::time_point start_;
+};
+
+/// ProgressBars for a library call that reports `progress(done, total)`: a bar starts at the
+/// first report of a pass (when the total is known) and finishes when done reaches total, so a
+/// call that makes several passes shows one bar each.
+class LazyProgress {
+ public:
+  explicit LazyProgress(std::string label) : label_(std::move(label)) {}
+  /// Reports progress, with an optional suffix ("loss 0.012").
+  void update(int done, int total, const std::string& suffix = "");
+  /// update() as a callback for a library function; valid while this object lives.
+  std::function<void(int, int)> callback();
+  /// Finishes a bar left open (a pass that stopped early).
+  void finish();
+
+ private:
+  std::string label_;
+  std::optional<ProgressBar> bar_;
 };
 
 /// Reads an image file as RGB CV_8UC3; throws UsageError naming the file.

@@ -5,6 +5,10 @@
 #include <stdexcept>
 #include <string>
 
+namespace stamo {
+struct BundleTarget;
+}  // namespace stamo
+
 namespace stamo::cli {
 
 /// Options every subcommand sees.
@@ -23,6 +27,10 @@ struct UsageError : std::runtime_error {
 struct CommandFailed : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+/// The environment, camera and action space of the built-in environment `env` (for init_bundle;
+/// throws std::invalid_argument naming the known environments). In cmd_init_bundle.cc.
+BundleTarget bundle_target_of_env(const std::string& env);
 
 /// Each subcommand file defines one `add_<name>_command(app, globals)` that
 /// registers its CLI11 subcommand and callback. Callbacks throw UsageError or

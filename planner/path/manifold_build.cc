@@ -1,0 +1,73 @@
+#include "stamo/planner/manifold_build.h"
+
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include "stamo/data/dataset.h"
+#include "stamo/latent/bundle.h"
+#include "stamo/latent/bundle_init.h"
+#include "stamo/latent/bundle_update.h"
+#include "stamo/planner/planner.h"
+
+namespace stamo {
+
+void ManifoldBuildOptions::validate() const {
+  if (manifold.max_points < 1)
+    throw std::invalid_argument("--max-points must be >= 1, got " + std::to_string(manifold.max_points));
+  if (manifold.k < 1) throw std::invalid_argument("--k must be >= 1, got " + std::to_string(manifold.k));
+  if (!(manifold.quantile >= 0.01 && manifold.quantile <= 1.0))
+    throw std::invalid_argument("--quantile must be in [0.01, 1], got " + std::to_string(manifold.quantile));
+  if (!(manifold.radius_scale > 0))
+    throw std::invalid_argument("--scale must be > 0, got " + std::to_string(manifold.radius_scale));
+}
+
+ManifoldBuildReport build_bundle_manifold(const std::filesystem::path& dir, const std::filesystem::path& data,
+                                          const ManifoldBuildOptions& o, const std::function<void(int, int)>& progress) {
+  o.validate();
+  const TrainingInputs in = open_training_inputs(dir, data);
+  const Manifest& m = in.manifest;
+  const Encoder* enc = in.encoder.get();
+  const data::Dataset* ds = in.dataset.get();
+  const auto& train = ds->train_indices();
+  std::vector<std::vector<LatentState>> episodes;
+  std::vector<LatentState> all;
+  for (size_t i = 0; i < train.size(); ++i) {
+    const data::Episode ep = ds->episode(train[i]);
+    episodes.push_back(enc->encode_batch(ep.images));
+    all.insert(all.end(), episodes.back().begin(), episodes.back().end());
+    if (progress) progress(static_cast<int>(i + 1), static_cast<int>(train.size()));
+  }
+  const double motion = median_motion_length(episodes, m.chunk);
+  std::mt19937_64 rng(o.seed);
+  const LatentManifold man = LatentManifold::build(all, o.manifold, rng, m.chunk, motion);
+  BundleUpdate up(dir);
+  const StagedFile file = up.stage(kManifoldFile, [&](const std::filesystem::path& p) { man.save(p); });
+  const nlohmann::json extra = {{"points", man.size()},       {"k", man.k()},
+                                {"radius", man.radius()},     {"quantile", man.quantile()},
+                                {"scale", o.manifold.radius_scale}, {"motion_length", motion},
+                                {"chunk", m.chunk},           {"data", data.string()},
+                                {"frames", all.size()}};
+  up.commit([&](Manifest& cur) {  // re-read under the bundle's lock
+    if (cur.encoder.id != m.encoder.id)
+      throw std::runtime_error("the encoder of bundle '" + dir.string() + "' changed while building (" +
+                               m.encoder.id + " -> " + cur.encoder.id + "); nothing written");
+    add_part(dir, cur, kLatentsPart, file.name, extra.dump());
+  });
+  ManifoldBuildReport r;
+  r.file = file.name;
+  r.points = man.size();
+  r.frames = all.size();
+  r.k = man.k();
+  r.radius = man.radius();
+  r.quantile = man.quantile();
+  r.scale = o.manifold.radius_scale;
+  r.motion_length = motion;
+  r.chunk = m.chunk;
+  r.extra = extra.dump();
+  return r;
+}
+
+}  // namespace stamo
