@@ -3,19 +3,32 @@
 // `stamo bundle set DIR KEY=VALUE...`: changes the bundle's planner settings, validated by loading
 // the changed bundle with the Planner before the change is committed.
 // `stamo bundle rehash DIR...`: moves bundles written before SHA-256 to SHA-256 hashes.
+// `stamo bundle build --recipe FILE --data FILE --model DIR`: builds a bundle's planning parts
+// from its encoder as a recipe (recipes/<env>.json) says: manifest, manifold, heads, predictors,
+// planner settings.
 #include <stdlib.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <functional>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
 
 #include "cli_util.h"
 #include "commands.h"
 #include "stamo/common/atomic_file.h"
 #include "stamo/common/text.h"
 #include "stamo/latent/bundle.h"
+#include "stamo/common/json_text.h"
+#include "stamo/latent/bundle_init.h"
 #include "stamo/latent/bundle_update.h"
+#include "stamo/planner/head_training.h"
+#include "stamo/planner/manifold_build.h"
 #include "stamo/planner/planner.h"
+#include "stamo/planner/predictor_training.h"
 
 namespace stamo::cli {
 namespace {
@@ -187,6 +200,34 @@ void validate_with_planner(const fs::path& dir, const Manifest& next) {
   }
 }
 
+/// Changes the planner settings of the bundle in `dir` in one BundleUpdate: `edit` changes the
+/// manifest's "planner" object (an empty one removes it), the Planner loads the changed bundle
+/// before the commit. Returns the settings committed; throws UsageError if they are refused.
+nlohmann::json commit_planner_settings(const fs::path& dir, const std::function<void(nlohmann::json&)>& edit) {
+  nlohmann::json planner_after;
+  try {
+    BundleUpdate up(dir);
+    up.commit([&](Manifest& m) {
+      nlohmann::json top = nlohmann::json::parse(m.extra.empty() ? "{}" : m.extra);
+      nlohmann::json cfg = top.contains("planner") && top["planner"].is_object() ? top["planner"]
+                                                                                 : nlohmann::json::object();
+      edit(cfg);
+      if (cfg.empty())
+        top.erase("planner");
+      else
+        top["planner"] = cfg;
+      m.extra = top.dump();
+      planner_after = cfg;
+      validate_with_planner(dir, m);
+    });
+  } catch (const UsageError&) {
+    throw;
+  } catch (const std::runtime_error& e) {
+    throw UsageError(e.what());
+  }
+  return planner_after;
+}
+
 void run_bundle_set(const BundleSetArgs& a, const GlobalOptions& g) {
   const fs::path dir(a.dir);
   require_file(dir / kManifestFileName, "bundle manifest");
@@ -203,31 +244,13 @@ void run_bundle_set(const BundleSetArgs& a, const GlobalOptions& g) {
     if (eq == std::string::npos || eq == 0)
       throw UsageError("bundle set: expected KEY=VALUE, got '" + escape_for_message(kv) + "'");
   }
-  nlohmann::json planner_after;
-  try {
-    BundleUpdate up(dir);
-    up.commit([&](Manifest& m) {
-      nlohmann::json top = nlohmann::json::parse(m.extra.empty() ? "{}" : m.extra);
-      nlohmann::json cfg = top.contains("planner") && top["planner"].is_object() ? top["planner"]
-                                                                                 : nlohmann::json::object();
-      if (!patch.is_null()) merge(cfg, patch);
-      for (const auto& kv : a.assignments) {
-        const size_t eq = kv.find('=');
-        set_path(cfg, kv.substr(0, eq), parse_value(kv.substr(eq + 1)));
-      }
-      if (cfg.empty())
-        top.erase("planner");
-      else
-        top["planner"] = cfg;
-      m.extra = top.dump();
-      planner_after = cfg;
-      validate_with_planner(dir, m);
-    });
-  } catch (const UsageError&) {
-    throw;
-  } catch (const std::runtime_error& e) {
-    throw UsageError(e.what());
-  }
+  const nlohmann::json planner_after = commit_planner_settings(dir, [&](nlohmann::json& cfg) {
+    if (!patch.is_null()) merge(cfg, patch);
+    for (const auto& kv : a.assignments) {
+      const size_t eq = kv.find('=');
+      set_path(cfg, kv.substr(0, eq), parse_value(kv.substr(eq + 1)));
+    }
+  });
   if (g.json)
     std::printf("%s\n", nlohmann::json{{"dir", a.dir}, {"planner", planner_after}}.dump().c_str());
   else
@@ -260,6 +283,225 @@ void run_bundle_rehash(const BundleRehashArgs& a, const GlobalOptions& g) {
   if (g.json) std::printf("%s\n", out.dump().c_str());
 }
 
+
+/// Largest recipe file read.
+constexpr size_t kMaxRecipeBytes = 256 * 1024;
+
+/// The steps of `stamo bundle build`, in the order they run.
+const std::vector<std::string> kBuildSteps = {"init", "manifold", "heads", "predictors", "planner"};
+
+/// A recipe (recipes/<env>.json): what `stamo bundle build` does to a bundle folder holding an
+/// encoder. Every setting is {"value": V, "why": "reason"}; a section's settings not given keep
+/// the command's defaults.
+struct Recipe {
+  std::string origin;  ///< the file, for messages
+  std::string env;
+  nlohmann::json init, manifold, heads;  ///< settings by name (values only)
+  std::vector<nlohmann::json> predictors;
+  nlohmann::json planner = nlohmann::json::object();
+};
+
+/// The values of a section of settings {"name": {"value": V, "why": "..."}}, refusing names not in
+/// `allowed` (unless empty: any name) and settings without a reason.
+nlohmann::json recipe_section(const nlohmann::json& section, const std::string& where,
+                              const std::set<std::string>& allowed, const std::string& origin) {
+  if (!section.is_object()) throw UsageError(origin + ": " + where + " must be an object of settings");
+  nlohmann::json out = nlohmann::json::object();
+  for (auto it = section.begin(); it != section.end(); ++it) {
+    const std::string at = where + "." + it.key();
+    if (!allowed.empty() && !allowed.count(it.key())) {
+      std::string names;
+      for (const auto& n : allowed) names += (names.empty() ? "" : ", ") + n;
+      throw UsageError(origin + ": unknown setting " + escape_for_message(at) + " (valid: " + names + ")");
+    }
+    const nlohmann::json& v = it.value();
+    if (!v.is_object() || !v.contains("value") || !v.contains("why") || !v["why"].is_string() ||
+        v["why"].get<std::string>().empty() || v.size() != 2)
+      throw UsageError(origin + ": " + escape_for_message(at) +
+                       " must be {\"value\": ..., \"why\": \"the reason\"}, got " +
+                       escape_for_message(v.dump().substr(0, 200)));
+    out[it.key()] = v["value"];
+  }
+  return out;
+}
+
+Recipe read_recipe(const fs::path& path) {
+  require_file(path, "recipe");
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  const std::string origin = path.string();
+  Recipe r;
+  r.origin = origin;
+  nlohmann::json j;
+  try {
+    check_json_text(text.str(), {kMaxRecipeBytes, 16}, origin, "recipe");
+    j = nlohmann::json::parse(text.str());
+  } catch (const std::exception& e) {
+    throw UsageError(origin + ": not a recipe: " + e.what());
+  }
+  if (!j.is_object()) throw UsageError(origin + ": a recipe is a JSON object");
+  const std::set<std::string> top = {"env", "why", "init", "manifold", "heads", "predictors", "planner"};
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (!top.count(it.key())) throw UsageError(origin + ": unknown key '" + escape_for_message(it.key()) + "'");
+  if (!j.contains("env") || !j["env"].is_string()) throw UsageError(origin + ": \"env\" (a string) is required");
+  if (!j.contains("why") || !j["why"].is_string()) throw UsageError(origin + ": \"why\" (a string) is required");
+  r.env = j["env"].get<std::string>();
+  const nlohmann::json empty = nlohmann::json::object();
+  r.init = recipe_section(j.value("init", empty), "init", {"chunk"}, origin);
+  r.manifold = recipe_section(j.value("manifold", empty), "manifold", {"max_points", "k", "quantile", "scale", "seed"},
+                              origin);
+  r.heads = recipe_section(j.value("heads", empty), "heads",
+                           {"horizon", "with_state", "seed", "max_epochs", "max_seconds", "threads"}, origin);
+  const nlohmann::json preds = j.value("predictors", nlohmann::json::array());
+  if (!preds.is_array()) throw UsageError(origin + ": \"predictors\" must be an array");
+  for (size_t i = 0; i < preds.size(); ++i)
+    r.predictors.push_back(recipe_section(preds[i], "predictors[" + std::to_string(i) + "]",
+                                          {"features", "frameskip", "history", "steps", "batch", "lr", "seed", "embed",
+                                           "layers", "threads", "viz"},
+                                          origin));
+  r.planner = recipe_section(j.value("planner", empty), "planner", {}, origin);
+  return r;
+}
+
+/// recipe value `name` of `section` as T, else `fallback`; a value of the wrong type is refused.
+template <class T>
+T recipe_value(const Recipe& r, const nlohmann::json& section, const std::string& where, const std::string& name,
+               T fallback) {
+  if (!section.contains(name)) return fallback;
+  try {
+    return section[name].get<T>();
+  } catch (const nlohmann::json::exception&) {
+    throw UsageError(r.origin + ": " + where + "." + name + " has the wrong type (" +
+                     escape_for_message(section[name].dump()) + ")");
+  }
+}
+
+struct BundleBuildArgs {
+  std::string recipe, data, model, only;
+  bool force = false;
+};
+
+void run_bundle_build(const BundleBuildArgs& a, const GlobalOptions& g) {
+  const Recipe r = read_recipe(a.recipe);
+  const fs::path dir(a.model);
+  std::set<std::string> steps(kBuildSteps.begin(), kBuildSteps.end());
+  if (!a.only.empty()) {
+    steps.clear();
+    std::stringstream ss(a.only);
+    for (std::string s; std::getline(ss, s, ',');) {
+      if (std::find(kBuildSteps.begin(), kBuildSteps.end(), s) == kBuildSteps.end())
+        throw UsageError("--only: unknown step '" + escape_for_message(s) + "' (valid: init, manifold, heads, "
+                         "predictors, planner)");
+      steps.insert(s);
+    }
+  }
+  const bool training = steps.count("manifold") || steps.count("heads") || steps.count("predictors");
+  if (training || steps.count("init")) require_file(a.data, "dataset");
+  nlohmann::json report = {{"recipe", a.recipe}, {"model", a.model}, {"env", r.env}};
+  auto say = [&](const std::string& line) {
+    if (!g.json) std::printf("%s\n", line.c_str());
+  };
+
+  if (steps.count("init")) {
+    BundleInitOptions o;
+    o.chunk = recipe_value(r, r.init, "init", "chunk", o.chunk);
+    o.force = a.force;
+    const BundleInitResult res = init_bundle(dir, bundle_target_of_env(r.env), o);
+    say("init        " + (dir / kManifestFileName).string() + ": env " + res.manifest.env + ", chunk " +
+        std::to_string(res.manifest.chunk));
+  } else {
+    require_file(dir / kManifestFileName, "bundle manifest");
+  }
+  const Manifest m = read_manifest(dir);
+  if (m.env != r.env)
+    throw UsageError("the recipe " + a.recipe + " is for env '" + r.env + "', the bundle " + a.model + " for '" +
+                     m.env + "'");
+  const bool fresh = steps.count("init") > 0;  // a fresh manifest has no parts to replace
+  if (steps.count("manifold")) {
+    if (!fresh) check_new_part(dir, kLatentsPart, a.force);
+    ManifoldBuildOptions o;
+    o.manifold.max_points = recipe_value(r, r.manifold, "manifold", "max_points", o.manifold.max_points);
+    o.manifold.k = recipe_value(r, r.manifold, "manifold", "k", o.manifold.k);
+    o.manifold.quantile = recipe_value(r, r.manifold, "manifold", "quantile", o.manifold.quantile);
+    o.manifold.radius_scale = recipe_value(r, r.manifold, "manifold", "scale", o.manifold.radius_scale);
+    o.seed = recipe_value(r, r.manifold, "manifold", "seed", o.seed);
+    LazyProgress bar("encode");
+    const ManifoldBuildReport res = build_bundle_manifold(dir, a.data, o, bar.callback());
+    report["manifold"] = nlohmann::json::parse(res.extra);
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "manifold    %s: %d of %zu latents, radius %.5g (x %.2f)", res.file.c_str(),
+                  res.points, res.frames, res.radius, res.scale);
+    say(buf);
+  }
+  if (steps.count("heads")) {
+    if (!fresh)
+      for (const char* part : {"head_linear", "head_mlp", "forward"}) check_new_part(dir, part, a.force);
+    HeadTrainingOptions o;
+    o.horizon = recipe_value(r, r.heads, "heads", "horizon", o.horizon);
+    o.with_state = recipe_value(r, r.heads, "heads", "with_state", o.with_state);
+    o.seed = recipe_value(r, r.heads, "heads", "seed", o.seed);
+    o.max_epochs = recipe_value(r, r.heads, "heads", "max_epochs", o.max_epochs);
+    o.max_seconds = recipe_value(r, r.heads, "heads", "max_seconds", o.max_seconds);
+    o.threads = recipe_value(r, r.heads, "heads", "threads", o.threads);
+    LazyProgress bar("encode");
+    const HeadTrainingReport res = train_bundle_heads(dir, a.data, o, bar.callback());
+    report["heads"] = {{"linear_test_mse", res.linear.test_mse}, {"mlp_test_mse", res.mlp.test_mse},
+                       {"forward_test_mse", res.forward_test_mse}, {"default_head", res.default_head}};
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "heads       linear %.4e, mlp %.4e (%d epochs), forward %.4e; default %s",
+                  res.linear.test_mse, res.mlp.test_mse, res.mlp_epochs, res.forward_test_mse,
+                  res.default_head.c_str());
+    say(buf);
+  }
+  if (steps.count("predictors")) {
+    for (size_t i = 0; i < r.predictors.size(); ++i) {
+      const nlohmann::json& s = r.predictors[i];
+      const std::string where = "predictors[" + std::to_string(i) + "]";
+      PredictorTrainingOptions o;
+      o.features = parse_predictor_features(recipe_value<std::string>(r, s, where, "features", "dense"));
+      o.frameskip = recipe_value(r, s, where, "frameskip", o.frameskip);
+      o.history = recipe_value(r, s, where, "history", o.history);
+      o.steps = recipe_value(r, s, where, "steps", o.steps);
+      o.batch = recipe_value(r, s, where, "batch", o.batch);
+      o.lr = recipe_value(r, s, where, "lr", o.lr);
+      o.seed = recipe_value(r, s, where, "seed", o.seed);
+      o.embed = recipe_value(r, s, where, "embed", o.embed);
+      o.layers = recipe_value(r, s, where, "layers", o.layers);
+      o.threads = recipe_value(r, s, where, "threads", o.threads);
+      const std::string viz = recipe_value<std::string>(r, s, where, "viz", "");
+      if (!viz.empty() && fs::path(viz).filename() != fs::path(viz))
+        throw UsageError(r.origin + ": " + where + ".viz is a file name inside the bundle, got '" +
+                         escape_for_message(viz) + "'");
+      const std::string part = o.features == PredictorFeatures::kLatent ? kLatentPredictorPart : "predictor";
+      if (!fresh) check_new_part(dir, part, a.force);
+      if (!viz.empty()) check_outputs({dir / viz}, a.force);
+      LazyProgress features("features"), train("train-predictor");
+      const PredictorTrainingReport res =
+          train_bundle_predictor(dir, a.data, o, features.callback(), [&](int step, int total, double l) {
+            if (step % 10 == 0 || step == total) {
+              char buf[48];
+              std::snprintf(buf, sizeof buf, "loss %.4f", l);
+              train.update(step, total, buf);
+            }
+          });
+      if (!viz.empty()) write_rgb(dir / viz, res.picture, a.force);
+      report[part] = nlohmann::json::parse(res.extra);
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "%-11s %s: 5-chunk held-out error %.4f (copy last frame %.4f)", part.c_str(),
+                    res.file.c_str(), res.eval.multi_step_mse, res.eval.multi_step_copy_mse);
+      say(buf);
+    }
+  }
+  if (steps.count("planner")) {
+    // The recipe's settings replace the manifest's: the bundle's planner section is the recipe's.
+    const nlohmann::json cfg = commit_planner_settings(dir, [&](nlohmann::json& c) { c = r.planner; });
+    report["planner"] = cfg;
+    say("planner     " + cfg.dump());
+  }
+  if (g.json) std::printf("%s\n", report.dump().c_str());
+}
+
 }  // namespace
 
 void add_bundle_command(CLI::App& app, GlobalOptions& g) {
@@ -290,6 +532,20 @@ void add_bundle_command(CLI::App& app, GlobalOptions& g) {
       "FNV-1a hash first (a changed file is refused); no model file is written");
   rehash->add_option("DIR", ra->dirs, "Model bundle directories")->required();
   rehash->callback([ra, &g] { run_bundle_rehash(*ra, g); });
+
+  auto ba = std::make_shared<BundleBuildArgs>();
+  auto* build = c->add_subcommand(
+      "build",
+      "Build a bundle's planning parts from its encoder as a recipe says (recipes/<env>.json): the manifest, "
+      "the data manifold, the action heads and forward model, the dynamics predictors, the planner settings "
+      "(the recipe's replace the manifest's)");
+  build->add_option("--recipe", ba->recipe, "Recipe file (JSON; every setting with its reason)")->required();
+  build->add_option("--data", ba->data, "HDF5 dataset of the recipe's environment (not needed for --only planner)");
+  build->add_option("--model", ba->model, "Bundle directory holding the encoder")->required();
+  build->add_option("--only", ba->only, "Comma-separated steps to run (init, manifold, heads, predictors, planner; "
+                                        "default all)");
+  build->add_flag("--force", ba->force, "Replace the bundle's manifest, parts and pictures if there");
+  build->callback([ba, &g] { run_bundle_build(*ba, g); });
 }
 
 }  // namespace stamo::cli

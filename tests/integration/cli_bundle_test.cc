@@ -332,3 +332,88 @@ TEST_F(CliBundleChange, OutputsAreNotReplacedWithoutForce) {
   EXPECT_EQ(slurp(reply), "keep me");
   for (const auto& n : names(dir_)) EXPECT_FALSE(stamo::is_atomic_temp_name(n)) << n;
 }
+
+namespace {
+
+/// A copy of a shipped bundle's manifest and listed files.
+fs::path copy_shipped(const std::string& env, const fs::path& to) {
+  const fs::path from = fs::path(STAMO_SOURCE_DIR) / "models" / env;
+  fs::create_directories(to);
+  const stamo::Manifest m = stamo::read_manifest(from);
+  fs::copy_file(from / stamo::kManifestFileName, to / stamo::kManifestFileName);
+  for (const auto& c : stamo::check_files(from, m)) fs::copy_file(from / c.file, to / c.file);
+  return to;
+}
+
+}  // namespace
+
+TEST_F(CliBundleChange, BundleBuildFromEachShippedRecipeGivesTheShippedPlannerSettings) {
+  for (const std::string env : {"reach", "push_cube", "wall", "point_maze"}) {
+    const fs::path shipped = fs::path(STAMO_SOURCE_DIR) / "models" / env / stamo::kManifestFileName;
+    if (!fs::exists(shipped)) continue;
+    const fs::path b = copy_shipped(env, dir_ / env);
+    // Start from other settings, so that the recipe must write every one of its own.
+    ASSERT_EQ(stamo("bundle set " + q(b) + " path_time_limit_s=3").code, 0);
+    const fs::path recipe = fs::path(STAMO_SOURCE_DIR) / "recipes" / (env + ".json");
+    const CmdResult r = stamo("bundle build --recipe " + q(recipe) + " --model " + q(b) + " --only planner");
+    ASSERT_EQ(r.code, 0) << env << ": " << r.err;
+    EXPECT_EQ(json::parse(slurp(b / stamo::kManifestFileName))["planner"], json::parse(slurp(shipped))["planner"])
+        << env;
+    expect_plannable(b);
+  }
+}
+
+TEST_F(CliBundleChange, BundleBuildRefusesARecipeSettingWithoutItsReasonOrUnknown) {
+  const fs::path b = copy_bundle(dir_ / "b");
+  const std::string before = slurp(b / stamo::kManifestFileName);
+  const fs::path recipe = dir_ / "recipe.json";
+  auto write = [&](const std::string& text) {
+    std::ofstream(recipe) << text;
+    return q(recipe);
+  };
+  expect_one_line_error(
+      stamo("bundle build --only planner --model " + q(b) + " --recipe " +
+            write(R"({"env": "reach", "why": "w", "planner": {"path_time_limit_s": {"value": 2}}})")),
+      {"planner.path_time_limit_s", "why"});
+  expect_one_line_error(
+      stamo("bundle build --only planner --model " + q(b) + " --recipe " +
+            write(R"({"env": "reach", "why": "w", "manifold": {"radius": {"value": 2, "why": "w"}}})")),
+      {"manifold.radius", "scale"});
+  expect_one_line_error(
+      stamo("bundle build --only planner --model " + q(b) + " --recipe " +
+            write(R"({"env": "wall", "why": "w", "planner": {}})")),
+      {"wall", "reach"});
+  expect_one_line_error(
+      stamo("bundle build --only planner --model " + q(b) + " --recipe " +
+            write(R"({"env": "reach", "why": "w", "planner": {"path_time_limt_s": {"value": 2, "why": "w"}}})")),
+      {"path_time_limt_s"});
+  EXPECT_EQ(slurp(b / stamo::kManifestFileName), before) << "a refused recipe changed the manifest";
+}
+
+TEST_F(CliBundleChange, BundleBuildRunsEveryStepOfARecipeIntoALoadableBundle) {
+  const fs::path b = dir_ / "b";
+  fs::create_directories(b);
+  fs::copy_file(kModel / "encoder.pt", b / "encoder.pt");
+  const fs::path recipe = dir_ / "recipe.json";
+  std::ofstream(recipe) << R"({"env": "reach", "why": "a small test bundle",
+    "init": {"chunk": {"value": 4, "why": "k"}},
+    "manifold": {"scale": {"value": 2.0, "why": "r"}, "max_points": {"value": 200, "why": "small"}},
+    "heads": {"horizon": {"value": 4, "why": "k"}, "max_epochs": {"value": 2, "why": "quick"},
+              "threads": {"value": 1, "why": "t"}},
+    "predictors": [{"steps": {"value": 2, "why": "quick"}, "threads": {"value": 1, "why": "t"},
+                    "viz": {"value": "predictor_nn.png", "why": "picture"}}],
+    "planner": {"path_time_limit_s": {"value": 2, "why": "b"}}})";
+  const std::string args = "bundle build --recipe " + q(recipe) + " --data " + q(data_) + " --model " + q(b);
+  const CmdResult r = stamo(args);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const stamo::Manifest m = stamo::read_manifest(b);
+  for (const char* part : {"latents", "head_linear", "head_mlp", "forward", "predictor"})
+    EXPECT_TRUE(m.has_part(part)) << part;
+  EXPECT_EQ(json::parse(m.part("latents").extra)["scale"], 2.0);
+  EXPECT_EQ(json::parse(m.part("latents").extra)["points"], 200);
+  EXPECT_EQ(json::parse(slurp(b / stamo::kManifestFileName))["planner"], json::parse(R"({"path_time_limit_s": 2})"));
+  EXPECT_TRUE(fs::exists(b / "predictor_nn.png"));
+  EXPECT_NO_THROW(stamo::verify(b, m));
+  expect_plannable(b);
+  expect_one_line_error(stamo(args), {"manifest.json", "--force"});  // a second build replaces only with --force
+}
