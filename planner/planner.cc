@@ -17,6 +17,7 @@
 #include "stamo/planner/manifold.h"
 #include "stamo/planner/tuples.h"
 #include "stamo/common/json_options.h"
+#include "stamo/common/timing.h"
 
 namespace stamo {
 namespace fs = std::filesystem;
@@ -24,10 +25,6 @@ namespace fs = std::filesystem;
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 std::string shape(int t, int d) { return std::to_string(t) + "x" + std::to_string(d); }
 
@@ -135,8 +132,11 @@ Planner::Planner(PlannerParts parts) : impl_(std::make_unique<Impl>()) {
   if (!(std::isfinite(p.path.fallback_time_limit_s) && p.path.fallback_time_limit_s >= 0))
     throw std::invalid_argument(who + ": path fallback time limit must be >= 0 s, got " +
                                 std::to_string(p.path.fallback_time_limit_s));
-  if (p.search != "none" && p.search != "cem")
-    throw std::invalid_argument(who + ": unknown search '" + p.search + "' (none, cem)");
+  try {
+    (void)parse_plan_search(p.search);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(who + ": " + e.what());
+  }
   if (p.search == "cem" && !p.latent_predictor)
     throw std::invalid_argument(who + ": default search 'cem' needs a latent predictor");
   try {
@@ -375,7 +375,7 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
 
   // Latent path.
   PathOptions po = p.path;
-  po.planner = o.path_planner;
+  po.planner = parse_path_planner(o.path_planner);  // validate_plan_options checked the name
   po.min_segments = o.min_waypoints;
   po.max_segments = o.max_waypoints;
   po.seed = o.seed;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 
 #include "stamo/planner/latent_path.h"
 
@@ -10,7 +11,49 @@ namespace stamo {
 
 // Defined here (not in latent_path.cc) so that the torch- and OMPL-free client library, which
 // validates PlanOptions, links without the path planners.
-std::vector<std::string> path_planner_names() { return {"rrtconnect", "roadmap", "prm", "bitstar", "none"}; }
+namespace {
+// The order of names in messages and flags' help.
+constexpr PathPlanner kPathPlanners[] = {PathPlanner::kRrtConnect, PathPlanner::kRoadmap, PathPlanner::kPrm,
+                                         PathPlanner::kBitStar, PathPlanner::kNone};
+
+std::string joined_path_planner_names() {
+  std::string out;
+  for (const PathPlanner p : kPathPlanners) out += (out.empty() ? "" : ", ") + std::string(to_string(p));
+  return out;
+}
+}  // namespace
+
+std::string_view to_string(PathPlanner planner) {
+  switch (planner) {
+    case PathPlanner::kRoadmap: return "roadmap";
+    case PathPlanner::kRrtConnect: return "rrtconnect";
+    case PathPlanner::kPrm: return "prm";
+    case PathPlanner::kBitStar: return "bitstar";
+    case PathPlanner::kNone: return "none";
+  }
+  return "unknown";
+}
+
+PathPlanner parse_path_planner(std::string_view name) {
+  for (const PathPlanner p : kPathPlanners)
+    if (to_string(p) == name) return p;
+  throw std::invalid_argument("unknown path planner '" + printable(std::string(name)) + "' (" +
+                              joined_path_planner_names() + ")");
+}
+
+std::vector<std::string> path_planner_names() {
+  std::vector<std::string> out;
+  for (const PathPlanner p : kPathPlanners) out.emplace_back(to_string(p));
+  return out;
+}
+
+std::string_view to_string(PlanSearch search) { return search == PlanSearch::kCem ? "cem" : "none"; }
+
+PlanSearch parse_plan_search(std::string_view name) {
+  if (name == "none") return PlanSearch::kNone;
+  if (name == "cem") return PlanSearch::kCem;
+  throw std::invalid_argument("unknown search '" + printable(std::string(name)) + "' (none, cem)");
+}
 
 const char* to_string(PlanStatus status) {
   switch (status) {
@@ -56,13 +99,20 @@ std::string validate_plan_options(const PlanOptions& o) {
     return "deadline_ms must be finite and >= 0 (0: none), got " + std::to_string(o.deadline_ms);
   if (!o.head.empty() && o.head != "linear" && o.head != "mlp")
     return "unknown head '" + printable(o.head) + "' (linear, mlp, or empty for the model's default)";
-  if (!o.search.empty() && o.search != "none" && o.search != "cem")
-    return "unknown search '" + printable(o.search) + "' (none, cem)";
+  if (!o.search.empty()) {
+    try {
+      (void)parse_plan_search(o.search);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+  }
   if (o.max_path_checks < 0)
     return "max_path_checks must be >= 0 (0: no cap), got " + std::to_string(o.max_path_checks);
-  const auto names = path_planner_names();
-  if (std::find(names.begin(), names.end(), o.path_planner) == names.end())
-    return "unknown path planner '" + printable(o.path_planner) + "' (rrtconnect, roadmap, prm, bitstar, none)";
+  try {
+    (void)parse_path_planner(o.path_planner);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
   return "";
 }
 

@@ -11,23 +11,49 @@
 #include <string>
 
 #include "stamo/common/json_options.h"
+#include "stamo/common/timing.h"
 
 namespace stamo {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
 void need(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("DynamicsSearchOptions: " + what);
 }
 
+/// Whether `f(name)` parses.
+template <class Parse>
+bool parses(Parse f, const std::string& name) {
+  try {
+    (void)f(name);
+    return true;
+  } catch (const std::invalid_argument&) {
+    return false;
+  }
+}
+
 }  // namespace
 
+std::string_view to_string(DynamicsMethod method) { return method == DynamicsMethod::kGd ? "gd" : "cem"; }
+
+DynamicsMethod parse_dynamics_method(std::string_view name) {
+  if (name == "cem") return DynamicsMethod::kCem;
+  if (name == "gd") return DynamicsMethod::kGd;
+  throw std::invalid_argument("unknown dynamics search method '" + printable(std::string(name)) + "' (cem, gd)");
+}
+
+std::string_view to_string(DynamicsObjective objective) {
+  return objective == DynamicsObjective::kAll ? "all" : "last";
+}
+
+DynamicsObjective parse_dynamics_objective(std::string_view name) {
+  if (name == "last") return DynamicsObjective::kLast;
+  if (name == "all") return DynamicsObjective::kAll;
+  throw std::invalid_argument("unknown dynamics search objective '" + printable(std::string(name)) + "' (last, all)");
+}
+
 void DynamicsSearchOptions::validate() const {
-  need(method == "cem" || method == "gd", "method must be \"cem\" or \"gd\", got \"" + method + "\"");
+  need(parses(parse_dynamics_method, method), "method must be \"cem\" or \"gd\", got \"" + printable(method) + "\"");
   need(horizon >= 1 && horizon <= 50, "horizon must be in [1, 50], got " + std::to_string(horizon));
   need(samples >= 2 && samples <= 100000, "samples must be in [2, 100000], got " + std::to_string(samples));
   need(topk >= 1 && topk <= samples,
@@ -40,14 +66,14 @@ void DynamicsSearchOptions::validate() const {
   need(gd_steps >= 1 && gd_steps <= 100000, "gd_steps must be in [1, 100000], got " + std::to_string(gd_steps));
   need(std::isfinite(gd_lr) && gd_lr > 0 && gd_lr <= 10, "gd_lr must be in (0, 10], got " + std::to_string(gd_lr));
   need(gd_restarts >= 1 && gd_restarts <= 1000, "gd_restarts must be in [1, 1000], got " + std::to_string(gd_restarts));
-  need(objective == "last" || objective == "all",
-       "objective must be \"last\" or \"all\", got \"" + objective + "\"");
+  need(parses(parse_dynamics_objective, objective),
+       "objective must be \"last\" or \"all\", got \"" + printable(objective) + "\"");
   need(std::isfinite(objective_base) && objective_base > 0 && objective_base <= 100,
        "objective_base must be in (0, 100], got " + std::to_string(objective_base));
 }
 
 std::vector<float> DynamicsSearchOptions::step_weights() const {
-  if (objective != "all") return {};
+  if (parse_dynamics_objective(objective) != DynamicsObjective::kAll) return {};
   std::vector<double> w(static_cast<size_t>(std::max(0, horizon)));
   double sum = 0;
   for (size_t i = 0; i < w.size(); ++i) sum += (w[i] = std::pow(objective_base, static_cast<double>(i)));
@@ -144,7 +170,7 @@ PlanResult dynamics_search(const LatentDynamics& predictor, const std::vector<Ma
     return true;
   };
 
-  if (options.method == "cem") {
+  if (parse_dynamics_method(options.method) == DynamicsMethod::kCem) {
     Eigen::RowVectorXf sigma = Eigen::RowVectorXf::Constant(D, static_cast<float>(options.init_std));
     const int S = options.samples, K = options.topk;
     Eigen::MatrixXf u(S, D), raw(S, D);

@@ -326,12 +326,25 @@ const LatentRoadmap* LatentPathPlanner::roadmap() const {
 
 double LatentPathPlanner::roadmap_build_ms() const { return roadmap_->build_ms; }
 
+void PathOptions::validate() const {
+  if (min_segments < 1 || max_segments < min_segments || max_segments > kMaxSegments)
+    throw std::invalid_argument("segment bounds min " + std::to_string(min_segments) + " max " +
+                                std::to_string(max_segments) + " (need 1 <= min <= max <= " +
+                                std::to_string(kMaxSegments) + ")");
+  if (!(std::isfinite(time_limit_s) && time_limit_s > 0))
+    throw std::invalid_argument("path time limit must be > 0 s, got " + std::to_string(time_limit_s));
+  if (!(std::isfinite(fallback_time_limit_s) && fallback_time_limit_s >= 0))
+    throw std::invalid_argument("path fallback time limit must be >= 0 s, got " +
+                                std::to_string(fallback_time_limit_s));
+  if (!(std::isfinite(resolution) && resolution >= 0))
+    throw std::invalid_argument("path resolution must be >= 0 (0: radius / 2), got " + std::to_string(resolution));
+  if (!(std::isfinite(range) && range >= 0))
+    throw std::invalid_argument("path range must be >= 0 (0: from the motion length), got " + std::to_string(range));
+  if (max_checks < 0) throw std::invalid_argument("max_checks must be >= 0 (0: no cap), got " + std::to_string(max_checks));
+}
+
 LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentState& zg,
                                          const PathOptions& options) const {
-  const auto names = path_planner_names();
-  if (std::find(names.begin(), names.end(), options.planner) == names.end())
-    throw std::invalid_argument("LatentPathPlanner: unknown path planner '" + options.planner +
-                                "' (known: rrtconnect, roadmap, prm, bitstar, none)");
   if (z0.tokens() != zg.tokens() || z0.dim() != zg.dim())
     throw std::invalid_argument("LatentPathPlanner: start is " + std::to_string(z0.tokens()) + "x" +
                                 std::to_string(z0.dim()) + ", goal " + std::to_string(zg.tokens()) +
@@ -344,10 +357,11 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
       throw std::invalid_argument("LatentPathPlanner: the " + std::string(what) + " latent has a value of magnitude " +
                                   std::to_string(big) + ", beyond the limit " + std::to_string(kMaxLatentAbs));
   }
-  if (options.min_segments < 1 || options.max_segments < options.min_segments || options.max_segments > kMaxSegments)
-    throw std::invalid_argument("LatentPathPlanner: segment bounds min " + std::to_string(options.min_segments) +
-                                " max " + std::to_string(options.max_segments) + " (need 1 <= min <= max <= " +
-                                std::to_string(kMaxSegments) + ")");
+  try {
+    options.validate();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("LatentPathPlanner: ") + e.what());
+  }
   if (manifold_ && (manifold_->tokens() != z0.tokens() || manifold_->dim() != z0.dim()))
     throw std::invalid_argument("LatentPathPlanner: latents are " + std::to_string(z0.tokens()) +
                                 "x" + std::to_string(z0.dim()) + " but the manifold is " +
@@ -412,16 +426,16 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
     r.straight_valid = out.straight_valid;
     if (v.exhausted) {  // the work cap, not the deadline, stopped the query
       r.work_exhausted = true;
-      r.mode = options.planner == "none" ? PathMode::kStraight
-               : options.planner == "roadmap" ? PathMode::kRoadmap
+      r.mode = options.planner == PathPlanner::kNone ? PathMode::kStraight
+               : options.planner == PathPlanner::kRoadmap ? PathMode::kRoadmap
                                               : PathMode::kOmpl;
       r.message = "the latent path search reached its work limit of " + std::to_string(v.max_checks) +
                   " manifold checks (max_path_checks) in the " + stage;
       return r;
     }
     r.deadline_exceeded = true;
-    r.mode = options.planner == "none" ? PathMode::kStraight
-             : options.planner == "roadmap" ? PathMode::kRoadmap
+    r.mode = options.planner == PathPlanner::kNone ? PathMode::kStraight
+             : options.planner == PathPlanner::kRoadmap ? PathMode::kRoadmap
                                             : PathMode::kOmpl;
     r.message = "the " + stage;
     return r;
@@ -430,7 +444,7 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
 
   out.straight_valid = v.segment(v.z0, v.zg, res);
   if (v.expired) return deadline_result("straight line check");
-  if (out.straight_valid || options.planner == "none") {
+  if (out.straight_valid || options.planner == PathPlanner::kNone) {
     if (!out.straight_valid) out.message = "straight line leaves the data manifold (path planner off)";
     return checked(finish(interpolate(z0, zg, k_straight), PathMode::kStraight), "straight line check");
   }
@@ -466,7 +480,7 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   };
 
   std::string fallback;
-  if (options.planner == "roadmap") {
+  if (options.planner == PathPlanner::kRoadmap) {
     // Dijkstra over the manifold's roadmap: start and goal join the nodes nearest to them
     // whose chord is valid (relaxed around an off-manifold end, as for OMPL).
     const LatentRoadmap* rm = roadmap();
@@ -552,7 +566,7 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   }
 
   // OMPL detour through the manifold.
-  const std::string ompl_planner = options.planner == "roadmap" ? "rrtconnect" : options.planner;
+  const PathPlanner ompl_planner = options.planner == PathPlanner::kRoadmap ? PathPlanner::kRrtConnect : options.planner;
   configure_ompl(options.seed, options.verbose);
   const int n = static_cast<int>(v.z0.size());
   const MatrixRowF& P = manifold_->points();
@@ -584,11 +598,11 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
                        : motion_length_ > 0 ? 2.0 * motion_length_
                                             : 4.0 * R;
   ob::PlannerPtr planner;
-  if (ompl_planner == "rrtconnect") {
+  if (ompl_planner == PathPlanner::kRrtConnect) {
     auto p = std::make_shared<SeededRRTConnect>(si, stream_seed(options.seed, kPlannerStream));
     p->setRange(range);
     planner = p;
-  } else if (ompl_planner == "prm") {
+  } else if (ompl_planner == PathPlanner::kPrm) {
     planner = std::make_shared<SeededPRM>(si, stream_seed(options.seed, kPlannerStream), range);
   } else {
     planner = std::make_shared<og::BITstar>(si);
@@ -601,20 +615,20 @@ LatentPathResult LatentPathPlanner::plan(const LatentState& z0, const LatentStat
   const double left_s = options.deadline.remaining_ms() / 1e3;
   const bool cut = left_s < limit;  // the deadline, not the time limit, ends this solve
   if (cut) limit = left_s;
-  if (limit <= 0) return deadline_result("OMPL solve (" + ompl_planner + ")");
+  if (limit <= 0) return deadline_result("OMPL solve (" + std::string(to_string(ompl_planner)) + ")");
   // Ends at the time limit, or as soon as a check found the deadline passed or the work cap spent
   // (every later check would fail).
   const ob::PlannerStatus st = planner->solve(ob::plannerOrTerminationCondition(
       ob::timedPlannerTerminationCondition(std::max(1e-3, limit)),
       ob::PlannerTerminationCondition([&v] { return v.expired.load(); })));
   if (v.expired || (cut && st != ob::PlannerStatus::EXACT_SOLUTION))
-    return deadline_result("OMPL solve (" + ompl_planner + ")");
+    return deadline_result("OMPL solve (" + std::string(to_string(ompl_planner)) + ")");
   if (st != ob::PlannerStatus::EXACT_SOLUTION) {
     out.found = false;
     out.mode = PathMode::kOmpl;
     out.checks = v.checks;
     out.message = (fallback.empty() ? "" : fallback + ": ") + "no valid latent path found by " +
-                  ompl_planner + " (" + st.asString() + ")";
+                  std::string(to_string(ompl_planner)) + " (" + st.asString() + ")";
     return out;
   }
   auto* raw = pdef->getSolutionPath()->as<og::PathGeometric>();

@@ -4,6 +4,7 @@
 #include <nlohmann/json_fwd.hpp>
 #include <random>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "stamo/planner/deadline.h"
@@ -12,10 +13,31 @@
 
 namespace stamo {
 
+/// How dynamics_search optimises the action chunks.
+enum class DynamicsMethod {
+  kCem,  ///< "cem": the cross-entropy method
+  kGd,   ///< "gd": gradient descent through the predictor
+};
+/// "cem", "gd".
+std::string_view to_string(DynamicsMethod method);
+/// Inverse of to_string; throws std::invalid_argument naming the value and the valid names.
+DynamicsMethod parse_dynamics_method(std::string_view name);
+
+/// What dynamics_search minimises.
+enum class DynamicsObjective {
+  kLast,  ///< "last": the final predicted features' distance to the goal's
+  kAll,   ///< "all": every chunk's, weighted (DynamicsSearchOptions::objective_base)
+};
+/// "last", "all".
+std::string_view to_string(DynamicsObjective objective);
+/// Inverse of to_string; throws std::invalid_argument naming the value and the valid names.
+DynamicsObjective parse_dynamics_objective(std::string_view name);
+
 /// Options of a search for H action chunks through learned latent dynamics (defaults are DINO-WM's
 /// CEM settings; the StaMo planner's own defaults are default_latent_search_options()).
 struct DynamicsSearchOptions {
-  std::string method = "cem";  ///< "cem" or "gd" (gradient descent through the predictor)
+  /// A DynamicsMethod's name (as in manifests and flags): "cem" or "gd" (gradient descent through the predictor).
+  std::string method{to_string(DynamicsMethod::kCem)};
   int horizon = 5;             ///< H chunks of k actions
   int samples = 300;           ///< CEM candidates per iteration
   int topk = 30;               ///< CEM elites
@@ -25,10 +47,10 @@ struct DynamicsSearchOptions {
   int gd_steps = 100;          ///< gradient-descent iterations
   double gd_lr = 0.05;         ///< step size (normalised action units)
   int gd_restarts = 1;         ///< independent random initialisations; the best is kept
-  /// "last": MSE of the predicted final features to the goal's (DINO-WM's default). "all": the
+  /// A DynamicsObjective's name. "last": MSE of the predicted final features to the goal's (DINO-WM's default). "all": the
   /// predicted features after every chunk count, chunk i (0-based) weighted objective_base^i and the
   /// weights normalised to sum 1 (DINO-WM's "all" mode), so reaching the goal early pays.
-  std::string objective = "last";
+  std::string objective{to_string(DynamicsObjective::kLast)};
   double objective_base = 2.0;  ///< "all": weight ratio of consecutive chunks (DINO-WM: 2)
   /// Per-chunk weights of the objective for `horizon` chunks: empty for "last", else as above.
   std::vector<float> step_weights() const;

@@ -37,10 +37,10 @@ std::vector<LatentState> subdivide_edges(const std::vector<LatentState>& path, i
 
 /// Options of one latent path query (plain struct).
 struct PathOptions {
-  /// "rrtconnect", "roadmap" (Dijkstra over a roadmap of the manifold's latents, built on first
-  /// use; RRTConnect if start and goal are in different components), "prm", "bitstar", or "none"
-  /// (straight only)
-  std::string planner = "rrtconnect";
+  /// kRoadmap (Dijkstra over a roadmap of the manifold's latents, built on first use; RRTConnect if
+  /// start and goal are in different components), kRrtConnect, kPrm, kBitStar (OMPL), or kNone
+  /// (straight only).
+  PathPlanner planner = kDefaultPathPlanner;
   /// "roadmap": an end with no valid chord to any of its nearest nodes (off the data) joins its nearest
   /// connected nodes anyway and the path says so in its message; false: RRTConnect from there (for
   /// fallback_time_limit_s). Off by default: on wall's tuning episodes it planned every such call
@@ -73,6 +73,11 @@ struct PathOptions {
   /// the cap (LatentPathResult::work_exhausted). Counts, not time: the same query stops at the same
   /// point on any machine. 0: no cap. Below the cap the query is exactly the one without it.
   long long max_checks = 0;
+
+  /// Throws std::invalid_argument naming the first bad field and its value: segment bounds outside
+  /// 1 <= min_segments <= max_segments <= kMaxSegments, a time limit not finite and > 0, a fallback
+  /// time limit, resolution or range not finite and >= 0, negative max_checks.
+  void validate() const;
 };
 
 /// Result of a latent path query.
@@ -138,8 +143,5 @@ class LatentPathPlanner {
 /// requires) and its console log level. Plans do not depend on the seed (every query seeds its own
 /// generators from PathOptions::seed); it only fixes OMPL generators the project does not draw from.
 void configure_ompl(uint64_t seed, bool verbose);
-
-/// Names accepted by PathOptions::planner.
-std::vector<std::string> path_planner_names();
 
 }  // namespace stamo

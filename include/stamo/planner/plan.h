@@ -2,6 +2,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "stamo/latent/latent_state.h"
@@ -22,6 +23,34 @@ const char* to_string(PlanStatus status);
 /// How the latent path was made: the straight line, an OMPL detour, or a roadmap detour.
 enum class PathMode { kStraight = 0, kOmpl = 1, kRoadmap = 2 };
 const char* to_string(PathMode mode);
+
+/// The latent path planners. Their names are the spelling of requests, flags, manifests and the
+/// DDS messages (wire and file formats carry the names, never the numbers).
+enum class PathPlanner {
+  kRoadmap,     ///< "roadmap": Dijkstra over a k-NN roadmap of the manifold (deterministic)
+  kRrtConnect,  ///< "rrtconnect": OMPL RRTConnect
+  kPrm,         ///< "prm": OMPL PRM
+  kBitStar,     ///< "bitstar": OMPL BIT*
+  kNone,        ///< "none": the straight line only
+};
+/// The name of a path planner ("roadmap", "rrtconnect", "prm", "bitstar", "none").
+std::string_view to_string(PathPlanner planner);
+/// Inverse of to_string; throws std::invalid_argument naming the value (printable()) and the valid names.
+PathPlanner parse_path_planner(std::string_view name);
+/// Every path planner's name ("rrtconnect", "roadmap", "prm", "bitstar", "none": flags' allowed values).
+std::vector<std::string> path_planner_names();
+/// The path planner of a planning call and of a path query when none is given.
+inline constexpr PathPlanner kDefaultPathPlanner = PathPlanner::kRoadmap;
+
+/// What runs after the head (and refiner).
+enum class PlanSearch {
+  kNone,  ///< "none": the head's (refined) actions
+  kCem,   ///< "cem": a CEM search through the bundle's learned latent dynamics
+};
+/// "none", "cem".
+std::string_view to_string(PlanSearch search);
+/// Inverse of to_string; throws std::invalid_argument naming the value and the valid names.
+PlanSearch parse_plan_search(std::string_view name);
 
 /// Limits every planning call holds its inputs to (Planner::plan / plan_latent refuse what exceeds
 /// them with kInvalidInput naming the limit, before spending time or memory on it; the service can
@@ -45,11 +74,13 @@ inline constexpr int kMaxEchoChars = 64;
 struct PlanOptions {
   bool refine = true;           ///< run the NLopt refiner on the head's actions
   std::string head = "";        ///< "linear", "mlp", or "" for the bundle's default
-  /// "roadmap" (the default: Dijkstra over a k-NN roadmap of the manifold, deterministic), "rrtconnect",
-  /// "prm", "bitstar" (OMPL), "none" (straight line only)
-  std::string path_planner = "roadmap";
-  /// After the head (and refiner): "none", "cem" (search the first chunks through the bundle's
-  /// learned latent dynamics, warm-started from the head's actions), or "" for the bundle's default.
+  /// A PathPlanner's name (parse_path_planner): "roadmap" (kDefaultPathPlanner: Dijkstra over a k-NN
+  /// roadmap of the manifold, deterministic), "rrtconnect", "prm", "bitstar" (OMPL), "none" (straight
+  /// line only). A name, as in requests and on the wire; validate_plan_options refuses others.
+  std::string path_planner{to_string(kDefaultPathPlanner)};
+  /// After the head (and refiner): a PlanSearch's name, "none" or "cem" (search the first chunks through
+  /// the bundle's learned latent dynamics, warm-started from the head's actions), or "" for the bundle's
+  /// default.
   std::string search = "";
   int max_waypoints = 32;       ///< upper bound on K segments, in [min_waypoints, kMaxSegments]
   int min_waypoints = 1;        ///< >= 1

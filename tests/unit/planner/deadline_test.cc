@@ -29,6 +29,7 @@
 #include "stamo/planner/runner.h"
 #include "stamo/planner/tuples.h"
 #include "stamo/sim/environment.h"
+#include "stamo/common/timing.h"
 #include "synthetic.h"
 
 namespace stamo {
@@ -38,8 +39,6 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 constexpr int kTries = 3;
-
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 /// Calls `call(deadline_ms)` (which checks the result itself and returns its wall-clock ms) until one
 /// ends within 1.2 x deadline_ms + kDeadlineSlackMs, at most kTries times.
@@ -129,7 +128,7 @@ TEST(Deadline, AnOmplSearchThatFindsNothingEndsWithinTwentyPercentOfItsDeadline)
   const testing::Embedding e;
   const LatentPathPlanner planner(split_manifold(e));
   PathOptions o;
-  o.planner = "rrtconnect";
+  o.planner = PathPlanner::kRrtConnect;
   o.time_limit_s = 0.2;
   auto r = planner.plan(e(0.2, 0.5), e(0.8, 0.5), o);
   ASSERT_FALSE(r.found);
@@ -137,7 +136,7 @@ TEST(Deadline, AnOmplSearchThatFindsNothingEndsWithinTwentyPercentOfItsDeadline)
   EXPECT_NE(r.message.find("no valid latent path"), std::string::npos) << r.message;
   o.time_limit_s = 30;
   for (const std::string name : {"rrtconnect", "bitstar"}) {
-    o.planner = name;
+    o.planner = parse_path_planner(name);
     for (const double deadline_ms : {30.0, 150.0})
       expect_in_time(
           [&](double d) {

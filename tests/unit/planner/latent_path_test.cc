@@ -13,6 +13,7 @@
 #include <random>
 
 #include "planner_fixtures.h"
+#include "stamo/planner/dynamics_search.h"
 
 namespace stamo {
 namespace {
@@ -79,7 +80,7 @@ TEST_P(WallDetour, StraightLineThroughTheWallIsInvalidAndTheOmplPathIsValid) {
   const auto m = shared_wall_manifold(e);
   const LatentPathPlanner planner(m);
   PathOptions o;
-  o.planner = GetParam();
+  o.planner = parse_path_planner(GetParam());
   o.max_segments = 64;
   o.time_limit_s = 5;
   const LatentState z0 = e(0.2, 0.3), zg = e(0.8, 0.3);
@@ -111,7 +112,7 @@ TEST(LatentPathPlanner, PathPlannerNoneKeepsTheInvalidStraightLineAndSaysSo) {
   const Embedding e;
   const LatentPathPlanner planner(shared_wall_manifold(e));
   PathOptions o;
-  o.planner = "none";
+  o.planner = PathPlanner::kNone;
   const auto r = planner.plan(e(0.2, 0.3), e(0.8, 0.3), o);
   ASSERT_TRUE(r.found);
   EXPECT_FALSE(r.straight_valid);
@@ -123,6 +124,7 @@ TEST(LatentPathPlanner, OffManifoldGoalIsReachedThroughItsNearestData) {
   const Embedding e;
   const LatentPathPlanner planner(shared_wall_manifold(e));
   PathOptions o;
+  o.planner = PathPlanner::kRrtConnect;  // OMPL (the default is the roadmap)
   o.time_limit_s = 5;
   // A goal slightly off the data (outside the unit square), behind the wall.
   const auto r = planner.plan(e(0.2, 0.3), e(1.06, 0.3), o);
@@ -138,9 +140,7 @@ TEST(LatentPathPlanner, BadInputThrowsInvalidArgument) {
   EXPECT_THROW(planner.plan(nan, e(0.1, 0.2), PathOptions{}), std::invalid_argument);
   EXPECT_THROW(planner.plan(e(0.1, 0.1), LatentState(1, 8), PathOptions{}), std::invalid_argument);
   EXPECT_THROW(planner.plan(LatentState(1, 8), LatentState(1, 8), PathOptions{}), std::invalid_argument);
-  PathOptions o;
-  o.planner = "astar";
-  EXPECT_THROW(planner.plan(e(0.1, 0.1), e(0.1, 0.2), o), std::invalid_argument);
+  EXPECT_THROW(parse_path_planner("astar"), std::invalid_argument);  // an unknown name is refused where it is read
 }
 
 TEST(LatentPathPlanner, LatentsBeyondTheLimitsAreRefusedNamingTheLimit) {
@@ -179,7 +179,7 @@ TEST(LatentPathPlanner, APassedDeadlineIsReportedByEveryPlanner) {
   const LatentPathPlanner planner(shared_wall_manifold(e));
   for (const std::string name : {"none", "roadmap", "rrtconnect", "bitstar"}) {
     PathOptions o;
-    o.planner = name;
+    o.planner = parse_path_planner(name);
     o.deadline = Deadline::after_ms(1, Deadline::Clock::now() - std::chrono::seconds(1));
     const auto r = planner.plan(e(0.2, 0.3), e(0.8, 0.3), o);
     EXPECT_FALSE(r.found) << name;
@@ -192,7 +192,7 @@ TEST(LatentPathPlanner, AGenerousDeadlineLeavesEveryPathAsWithoutOne) {
   const LatentPathPlanner planner(shared_wall_manifold(e));
   for (const std::string name : {"none", "roadmap", "rrtconnect"}) {
     PathOptions o;
-    o.planner = name;
+    o.planner = parse_path_planner(name);
     o.max_segments = 64;
     o.time_limit_s = 5;
     const auto a = planner.plan(e(0.2, 0.3), e(0.8, 0.3), o);
@@ -209,7 +209,7 @@ TEST(LatentPathPlanner, AGenerousDeadlineLeavesEveryPathAsWithoutOne) {
 std::string detour_bytes(const LatentPathPlanner& planner, const Embedding& e, uint64_t seed,
                          const std::string& planner_name = "rrtconnect") {
   PathOptions o;
-  o.planner = planner_name;
+  o.planner = parse_path_planner(planner_name);
   o.max_segments = 64;
   o.time_limit_s = 5;
   o.seed = seed;
@@ -310,7 +310,7 @@ TEST_P(PathWorkCap, AQueryStopsAtItsCapNamingItAndBelowTheCapItIsTheUncappedQuer
   const testing::Embedding e;
   const LatentPathPlanner planner(shared_wall_manifold(e));
   PathOptions o;
-  o.planner = GetParam();
+  o.planner = parse_path_planner(GetParam());
   o.max_segments = 64;
   o.time_limit_s = 5;
   const LatentState z0 = e(0.2, 0.3), zg = e(0.8, 0.3);  // through the wall's gap: a detour
@@ -345,6 +345,61 @@ TEST_P(PathWorkCap, AQueryStopsAtItsCapNamingItAndBelowTheCapItIsTheUncappedQuer
 }
 
 INSTANTIATE_TEST_SUITE_P(Planners, PathWorkCap, ::testing::Values("rrtconnect", "roadmap"));
+
+}  // namespace
+}  // namespace stamo
+
+namespace stamo {
+namespace {
+
+TEST(PlanEnums, EveryNameParsesToTheValueThatPrintsIt) {
+  for (const std::string& name : path_planner_names()) EXPECT_EQ(to_string(parse_path_planner(name)), name);
+  EXPECT_EQ(path_planner_names(), (std::vector<std::string>{"rrtconnect", "roadmap", "prm", "bitstar", "none"}));
+  for (const char* name : {"none", "cem"}) EXPECT_EQ(to_string(parse_plan_search(name)), name);
+  for (const char* name : {"cem", "gd"}) EXPECT_EQ(to_string(parse_dynamics_method(name)), name);
+  for (const char* name : {"last", "all"}) EXPECT_EQ(to_string(parse_dynamics_objective(name)), name);
+}
+
+TEST(PlanEnums, AnUnknownNameIsRefusedNamingItAndTheValidNames) {
+  auto message = [](auto parse, const char* name) {
+    try {
+      (void)parse(name);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  const std::string p = message(parse_path_planner, "astar");
+  EXPECT_NE(p.find("'astar'"), std::string::npos) << p;
+  EXPECT_NE(p.find("rrtconnect, roadmap, prm, bitstar, none"), std::string::npos) << p;
+  EXPECT_NE(message(parse_plan_search, "mppi").find("'mppi' (none, cem)"), std::string::npos);
+  EXPECT_NE(message(parse_dynamics_method, "adam").find("'adam' (cem, gd)"), std::string::npos);
+  EXPECT_NE(message(parse_dynamics_objective, "first").find("'first' (last, all)"), std::string::npos);
+  EXPECT_NE(message(parse_path_planner, "Roadmap").find("unknown"), std::string::npos) << "names are case-sensitive";
+}
+
+TEST(PlanEnums, ThePlanCallAndThePathQueryHaveTheSameDefaultPathPlanner) {
+  EXPECT_EQ(PlanOptions{}.path_planner, to_string(kDefaultPathPlanner));
+  EXPECT_EQ(PathOptions{}.planner, kDefaultPathPlanner);
+  EXPECT_EQ(DynamicsSearchOptions{}.method, "cem");
+  EXPECT_EQ(DynamicsSearchOptions{}.objective, "last");
+}
+
+TEST(PathOptions, ValidateNamesTheFirstBadField) {
+  PathOptions o;
+  EXPECT_NO_THROW(o.validate());
+  o.time_limit_s = 0;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o = PathOptions{};
+  o.fallback_time_limit_s = -1;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o = PathOptions{};
+  o.max_segments = kMaxSegments + 1;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o = PathOptions{};
+  o.max_checks = -1;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+}
 
 }  // namespace
 }  // namespace stamo

@@ -114,7 +114,7 @@ TEST(RoadmapPath, IsTheSameWhateverWasPlannedBefore) {
   const Embedding e;
   auto m = std::make_shared<const LatentManifold>(wall_manifold(e));
   PathOptions o;
-  o.planner = "roadmap";
+  o.planner = PathPlanner::kRoadmap;
   o.max_segments = 64;
   const LatentPathPlanner a(m), b(m);
   const auto first = a.plan(e(0.2, 0.3), e(0.8, 0.3), o);
@@ -141,7 +141,7 @@ TEST(RoadmapPath, DisconnectedDataFallsBackToRrtConnectAndSaysWhy) {
   auto m = std::make_shared<const LatentManifold>(LatentManifold::build(pts, ManifoldOptions{}, rng, 4, 0.05));
   const LatentPathPlanner planner(m);
   PathOptions o;
-  o.planner = "roadmap";
+  o.planner = PathPlanner::kRoadmap;
   o.time_limit_s = 0.2;
   const auto r = planner.plan(e(0.1, 0.1), e(0.9, 0.1), o);
   EXPECT_FALSE(r.straight_valid);
