@@ -1,5 +1,6 @@
 # Library stamo_common: what every layer shares and nothing else (no torch, no OpenCV, no
-# HDF5): atomic file writes, SHA-256, message escaping, JSON text bounds, fault points.
+# HDF5): atomic file writes, SHA-256, message escaping, JSON text bounds, fault points; header-only:
+# timing.h (ms_since), eigen_types.h (MatrixRowF).
 add_library(stamo_common STATIC
   atomic_file.cc
   fault.cc

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "stamo/common/atomic_file.h"
 #include "stamo/planner/mlp_head.h"
 
 namespace stamo {
@@ -65,22 +66,6 @@ Eigen::MatrixXd ActionHead::predict(const LatentState& z, const LatentState& dz)
   return chunk;
 }
 
-void write_file_atomic(const std::filesystem::path& path, const std::string& bytes) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw std::runtime_error("cannot write " + tmp.string());
-    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!f) throw std::runtime_error("cannot write " + tmp.string());
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw std::runtime_error("cannot rename " + tmp.string() + " to " + path.string());
-  }
-}
-
 std::string read_file(const std::filesystem::path& path) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw std::runtime_error("cannot read " + path.string());
@@ -132,7 +117,7 @@ void LinearHead::save(const std::filesystem::path& path) const {
   j["kind"] = "linear";
   j["spec"] = to_json(spec_);
   j["ridge"] = ridge_.to_json();
-  write_file_atomic(path, j.dump());
+  write_file_atomic(path, j.dump(), AtomicWriteOptions{.force = true});
 }
 
 std::unique_ptr<LinearHead> LinearHead::load(const std::filesystem::path& path) {

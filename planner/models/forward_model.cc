@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "stamo/common/atomic_file.h"
 #include "stamo/planner/action_head.h"
 
 namespace stamo {
@@ -109,7 +110,7 @@ void ForwardModel::save(const std::filesystem::path& path) const {
   j["motion_scale2"] = spec_.motion_scale2;
   j["test_mse"] = std::isfinite(spec_.test_mse) ? nlohmann::json(spec_.test_mse) : nlohmann::json();
   j["ridge"] = ridge_.to_json();
-  write_file_atomic(path, j.dump());
+  write_file_atomic(path, j.dump(), AtomicWriteOptions{.force = true});
 }
 
 std::unique_ptr<ForwardModel> ForwardModel::load(const std::filesystem::path& path) {

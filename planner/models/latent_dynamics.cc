@@ -15,6 +15,8 @@
 #include <string>
 #include <system_error>
 
+#include "stamo/common/atomic_file.h"
+
 namespace stamo {
 namespace fs = std::filesystem;
 namespace {
@@ -322,22 +324,23 @@ void LatentDynamics::save(const fs::path& dir_or_file) const {
   fs::path file = dir_or_file;
   if (fs::is_directory(dir_or_file) || dir_or_file.extension() != ".pt") file = dir_or_file / kPredictorFile;
   if (file.has_parent_path()) fs::create_directories(file.parent_path());
-  const fs::path tmp = file.string() + ".tmp";
-  try {
-    torch::serialize::OutputArchive ar;
-    impl_->net->save(ar);
-    ar.write("meta", c10::IValue(impl_->meta_json()));
-    ar.write("feat_mean", impl_->mean);
-    ar.write("feat_std", impl_->std);
-    ar.write("act_low", impl_->low_t);
-    ar.write("act_high", impl_->high_t);
-    ar.save_to(tmp.string());
-  } catch (const c10::Error& e) {
-    throw std::runtime_error("LatentDynamics: cannot write " + tmp.string() + ": " + e.what_without_backtrace());
-  }
-  std::error_code ec;
-  fs::rename(tmp, file, ec);
-  if (ec) throw std::runtime_error("LatentDynamics: cannot rename " + tmp.string() + " to " + file.string());
+  write_file_atomic_with(
+      file,
+      [&](const fs::path& tmp) {
+        try {
+          torch::serialize::OutputArchive ar;
+          impl_->net->save(ar);
+          ar.write("meta", c10::IValue(impl_->meta_json()));
+          ar.write("feat_mean", impl_->mean);
+          ar.write("feat_std", impl_->std);
+          ar.write("act_low", impl_->low_t);
+          ar.write("act_high", impl_->high_t);
+          ar.save_to(tmp.string());
+        } catch (const c10::Error& e) {
+          throw std::runtime_error("LatentDynamics: cannot write " + tmp.string() + ": " + e.what_without_backtrace());
+        }
+      },
+      AtomicWriteOptions{.force = true});
 }
 
 std::unique_ptr<LatentDynamics> LatentDynamics::load(const fs::path& dir_or_file) {

@@ -14,6 +14,8 @@
 #include <random>
 #include <stdexcept>
 
+#include "stamo/common/atomic_file.h"
+
 namespace stamo {
 namespace {
 
@@ -238,7 +240,7 @@ void MlpHead::save(const std::filesystem::path& path) const {
     put(w.data(), w.size());
     put(l.b.data(), l.b.size());
   }
-  write_file_atomic(path, bytes);
+  write_file_atomic(path, bytes, AtomicWriteOptions{.force = true});
 }
 
 std::unique_ptr<MlpHead> MlpHead::load(const std::filesystem::path& path) {

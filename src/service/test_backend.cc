@@ -7,15 +7,12 @@
 #include <thread>
 
 #include "stamo/service/plan_backend.h"
+#include "stamo/common/timing.h"
 
 namespace stamo::service {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 class TestBackend final : public PlanBackend {
  public:

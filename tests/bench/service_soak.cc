@@ -64,6 +64,7 @@
 #include "codec.h"  // src/service: PlanRequestData -> the generated C type
 #include "stamo/service/dds.h"
 #include "stamo/service/messages.h"
+#include "stamo/common/timing.h"
 
 #include "../unit/service/test_dds_env.h"
 
@@ -72,10 +73,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 // ------------------------------------------------------------------ kinds
 

@@ -9,11 +9,12 @@
 #include <vector>
 
 #include "stamo/common/atomic_file.h"
+#include "stamo/common/eigen_types.h"
 
 namespace stamo::data {
 
-/// Row-major float matrix: one row per time step.
-using MatrixRowF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+/// Row-major float matrix (stamo::MatrixRowF): one row per time step.
+using stamo::MatrixRowF;
 
 /// One demonstration. images[t] is observed before actions.row(t) is applied
 /// (robomimic convention); all three have the same length T.

@@ -3,10 +3,9 @@
 #include <Eigen/Core>
 #include <vector>
 
-namespace stamo {
+#include "stamo/common/eigen_types.h"
 
-/// Row-major float matrix used for latents and feature maps.
-using MatrixRowF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+namespace stamo {
 
 /// A compact state: T tokens x D floats. The difference of two states is a
 /// latent motion (same shape).

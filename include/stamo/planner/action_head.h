@@ -75,9 +75,6 @@ class LinearHead : public ActionHead {
   RidgeRegression ridge_;
 };
 
-/// Writes `text` to `path` through a temporary file and a rename. Throws
-/// std::runtime_error naming the file on failure.
-void write_file_atomic(const std::filesystem::path& path, const std::string& bytes);
 /// Reads a whole file; throws std::runtime_error naming it if unreadable.
 std::string read_file(const std::filesystem::path& path);
 

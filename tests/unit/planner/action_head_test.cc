@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "stamo/common/atomic_file.h"
 #include "stamo/planner/mlp_head.h"
 #include "synthetic.h"
 
