@@ -401,6 +401,7 @@ TEST_F(CliBundleChange, BundleBuildRunsEveryStepOfARecipeIntoALoadableBundle) {
     "heads": {"horizon": {"value": 4, "why": "k"}, "max_epochs": {"value": 2, "why": "quick"},
               "threads": {"value": 1, "why": "t"}},
     "predictors": [{"steps": {"value": 2, "why": "quick"}, "threads": {"value": 1, "why": "t"},
+                    "frameskip": {"value": 1, "why": "the test episodes are short"},
                     "viz": {"value": "predictor_nn.png", "why": "picture"}}],
     "planner": {"path_time_limit_s": {"value": 2, "why": "b"}}})";
   const std::string args = "bundle build --recipe " + q(recipe) + " --data " + q(data_) + " --model " + q(b);
