@@ -5,6 +5,8 @@ add_library(stamo_path STATIC
   roadmap.cc
   latent_path.cc
   transition_graph.cc
+  manifold_build.cc
+  transition_build.cc
 )
 target_link_libraries(stamo_path PUBLIC stamo_models PRIVATE stamo_ompl)
 stamo_warnings(stamo_path)
