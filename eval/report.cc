@@ -28,6 +28,16 @@ constexpr std::uintmax_t kMaxReportBytes = 64ull << 20;
 /// The header fields every part of a merged run must share.
 constexpr const char* kMergeKeys[] = {"env", "model", "seed", "goals", "step_budget", "replan_every_chunks"};
 
+/// Throws std::invalid_argument naming `source` and the key if `r` was not measured like `first`
+/// (kMergeKeys of their headers differ): what merge and combine both require.
+void check_same_run(const Report& r, const Report& first, const std::string& source) {
+  for (const char* k : kMergeKeys) {
+    const json mine = r.header.value(k, json()), theirs = first.header.value(k, json());
+    if (mine != theirs)
+      throw std::invalid_argument(source + ": " + k + " is " + mine.dump() + ", the first report has " + theirs.dump());
+  }
+}
+
 double mean(const std::vector<double>& v) {
   if (v.empty()) return 0;
   double s = 0;
@@ -298,12 +308,7 @@ Report merge_reports(const std::vector<Report>& reports, const std::vector<std::
   std::map<int, std::string> seen;
   for (size_t i = 0; i < reports.size(); ++i) {
     const Report& r = reports[i];
-    for (const char* k : kMergeKeys) {
-      const json mine = r.header.value(k, json()), theirs = first.header.value(k, json());
-      if (mine != theirs)
-        throw std::invalid_argument(sources[i] + ": " + k + " is " + mine.dump() + ", the first report has " +
-                                    theirs.dump());
-    }
+    check_same_run(r, first, sources[i]);
     std::set<std::string> a, b;
     for (const auto& m : r.methods) a.insert(m.name);
     for (const auto& m : first.methods) b.insert(m.name);
@@ -371,12 +376,7 @@ Report combine_reports(const std::vector<Report>& reports, const std::vector<std
   json from = json::object();
   for (size_t i = 0; i < reports.size(); ++i) {
     const Report& r = reports[i];
-    for (const char* k : kMergeKeys) {
-      const json mine = r.header.value(k, json()), theirs = first.header.value(k, json());
-      if (mine != theirs)
-        throw std::invalid_argument(sources[i] + ": " + k + " is " + mine.dump() + ", the first report has " +
-                                    theirs.dump());
-    }
+    check_same_run(r, first, sources[i]);
     for (const auto& m : r.methods) {
       const std::set<int> e = indices(m);
       if (!have) {
