@@ -179,6 +179,25 @@ TEST(PlanReach, ClosedLoopSucceedsInAtLeast90PercentOf50SeededEpisodes) {
   EXPECT_GE(ok, 45) << ok << "/50 episodes reached the goal";
 }
 
+/// Closed-loop (MPC) successes of `planner` on push_cube's 12 seeded episodes of seed 7 (dset goals),
+/// every plan with `plan`'s options.
+int push_cube_seed7_successes(const Planner& planner, const PlanOptions& plan) {
+  auto env = sim::make_environment("push_cube");
+  const auto render = render_for(planner);
+  GoalOptions g;
+  g.kind = "dset";
+  RunOptions o;
+  o.mode = "mpc";
+  o.plan = plan;
+  int ok = 0;
+  for (int i = 0; i < 12; ++i) {
+    const uint64_t seed = 7 * 1000003ull + static_cast<uint64_t>(i);
+    const Eigen::VectorXd goal = make_episode_goal(*env, seed, g);
+    ok += run_episode(planner, *env, render_state(*env, goal, render), o, render).success;
+  }
+  return ok;
+}
+
 // push_cube: the straight latent line moves effector and cube together and fails; the bundle's
 // default CEM search through its learned latent dynamics finds pushes. Measured on these 12
 // episodes (seed 7): CEM 7/12 (from the graph seed; 3/12 from the line), straight line 0/12
@@ -189,22 +208,10 @@ TEST(PlanPushCube, CemSearchThroughLatentDynamicsBeatsTheStraightLineClosedLoop)
   const auto planner = Planner::load(bundle("push_cube"));
   ASSERT_NE(planner->latent_predictor(), nullptr) << "the push_cube bundle has no latent_predictor part";
   ASSERT_EQ(planner->default_search(), "cem");
-  auto env = sim::make_environment("push_cube");
-  const auto render = render_for(*planner);
-  GoalOptions g;
-  g.kind = "dset";
-  int ok_cem = 0, ok_none = 0;
-  for (const std::string search : {"cem", "none"}) {
-    RunOptions o;
-    o.mode = "mpc";
-    o.plan.search = search;
-    for (int i = 0; i < 12; ++i) {
-      const uint64_t seed = 7 * 1000003ull + static_cast<uint64_t>(i);
-      const Eigen::VectorXd goal = make_episode_goal(*env, seed, g);
-      const RunResult r = run_episode(*planner, *env, render_state(*env, goal, render), o, render);
-      (search == "cem" ? ok_cem : ok_none) += r.success;
-    }
-  }
+  PlanOptions cem, none;
+  cem.search = "cem";
+  none.search = "none";
+  const int ok_cem = push_cube_seed7_successes(*planner, cem), ok_none = push_cube_seed7_successes(*planner, none);
   EXPECT_GE(ok_cem, 2) << "cem " << ok_cem << "/12";
   EXPECT_GT(ok_cem, ok_none) << "cem " << ok_cem << "/12, straight line " << ok_none << "/12";
 }
@@ -220,22 +227,10 @@ TEST(PlanPushCube, GraphSeededSearchSucceedsInAtLeast5Of12ClosedLoopEpisodesAndB
   const auto planner = Planner::load(bundle("push_cube"));
   ASSERT_NE(planner->transitions(), nullptr) << "the push_cube bundle has no transitions part";
   ASSERT_EQ(planner->default_search_seed(), "graph");
-  auto env = sim::make_environment("push_cube");
-  const auto render = render_for(*planner);
-  GoalOptions g;
-  g.kind = "dset";
-  int ok_graph = 0, ok_line = 0;
-  for (const std::string seed_from : {"graph", "line"}) {
-    RunOptions o;
-    o.mode = "mpc";
-    o.plan.search_seed = seed_from;
-    for (int i = 0; i < 12; ++i) {
-      const uint64_t seed = 7 * 1000003ull + static_cast<uint64_t>(i);
-      const Eigen::VectorXd goal = make_episode_goal(*env, seed, g);
-      const RunResult r = run_episode(*planner, *env, render_state(*env, goal, render), o, render);
-      (seed_from == "graph" ? ok_graph : ok_line) += r.success;
-    }
-  }
+  PlanOptions graph, line;
+  graph.search_seed = "graph";
+  line.search_seed = "line";
+  const int ok_graph = push_cube_seed7_successes(*planner, graph), ok_line = push_cube_seed7_successes(*planner, line);
   EXPECT_GE(ok_graph, 5) << "graph " << ok_graph << "/12";
   EXPECT_GT(ok_graph, ok_line) << "graph " << ok_graph << "/12, line " << ok_line << "/12";
 }
