@@ -7,6 +7,7 @@ add_library(stamo_path STATIC
   transition_graph.cc
   manifold_build.cc
   transition_build.cc
+  bundle_part.cc
 )
 target_link_libraries(stamo_path PUBLIC stamo_models PRIVATE stamo_ompl)
 stamo_warnings(stamo_path)

@@ -1,5 +1,7 @@
 #include "stamo/planner/manifold_build.h"
 
+#include "bundle_part.h"
+
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -29,17 +31,9 @@ ManifoldBuildReport build_bundle_manifold(const std::filesystem::path& dir, cons
   o.validate();
   const TrainingInputs in = open_training_inputs(dir, data);
   const Manifest& m = in.manifest;
-  const Encoder* enc = in.encoder.get();
-  const data::Dataset* ds = in.dataset.get();
-  const auto& train = ds->train_indices();
-  std::vector<std::vector<LatentState>> episodes;
+  const std::vector<std::vector<LatentState>> episodes = encode_training_episodes(in, progress);
   std::vector<LatentState> all;
-  for (size_t i = 0; i < train.size(); ++i) {
-    const data::Episode ep = ds->episode(train[i]);
-    episodes.push_back(enc->encode_batch(ep.images));
-    all.insert(all.end(), episodes.back().begin(), episodes.back().end());
-    if (progress) progress(static_cast<int>(i + 1), static_cast<int>(train.size()));
-  }
+  for (const auto& ep : episodes) all.insert(all.end(), ep.begin(), ep.end());
   const double motion = median_motion_length(episodes, m.chunk);
   std::mt19937_64 rng(o.seed);
   const LatentManifold man = LatentManifold::build(all, o.manifold, rng, m.chunk, motion);
@@ -50,12 +44,7 @@ ManifoldBuildReport build_bundle_manifold(const std::filesystem::path& dir, cons
                                 {"scale", o.manifold.radius_scale}, {"motion_length", motion},
                                 {"chunk", m.chunk},           {"data", data.string()},
                                 {"frames", all.size()}};
-  up.commit([&](Manifest& cur) {  // re-read under the bundle's lock
-    if (cur.encoder.id != m.encoder.id)
-      throw std::runtime_error("the encoder of bundle '" + dir.string() + "' changed while building (" +
-                               m.encoder.id + " -> " + cur.encoder.id + "); nothing written");
-    add_part(dir, cur, kLatentsPart, file.name, extra.dump());
-  });
+  commit_encoder_part(up, dir, m, kLatentsPart, file, extra.dump());
   ManifoldBuildReport r;
   r.file = file.name;
   r.points = man.size();

@@ -1,5 +1,7 @@
 #include "stamo/planner/transition_build.h"
 
+#include "bundle_part.h"
+
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <vector>
@@ -17,12 +19,7 @@ TransitionBuildReport build_bundle_transitions(const std::filesystem::path& dir,
   o.validate();
   const TrainingInputs in = open_training_inputs(dir, data);
   const Manifest& m = in.manifest;
-  const auto& train = in.dataset->train_indices();
-  std::vector<std::vector<LatentState>> episodes;
-  for (size_t i = 0; i < train.size(); ++i) {
-    episodes.push_back(in.encoder->encode_batch(in.dataset->episode(train[i]).images));
-    if (progress) progress(static_cast<int>(i + 1), static_cast<int>(train.size()));
-  }
+  const std::vector<std::vector<LatentState>> episodes = encode_training_episodes(in, progress);
   const TransitionGraph graph = TransitionGraph::build(episodes, o);
   BundleUpdate up(dir);
   const StagedFile file = up.stage(kTransitionsFile, [&](const std::filesystem::path& p) { graph.save(p); });
@@ -36,12 +33,7 @@ TransitionBuildReport build_bundle_transitions(const std::filesystem::path& dir,
                                 {"link_radius", graph.link_radius()},
                                 {"episodes", episodes.size()},
                                 {"data", data.string()}};
-  up.commit([&](Manifest& cur) {  // re-read under the bundle's lock
-    if (cur.encoder.id != m.encoder.id)
-      throw std::runtime_error("the encoder of bundle '" + dir.string() + "' changed while building (" +
-                               m.encoder.id + " -> " + cur.encoder.id + "); nothing written");
-    add_part(dir, cur, kTransitionsPart, file.name, extra.dump());
-  });
+  commit_encoder_part(up, dir, m, kTransitionsPart, file, extra.dump());
   TransitionBuildReport r;
   r.file = file.name;
   r.nodes = graph.nodes();
