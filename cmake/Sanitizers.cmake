@@ -14,6 +14,8 @@ if(STAMO_SANITIZE)
   set(_stamo_san_flags -fsanitize=${STAMO_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_compile_options(${_stamo_san_flags})
   add_link_options(-fsanitize=${STAMO_SANITIZE})
+  # Tests scale their timing allowances by this (tests/test_timing.h).
+  add_compile_definitions(STAMO_SANITIZED=1)
   # GCC 12 with ASan reports -Wmaybe-uninitialized inside libtorch's headers where they are
   # inlined into our code (c10::optional<at::Generator> in Tensor::uniform_, stamo_encoder.cc):
   # a false positive of the instrumented build only; it stays a warning here, an error elsewhere.

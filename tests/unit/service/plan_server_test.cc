@@ -13,6 +13,7 @@
 #include "stamo/service/service_status.h"
 #include "raw_peer.h"
 #include "test_dds_env.h"
+#include "test_timing.h"
 
 namespace stamo::service {
 namespace {
@@ -314,7 +315,7 @@ TEST_F(PlanServerTest, ADeadlineIsAnsweredWithin20PercentWhateverTheBackendDoes)
     q.options.deadline_ms = 300;
     const PlanReplyData r = client_->plan(q);
     EXPECT_EQ(r.status, ReplyStatus::kDeadlineExceeded) << model << ": " << r.message;
-    EXPECT_LE(r.round_trip_ms, 1.2 * 300) << model;
+    EXPECT_LE(r.round_trip_ms, latest_reply_ms(300)) << model;
     EXPECT_GE(r.round_trip_ms, 300.0) << model;
   }
   EXPECT_EQ(server_->stats().overruns, 1u);  // "late" ignored its deadline; the service answered for it
@@ -330,7 +331,7 @@ TEST_F(PlanServerTest, TheMaximumPlanningTimeAppliesWhenARequestSaysZeroAndCapsL
     q.options.deadline_ms = asked;
     const PlanReplyData r = client_->plan(q);
     EXPECT_EQ(r.status, ReplyStatus::kDeadlineExceeded) << r.message;
-    EXPECT_LE(r.round_trip_ms, 1.2 * 250) << asked;
+    EXPECT_LE(r.round_trip_ms, latest_reply_ms(250)) << asked;
     EXPECT_NE(r.message.find("250.0 ms"), std::string::npos) << r.message;
   }
   EXPECT_EQ(client_->plan(image_request()).status, ReplyStatus::kOk);
