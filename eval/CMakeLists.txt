@@ -6,6 +6,7 @@ add_library(stamo_eval STATIC
   episode_planner.cc
   report.cc
   report_table.cc
+  report_docs.cc
   training_seeds.cc
   probe.cc
 )

@@ -16,6 +16,12 @@ if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
   return()
 endif()
 
+# In-process planning with the Planner facade (the README's C++ quickstart); in this project only,
+# with a test that runs it on the reach bundle (tests/integration).
+add_executable(plan_images plan_images.cc)
+target_link_libraries(plan_images PRIVATE stamo_planner)
+stamo_warnings(plan_images)
+
 # DDS planning service clients.
 add_executable(dds_client dds_client.cc)
 target_link_libraries(dds_client PRIVATE stamo_service)

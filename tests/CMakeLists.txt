@@ -48,3 +48,10 @@ add_test(NAME Layers.PlannerLinksNothingOfTheDinoWmBaseline
                  $<TARGET_FILE:stamo_models> $<TARGET_FILE:stamo_path> $<TARGET_FILE:stamo_optimize>
                  $<TARGET_FILE:stamo_planner>)
 set_tests_properties(Layers.PlannerLinksNothingOfTheDinoWmBaseline PROPERTIES LABELS "unit;planner;dinowm" TIMEOUT 60)
+
+# docs/results.md and the README: every table marked `<!-- generated: stamo report ... -->` is what
+# `stamo report` prints from the reports in results/ (regenerate with `stamo report docs FILE...`).
+add_test(NAME Docs.GeneratedTablesMatchTheReportsInResults
+         COMMAND $<TARGET_FILE:stamo> report docs README.md docs/results.md --check
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(Docs.GeneratedTablesMatchTheReportsInResults PROPERTIES LABELS "unit;docs" TIMEOUT 120)

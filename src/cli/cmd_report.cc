@@ -1,7 +1,7 @@
 // `stamo report`: reports of `stamo eval` and `stamo compare` (any schema they ever wrote):
 // `merge` joins the parts of one run split into episode ranges, `combine` joins the methods of runs
-// over the same episodes, `table` prints the results table
-// of the 50-episode comparison.
+// over the same episodes, `table` prints the results table of the 50-episode comparison, `runs`
+// a table of any reports, `docs` regenerates (or checks) the generated tables of Markdown files.
 #include <iostream>
 #include <memory>
 #include <string>
@@ -9,7 +9,9 @@
 
 #include "cli_util.h"
 #include "commands.h"
+#include "stamo/common/atomic_file.h"
 #include "stamo/eval/report.h"
+#include "stamo/eval/report_docs.h"
 #include "stamo/eval/report_table.h"
 
 namespace stamo::cli {
@@ -73,6 +75,42 @@ void add_report_command(CLI::App& app, GlobalOptions& g) {
                               "largest DIR/<env>.first<N>.json");
   t->add_option("dir", *dir, "Directory of merged compare reports (default results/compare50)");
   t->callback([dir] { std::cout << compare_table(*dir); });
+
+  auto runs = std::make_shared<std::vector<std::string>>();
+  auto* r = c->add_subcommand("runs", "A table of any reports: one row per method (success, steps, plans, call p50, "
+                                      "final distance, settings, date)");
+  r->add_option("reports", *runs, "Report JSON files")->required()->check(CLI::ExistingFile);
+  r->callback([runs] {
+    std::vector<std::filesystem::path> files(runs->begin(), runs->end());
+    std::cout << runs_table(files);
+  });
+
+  struct DocsArgs {
+    std::vector<std::string> files;
+    bool check = false;
+  };
+  auto d = std::make_shared<DocsArgs>();
+  auto* dc = c->add_subcommand(
+      "docs", "Regenerate every table of Markdown files marked '<!-- generated: stamo report GEN ARGS -->' (GEN: "
+              "table or runs; paths relative to the current directory, the repository root)");
+  dc->add_option("files", d->files, "Markdown files (e.g. README.md docs/results.md)")->required()->check(CLI::ExistingFile);
+  dc->add_flag("--check", d->check, "Change nothing; exit 1 naming every table that differs from its reports");
+  dc->callback([d] {
+    std::vector<std::string> stale;
+    for (const auto& f : d->files) {
+      const std::string text = read_file_capped(f, 8u << 20, "Markdown file");
+      const GeneratedTables g = regenerate_tables(text, f, std::filesystem::current_path());
+      for (const auto& s : g.stale) stale.push_back(s);
+      if (!d->check && g.text != text) write_text_atomic(f, g.text, true);
+      std::cout << "report docs: " << f << ": " << g.blocks << " generated table(s), " << g.stale.size()
+                << (d->check ? " differ from their reports\n" : " regenerated\n");
+    }
+    if (d->check && !stale.empty()) {
+      for (const auto& s : stale) std::cerr << "stale: " << s << "\n";
+      throw CommandFailed("report docs --check: " + std::to_string(stale.size()) +
+                          " table(s) differ from their reports (run without --check to regenerate)");
+    }
+  });
 }
 
 }  // namespace stamo::cli

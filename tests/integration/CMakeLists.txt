@@ -113,3 +113,9 @@ add_test(NAME ByoEncoder.TracedEncoderGoesFromInitBundleToClosedLoopAndServe
                  ${PROJECT_BINARY_DIR}/test-scratch/byo_encoder)
 set_tests_properties(ByoEncoder.TracedEncoderGoesFromInitBundleToClosedLoopAndServe PROPERTIES
   LABELS "integration;service" TIMEOUT 600 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+
+# The README's C++ quickstart as a program (examples/plan_images.cc): plans the shipped reach pair.
+add_test(NAME Examples.PlanImagesPlansTheShippedReachPair COMMAND $<TARGET_FILE:plan_images>
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(Examples.PlanImagesPlansTheShippedReachPair PROPERTIES
+  LABELS "integration;examples" TIMEOUT 120 PASS_REGULAR_EXPRESSION "path, [0-9]+ waypoints, confidence [0-9.]+")

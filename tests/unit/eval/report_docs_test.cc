@@ -1,0 +1,89 @@
+#include "stamo/eval/report_docs.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "stamo/eval/report.h"
+#include "test_temp_dir.h"
+
+namespace stamo {
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+/// Writes a one-method report with `successes` of 4 episodes under root/results/x/name.
+void write_report(const fs::path& root, const std::string& name, int successes) {
+  Report r;
+  r.header = {{"env", "wall"}, {"model", "models/wall"}, {"seed", 100}, {"episodes", 4}, {"date", "2026-12-18T00:00:00Z"}};
+  MethodReport m;
+  m.name = "stamo-mpc";
+  m.settings = {{"mode", "mpc"}, {"path_planner", "roadmap"}};
+  for (int e = 0; e < 4; ++e) {
+    EpisodeRecord rec;
+    rec.episode = e;
+    rec.success = e < successes;
+    rec.steps = 20;
+    rec.plans = 2;
+    rec.call_ms = {3.0, 5.0};
+    rec.plan_ms = 8;
+    m.episodes.push_back(rec);
+  }
+  r.methods.push_back(m);
+  fs::create_directories(root / "results/x");
+  std::ofstream(root / "results/x" / name) << report_to_json(r).dump();
+}
+
+TEST(ReportDocs, RunsTableHasARowPerMethodWithItsSuccessSettingsAndDate) {
+  const fs::path root = test_temp_dir("runs");
+  write_report(root, "a.json", 3);
+  const std::string t = runs_table({"results/x/a.json"}, root);
+  EXPECT_NE(t.find("| `results/x/a.json` | stamo-mpc | 3/4 | 20.0 | 2.0 | 4.0 ms |"), std::string::npos) << t;
+  EXPECT_NE(t.find("path_planner=roadmap"), std::string::npos) << t;
+  EXPECT_NE(t.find("| 2026-12-18 |"), std::string::npos) << t;
+}
+
+TEST(ReportDocs, AStaleTableIsNamedAndRegeneratedAndAFreshOneIsLeftAlone) {
+  const fs::path root = test_temp_dir("stale");
+  write_report(root, "a.json", 3);
+  write_report(root, "b.json", 1);
+  const std::string doc = "# T\n\n<!-- generated: stamo report runs results/x/*.json -->\n| old |\n|---|\n\ntext after\n";
+  const GeneratedTables g = regenerate_tables(doc, "doc.md", root);
+  EXPECT_EQ(g.blocks, 1);
+  ASSERT_EQ(g.stale.size(), 1u);
+  EXPECT_NE(g.stale[0].find("doc.md:3"), std::string::npos) << g.stale[0];
+  EXPECT_NE(g.text.find("| `results/x/a.json` | stamo-mpc | 3/4 |"), std::string::npos) << g.text;
+  EXPECT_NE(g.text.find("| `results/x/b.json` | stamo-mpc | 1/4 |"), std::string::npos) << g.text;  // '*' sorted
+  EXPECT_EQ(g.text.find("| old |"), std::string::npos);
+  EXPECT_NE(g.text.find("\n\ntext after\n"), std::string::npos);
+  const GeneratedTables again = regenerate_tables(g.text, "doc.md", root);
+  EXPECT_TRUE(again.stale.empty());
+  EXPECT_EQ(again.text, g.text);
+  // A changed report makes the table stale again.
+  write_report(root, "b.json", 2);
+  EXPECT_EQ(regenerate_tables(g.text, "doc.md", root).stale.size(), 1u);
+}
+
+TEST(ReportDocs, BadDirectivesAreRefusedNamingTheLine) {
+  const fs::path root = test_temp_dir("bad");
+  write_report(root, "a.json", 1);
+  auto refused = [&](const std::string& doc, const std::string& why) {
+    try {
+      regenerate_tables(doc, "d.md", root);
+      ADD_FAILURE() << "accepted: " << doc;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("d.md:2"), std::string::npos) << e.what();
+    }
+  };
+  refused("x\n<!-- generated: stamo report rm -rf -->\n| t |\n", "unknown generator 'rm'");
+  refused("x\n<!-- generated: stamo report runs /etc/passwd -->\n| t |\n", "absolute");
+  refused("x\n<!-- generated: stamo report runs ../a.json -->\n| t |\n", "'..'");
+  refused("x\n<!-- generated: stamo report runs results/x/a.json -->\nno table\n", "no table");
+  refused("x\n<!-- generated: stamo report runs results/x/none*.json -->\n| t |\n", "no file matches");
+  refused("x\n<!-- generated: stamo report runs results/x/a.json\n| t |\n", "without '-->'");
+}
+
+}  // namespace
+}  // namespace stamo
