@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "stamo/common/atomic_file.h"
 #include "stamo/eval/report.h"
 #include "stamo/eval/report_table.h"
 
@@ -58,19 +59,33 @@ std::vector<fs::path> expand(const std::string& arg, const fs::path& root, const
   if (p.is_absolute()) throw std::invalid_argument(where + ": path '" + arg + "' is absolute (give it relative to the repository)");
   for (const auto& part : p)
     if (part == "..") throw std::invalid_argument(where + ": path '" + arg + "' contains '..'");
-  const std::string name = p.filename().string();
+  // The one component with a '*' (a file or a folder name) is matched against its folder's entries.
+  std::vector<fs::path> parts(p.begin(), p.end());
+  size_t star_at = parts.size();
+  for (size_t k = 0; k < parts.size(); ++k) {
+    const std::string n = parts[k].string();
+    if (n.find('*') == std::string::npos) continue;
+    if (star_at != parts.size() || n.find('*', n.find('*') + 1) != std::string::npos)
+      throw std::invalid_argument(where + ": '" + arg + "' has more than one '*'");
+    star_at = k;
+  }
+  if (star_at == parts.size()) return {p};
+  fs::path head, tail;
+  for (size_t k = 0; k < star_at; ++k) head /= parts[k];
+  for (size_t k = star_at + 1; k < parts.size(); ++k) tail /= parts[k];
+  const std::string name = parts[star_at].string();
   const size_t star = name.find('*');
-  if (star == std::string::npos) return {p};
-  if (name.find('*', star + 1) != std::string::npos) throw std::invalid_argument(where + ": '" + arg + "' has more than one '*'");
   const std::string pre = name.substr(0, star), post = name.substr(star + 1);
   std::vector<fs::path> out;
-  const fs::path dir = root / p.parent_path();
-  if (!fs::is_directory(dir)) throw std::invalid_argument(where + ": " + p.parent_path().string() + " is not a directory");
+  const fs::path dir = root / head;
+  if (!fs::is_directory(dir)) throw std::invalid_argument(where + ": " + head.string() + " is not a directory");
   for (const auto& f : fs::directory_iterator(dir)) {
     const std::string n = f.path().filename().string();
     if (n.size() >= pre.size() + post.size() && n.compare(0, pre.size(), pre) == 0 &&
-        n.compare(n.size() - post.size(), post.size(), post) == 0)
-      out.push_back(p.parent_path() / n);
+        n.compare(n.size() - post.size(), post.size(), post) == 0) {
+      const fs::path match = tail.empty() ? head / n : head / n / tail;
+      if (fs::exists(root / match)) out.push_back(match);
+    }
   }
   if (out.empty()) throw std::invalid_argument(where + ": no file matches '" + arg + "'");
   std::sort(out.begin(), out.end());
@@ -79,7 +94,7 @@ std::vector<fs::path> expand(const std::string& arg, const fs::path& root, const
 
 /// The table a directive's words (after "stamo report ") stand for.
 std::string generate(const std::vector<std::string>& words, const fs::path& root, const std::string& where) {
-  if (words.empty()) throw std::invalid_argument(where + ": no generator named (table, runs)");
+  if (words.empty()) throw std::invalid_argument(where + ": no generator named (table, runs, bench, fields)");
   if (words.size() > kMaxArgs + 1) throw std::invalid_argument(where + ": more than " + std::to_string(kMaxArgs) + " arguments");
   if (words[0] == "table") {
     if (words.size() > 2) throw std::invalid_argument(where + ": 'table' takes at most one directory");
@@ -93,7 +108,21 @@ std::string generate(const std::vector<std::string>& words, const fs::path& root
       for (auto& f : expand(words[i], root, where)) files.push_back(std::move(f));
     return runs_table(files, root);
   }
-  throw std::invalid_argument(where + ": unknown generator '" + words[0] + "' (table, runs)");
+  if (words[0] == "bench") {
+    if (words.size() < 2 || words.size() > 3) throw std::invalid_argument(where + ": 'bench' takes LOG [NAME_PART]");
+    const fs::path log = expand(words[1], root, where).front();
+    return bench_table(read_file_capped(root / log, 16u << 20, "benchmark log"), words.size() == 3 ? words[2] : "");
+  }
+  if (words[0] == "fields") {
+    const auto colon = std::find(words.begin(), words.end(), ":");
+    if (colon == words.begin() + 1 || colon == words.end() || colon + 1 == words.end())
+      throw std::invalid_argument(where + ": 'fields' takes FILE... : KEY... (dotted JSON keys)");
+    std::vector<fs::path> files;
+    for (auto w = words.begin() + 1; w != colon; ++w)
+      for (auto& f : expand(*w, root, where)) files.push_back(std::move(f));
+    return fields_table(files, std::vector<std::string>(colon + 1, words.end()), root);
+  }
+  throw std::invalid_argument(where + ": unknown generator '" + words[0] + "' (table, runs, bench, fields)");
 }
 
 }  // namespace
@@ -114,6 +143,56 @@ std::string runs_table(const std::vector<fs::path>& reports, const fs::path& roo
           << " | " << call_text(m, a) << " | " << fmt("%.3f", a.final_distance_mean) << " | "
           << settings_text(m.settings) << " | " << date << " |\n";
     }
+  }
+  return out.str();
+}
+
+std::string bench_table(const std::string& log, const std::string& name_part) {
+  std::ostringstream out;
+  out << "| benchmark | time | CPU | iterations | counters |\n|---|---|---|---|---|\n";
+  std::istringstream in(log);
+  int rows = 0;
+  for (std::string l; std::getline(in, l);) {
+    if (l.rfind("BM_", 0) != 0 || (!name_part.empty() && l.find(name_part) == std::string::npos)) continue;
+    std::istringstream w(l);
+    std::string name, t, tu, c, cu, it;
+    if (!(w >> name >> t >> tu >> c >> cu >> it)) continue;  // an error line of the benchmark
+    std::string counters, kv;
+    while (w >> kv) counters += (counters.empty() ? "" : " ") + kv;
+    out << "| " << name << " | " << t << " " << tu << " | " << c << " " << cu << " | " << it << " | " << counters << " |\n";
+    ++rows;
+  }
+  if (rows == 0) throw std::invalid_argument("no benchmark line" + (name_part.empty() ? "" : " with '" + name_part + "'"));
+  return out.str();
+}
+
+std::string fields_table(const std::vector<fs::path>& files, const std::vector<std::string>& keys, const fs::path& root) {
+  std::ostringstream out;
+  out << "| file |";
+  for (const auto& k : keys) out << " " << k << " |";
+  out << "\n|---|";
+  for (size_t i = 0; i < keys.size(); ++i) out << "---|";
+  out << "\n";
+  for (const auto& f : files) {
+    const std::string text = read_file_capped(root / f, 64u << 20, "JSON file");
+    const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+    if (j.is_discarded()) throw std::invalid_argument(f.string() + " is not JSON");
+    out << "| `" << f.string() << "` |";
+    for (const auto& k : keys) {
+      const nlohmann::json* v = &j;
+      for (size_t at = 0; v && at <= k.size();) {
+        const size_t dot = std::min(k.find('.', at), k.size());
+        const std::string part = k.substr(at, dot - at);
+        v = v->is_object() && v->contains(part) ? &(*v)[part] : nullptr;
+        at = dot + 1;
+      }
+      std::string cell = "-";
+      if (v && v->is_number_float()) cell = fmt("%.4g", v->get<double>());
+      else if (v && v->is_string()) cell = v->get<std::string>();
+      else if (v && !v->is_null()) cell = v->dump();
+      out << " " << cell << " |";
+    }
+    out << "\n";
   }
   return out.str();
 }
@@ -139,7 +218,15 @@ GeneratedTables regenerate_tables(const std::string& markdown, const std::string
     if (end == i + 1) throw std::invalid_argument(where + ": no table after the directive");
     std::string old;
     for (size_t k = i + 1; k < end; ++k) old += lines[k] + "\n";
-    const std::string now = generate(split_words(spec), root, where);
+    std::string now;
+    try {
+      now = generate(split_words(spec), root, where);
+    } catch (const std::invalid_argument& e) {
+      const std::string what = e.what();
+      throw std::invalid_argument(what.rfind(where, 0) == 0 ? what : where + ": " + what);
+    } catch (const std::runtime_error& e) {  // a file that cannot be read
+      throw std::invalid_argument(where + ": " + e.what());
+    }
     if (now != old) g.stale.push_back(where + ": stamo report " + spec);
     out << now;
     i = end - 1;

@@ -13,11 +13,22 @@ namespace stamo {
 /// a report that cannot be read. The files are read relative to `root` and shown as given.
 std::string runs_table(const std::vector<std::filesystem::path>& reports, const std::filesystem::path& root = {});
 
+/// The benchmark lines (Google Benchmark's console output, `log`) whose name contains `name_part`
+/// (all if empty): name, time, CPU time, iterations and counters as printed. Throws
+/// std::invalid_argument when no line matches.
+std::string bench_table(const std::string& log, const std::string& name_part = "");
+
+/// One row per JSON file (read relative to `root`, at most 64 MiB each), one column per dotted key
+/// ("parts.head_linear.valid_mse"): numbers to 4 significant digits, strings as they are, "-" where
+/// a file lacks the key. Throws std::invalid_argument naming a file that is not JSON.
+std::string fields_table(const std::vector<std::filesystem::path>& files, const std::vector<std::string>& keys,
+                         const std::filesystem::path& root = {});
+
 /// A Markdown file's generated tables: every line `<!-- generated: stamo report GEN ARGS... -->`
 /// followed by a table (the lines that start with '|') whose content is the output of `stamo report
-/// GEN ARGS...`: `table [DIR]` (compare_table, default results/compare50) or `runs REPORT...`
-/// (runs_table; an argument with '*' in its file name stands for the matching files of its folder,
-/// sorted). Paths are relative to `root` and may not be absolute or contain "..".
+/// GEN ARGS...`: `table [DIR]` (compare_table, default results/compare50), `runs REPORT...`
+/// (runs_table), `bench LOG [NAME_PART]` (bench_table) or `fields FILE... : KEY...` (fields_table).
+/// An argument with '*' in its file name stands for the matching files of its folder, sorted. Paths are relative to `root` and may not be absolute or contain "..".
 struct GeneratedTables {
   std::string text;                ///< the file with every generated table regenerated
   std::vector<std::string> stale;  ///< the directives whose table differed (empty: up to date)

@@ -65,6 +65,30 @@ TEST(ReportDocs, AStaleTableIsNamedAndRegeneratedAndAFreshOneIsLeftAlone) {
   EXPECT_EQ(regenerate_tables(g.text, "doc.md", root).stale.size(), 1u);
 }
 
+TEST(ReportDocs, BenchTableKeepsTheMatchingBenchmarkLinesAsPrinted) {
+  const std::string log =
+      "Load Average: 1.03\nBenchmark   Time   CPU   Iterations\n"
+      "BM_EncodeOne      0.534 ms        0.534 ms         1326\n"
+      "BM_BundlePlan/reach/1   1.61 ms   1.58 ms   483 detour=0 total_ms=1.6\n";
+  const std::string t = bench_table(log, "BundlePlan");
+  EXPECT_NE(t.find("| BM_BundlePlan/reach/1 | 1.61 ms | 1.58 ms | 483 | detour=0 total_ms=1.6 |"), std::string::npos) << t;
+  EXPECT_EQ(t.find("EncodeOne"), std::string::npos) << t;
+  EXPECT_THROW(bench_table(log, "Nothing"), std::invalid_argument);
+}
+
+TEST(ReportDocs, FieldsTableReadsDottedKeysAcrossFilesInAnyFolderMatchedByAStar) {
+  const fs::path root = test_temp_dir("fields");
+  for (const auto& [env, mse] : {std::pair<std::string, double>{"reach", 7.28e-06}, {"wall", 6.15e-05}}) {
+    fs::create_directories(root / "models" / env);
+    std::ofstream(root / "models" / env / "manifest.json")
+        << json{{"env", env}, {"parts", {{"head_linear", {{"test_mse", mse}}}}}}.dump();
+  }
+  const std::string doc = "<!-- generated: stamo report fields models/*/manifest.json : env parts.head_linear.test_mse parts.none -->\n| x |\n";
+  const GeneratedTables g = regenerate_tables(doc, "d.md", root);
+  EXPECT_NE(g.text.find("| `models/reach/manifest.json` | reach | 7.28e-06 | - |"), std::string::npos) << g.text;
+  EXPECT_NE(g.text.find("| `models/wall/manifest.json` | wall | 6.15e-05 | - |"), std::string::npos) << g.text;
+}
+
 TEST(ReportDocs, BadDirectivesAreRefusedNamingTheLine) {
   const fs::path root = test_temp_dir("bad");
   write_report(root, "a.json", 1);
@@ -83,6 +107,8 @@ TEST(ReportDocs, BadDirectivesAreRefusedNamingTheLine) {
   refused("x\n<!-- generated: stamo report runs results/x/a.json -->\nno table\n", "no table");
   refused("x\n<!-- generated: stamo report runs results/x/none*.json -->\n| t |\n", "no file matches");
   refused("x\n<!-- generated: stamo report runs results/x/a.json\n| t |\n", "without '-->'");
+  refused("x\n<!-- generated: stamo report runs results/x/missing.json -->\n| t |\n", "missing.json");
+  refused("x\n<!-- generated: stamo report fields results/x/a.json -->\n| t |\n", "FILE... : KEY...");
 }
 
 }  // namespace
