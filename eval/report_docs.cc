@@ -1,6 +1,8 @@
 #include "stamo/eval/report_docs.h"
 
 #include <algorithm>
+#include <cmath>
+#include <map>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -94,7 +96,7 @@ std::vector<fs::path> expand(const std::string& arg, const fs::path& root, const
 
 /// The table a directive's words (after "stamo report ") stand for.
 std::string generate(const std::vector<std::string>& words, const fs::path& root, const std::string& where) {
-  if (words.empty()) throw std::invalid_argument(where + ": no generator named (table, runs, bench, fields)");
+  if (words.empty()) throw std::invalid_argument(where + ": no generator named (table, runs, bench, fields, pairs)");
   if (words.size() > kMaxArgs + 1) throw std::invalid_argument(where + ": more than " + std::to_string(kMaxArgs) + " arguments");
   if (words[0] == "table") {
     if (words.size() > 2) throw std::invalid_argument(where + ": 'table' takes at most one directory");
@@ -122,7 +124,20 @@ std::string generate(const std::vector<std::string>& words, const fs::path& root
       for (auto& f : expand(*w, root, where)) files.push_back(std::move(f));
     return fields_table(files, std::vector<std::string>(colon + 1, words.end()), root);
   }
-  throw std::invalid_argument(where + ": unknown generator '" + words[0] + "' (table, runs, bench, fields)");
+  if (words[0] == "pairs") {
+    if (words.size() < 3 || words.size() % 2 == 0)
+      throw std::invalid_argument(where + ": 'pairs' takes pairs of REPORT:METHOD REPORT:METHOD");
+    std::vector<std::pair<std::string, std::string>> sides;
+    for (size_t i = 1; i < words.size(); ++i) {
+      const size_t colon = words[i].rfind(':');
+      if (colon == std::string::npos || colon == 0 || colon + 1 == words[i].size())
+        throw std::invalid_argument(where + ": '" + words[i] + "' is not REPORT:METHOD");
+      const std::string file = expand(words[i].substr(0, colon), root, where).front().string();
+      sides.emplace_back(file, words[i].substr(colon + 1));
+    }
+    return pairs_table(sides, root);
+  }
+  throw std::invalid_argument(where + ": unknown generator '" + words[0] + "' (table, runs, bench, fields, pairs)");
 }
 
 }  // namespace
@@ -193,6 +208,48 @@ std::string fields_table(const std::vector<fs::path>& files, const std::vector<s
       out << " " << cell << " |";
     }
     out << "\n";
+  }
+  return out.str();
+}
+
+double sign_test_p(int a_only, int b_only) {
+  const int n = a_only + b_only, k = std::min(a_only, b_only);
+  if (n == 0) return 1.0;
+  // Two-sided exact binomial test at p = 1/2: 2 * P(X <= k), in logs to stay finite for large n.
+  double tail = 0;
+  for (int i = 0; i <= k; ++i)
+    tail += std::exp(std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0) - n * std::log(2.0));
+  return std::min(1.0, 2 * tail);
+}
+
+std::string pairs_table(const std::vector<std::pair<std::string, std::string>>& sides, const fs::path& root) {
+  if (sides.empty() || sides.size() % 2 != 0) throw std::invalid_argument("pairs_table needs pairs of sides");
+  std::ostringstream out;
+  out << "| A | B | paired episodes | both succeed | A only | B only | neither | exact sign test p (two-sided) |\n"
+         "|---|---|---|---|---|---|---|---|\n";
+  for (size_t i = 0; i < sides.size(); i += 2) {
+    const Report ra = read_report((root / sides[i].first).string()), rb = read_report((root / sides[i + 1].first).string());
+    const MethodReport* a = ra.method(sides[i].second);
+    const MethodReport* b = rb.method(sides[i + 1].second);
+    if (!a) throw std::invalid_argument(sides[i].first + " has no method " + sides[i].second);
+    if (!b) throw std::invalid_argument(sides[i + 1].first + " has no method " + sides[i + 1].second);
+    if (ra.header.value("seed", -1LL) != rb.header.value("seed", -1LL) || ra.header.value("env", "") != rb.header.value("env", ""))
+      throw std::invalid_argument(sides[i].first + " and " + sides[i + 1].first + " differ in env or seed: not paired");
+    std::map<int, bool> bs;
+    for (const auto& e : b->episodes) bs[e.episode] = e.success;
+    if (bs.size() != a->episodes.size())
+      throw std::invalid_argument(sides[i].first + " and " + sides[i + 1].first + " hold different episodes");
+    int both = 0, a_only = 0, b_only = 0, neither = 0;
+    for (const auto& e : a->episodes) {
+      const auto it = bs.find(e.episode);
+      if (it == bs.end())
+        throw std::invalid_argument(sides[i + 1].first + " has no episode " + std::to_string(e.episode));
+      (e.success ? (it->second ? both : a_only) : (it->second ? b_only : neither))++;
+    }
+    const double p = sign_test_p(a_only, b_only);
+    out << "| `" << sides[i].first << "` " << sides[i].second << " | `" << sides[i + 1].first << "` "
+        << sides[i + 1].second << " | " << a->episodes.size() << " | " << both << " | " << a_only << " | " << b_only
+        << " | " << neither << " | " << (p < 0.001 ? fmt("%.1e", p) : fmt("%.3f", p)) << " |\n";
   }
   return out.str();
 }

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace stamo {
@@ -24,10 +25,22 @@ std::string bench_table(const std::string& log, const std::string& name_part = "
 std::string fields_table(const std::vector<std::filesystem::path>& files, const std::vector<std::string>& keys,
                          const std::filesystem::path& root = {});
 
+/// The two-sided exact sign test of paired successes: the chance of a split at least as uneven as
+/// `a_only` against `b_only` discordant pairs if either planner were as likely to be the one that
+/// succeeds (1 when there are none).
+double sign_test_p(int a_only, int b_only);
+
+/// For each pair (sides[2i], sides[2i+1]) of (report file, method), the same episodes paired: both
+/// succeed, only A, only B, neither, and sign_test_p. Throws std::invalid_argument naming the files
+/// when a method is missing or the two do not hold the same env, seed and episodes.
+std::string pairs_table(const std::vector<std::pair<std::string, std::string>>& sides,
+                        const std::filesystem::path& root = {});
+
 /// A Markdown file's generated tables: every line `<!-- generated: stamo report GEN ARGS... -->`
 /// followed by a table (the lines that start with '|') whose content is the output of `stamo report
 /// GEN ARGS...`: `table [DIR]` (compare_table, default results/compare50), `runs REPORT...`
-/// (runs_table), `bench LOG [NAME_PART]` (bench_table) or `fields FILE... : KEY...` (fields_table).
+/// (runs_table), `bench LOG [NAME_PART]` (bench_table), `fields FILE... : KEY...` (fields_table) or
+/// `pairs REPORT:METHOD REPORT:METHOD...` (pairs_table).
 /// An argument with '*' in its file name stands for the matching files of its folder, sorted. Paths are relative to `root` and may not be absolute or contain "..".
 struct GeneratedTables {
   std::string text;                ///< the file with every generated table regenerated

@@ -89,6 +89,23 @@ TEST(ReportDocs, FieldsTableReadsDottedKeysAcrossFilesInAnyFolderMatchedByAStar)
   EXPECT_NE(g.text.find("| `models/wall/manifest.json` | wall | 6.15e-05 | - |"), std::string::npos) << g.text;
 }
 
+TEST(ReportDocs, SignTestMatchesTheExactBinomialTail) {
+  EXPECT_NEAR(sign_test_p(18, 2), 2.0 * (1 + 20 + 190) / 1048576.0, 1e-12);  // 0.0004
+  EXPECT_NEAR(sign_test_p(6, 3), 0.508, 1e-3);
+  EXPECT_DOUBLE_EQ(sign_test_p(1, 1), 1.0);
+  EXPECT_DOUBLE_EQ(sign_test_p(0, 0), 1.0);
+}
+
+TEST(ReportDocs, PairsTableCountsTheDiscordantEpisodesOfTwoReports) {
+  const fs::path root = test_temp_dir("pairs");
+  write_report(root, "a.json", 3);  // episodes 0, 1, 2 succeed
+  write_report(root, "b.json", 1);  // episode 0
+  const std::string t = pairs_table({{"results/x/a.json", "stamo-mpc"}, {"results/x/b.json", "stamo-mpc"}}, root);
+  EXPECT_NE(t.find("| 4 | 1 | 2 | 0 | 1 | 0.500 |"), std::string::npos) << t;
+  EXPECT_THROW(pairs_table({{"results/x/a.json", "dinowm-mpc"}, {"results/x/b.json", "stamo-mpc"}}, root),
+               std::invalid_argument);
+}
+
 TEST(ReportDocs, BadDirectivesAreRefusedNamingTheLine) {
   const fs::path root = test_temp_dir("bad");
   write_report(root, "a.json", 1);
