@@ -30,6 +30,7 @@
 #include "stamo/service/service_status.h"
 
 #include "../unit/service/test_dds_env.h"
+#include "test_timing.h"
 
 namespace stamo::service {
 namespace {
@@ -336,12 +337,13 @@ TEST_F(ServiceBundleTest, AShortDeadlineOnARealBundleIsAnsweredWithinTwentyPerce
   for (int i = 0; i < 3; ++i) {
     q.options.seed = 1 + static_cast<unsigned long long>(i);
     const PlanReplyData r = client.plan(q);
-    std::printf("push_cube, deadline %.1f ms (plan %.1f ms in process): %s after %.1f ms\n", q.options.deadline_ms,
-                full.timings.total_ms, to_string(r.status), r.round_trip_ms);
+    std::printf("push_cube, deadline %.1f ms (plan %.1f ms in process): %s after %.1f ms (service %.1f ms)\n",
+                q.options.deadline_ms, full.timings.total_ms, to_string(r.status), r.round_trip_ms, r.service_ms);
     EXPECT_TRUE(r.status == ReplyStatus::kOk || r.status == ReplyStatus::kDeadlineExceeded)
         << to_string(r.status) << ": " << r.message;
-    EXPECT_LE(r.round_trip_ms, 1.2 * q.options.deadline_ms)
+    EXPECT_LE(r.service_ms, latest_reply_ms(q.options.deadline_ms))  // the service's promise
         << "deadline " << q.options.deadline_ms << " ms (plan in process " << full.timings.total_ms << " ms)";
+    EXPECT_LE(r.round_trip_ms, latest_round_trip_ms(q.options.deadline_ms));
   }
   EXPECT_EQ(server.stop(), 0);
 }

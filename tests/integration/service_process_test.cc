@@ -497,8 +497,10 @@ TEST_F(ServiceProcessTest, ARequestWithADeadlineIsAnsweredWithin20PercentOfIt) {
     const PlanReplyData r = c->plan(q);
     EXPECT_EQ(r.status, ReplyStatus::kDeadlineExceeded) << model << ": " << r.message;
     EXPECT_GE(r.round_trip_ms, 400.0) << model;
-    EXPECT_LE(r.round_trip_ms, latest_reply_ms(400)) << model;
-    std::printf("%s: deadline 400 ms, answered %s after %.1f ms\n", model, to_string(r.status), r.round_trip_ms);
+    EXPECT_LE(r.service_ms, latest_reply_ms(400)) << model;  // the service's promise
+    EXPECT_LE(r.round_trip_ms, latest_round_trip_ms(400)) << model;
+    std::printf("%s: deadline 400 ms, answered %s after %.1f ms (service %.1f ms)\n", model, to_string(r.status),
+                r.round_trip_ms, r.service_ms);
   }
   server->signal(SIGKILL);  // "late" would keep its worker 5 s
 }
@@ -522,7 +524,8 @@ TEST_F(ServiceProcessTest, SigtermAnswersEveryAcceptedRequestWithinTheMaximumPla
   for (auto& f : fs) {
     const PlanReplyData r = f.get();
     EXPECT_EQ(r.status, ReplyStatus::kDeadlineExceeded) << r.message;  // none lost, none timed out
-    EXPECT_LE(r.round_trip_ms, latest_reply_ms(800));
+    EXPECT_LE(r.service_ms, latest_reply_ms(800));
+    EXPECT_LE(r.round_trip_ms, latest_round_trip_ms(800));
   }
   EXPECT_EQ(server->wait(15s), 0) << server->log();
   std::printf("SIGTERM to exit: %.0f ms (the stubborn plan holds its worker 2.5 s)\n",

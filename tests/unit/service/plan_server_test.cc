@@ -315,7 +315,8 @@ TEST_F(PlanServerTest, ADeadlineIsAnsweredWithin20PercentWhateverTheBackendDoes)
     q.options.deadline_ms = 300;
     const PlanReplyData r = client_->plan(q);
     EXPECT_EQ(r.status, ReplyStatus::kDeadlineExceeded) << model << ": " << r.message;
-    EXPECT_LE(r.round_trip_ms, latest_reply_ms(300)) << model;
+    EXPECT_LE(r.service_ms, latest_reply_ms(300)) << model;  // the service's promise
+    EXPECT_LE(r.round_trip_ms, latest_round_trip_ms(300)) << model;
     EXPECT_GE(r.round_trip_ms, 300.0) << model;
   }
   EXPECT_EQ(server_->stats().overruns, 1u);  // "late" ignored its deadline; the service answered for it
@@ -331,7 +332,8 @@ TEST_F(PlanServerTest, TheMaximumPlanningTimeAppliesWhenARequestSaysZeroAndCapsL
     q.options.deadline_ms = asked;
     const PlanReplyData r = client_->plan(q);
     EXPECT_EQ(r.status, ReplyStatus::kDeadlineExceeded) << r.message;
-    EXPECT_LE(r.round_trip_ms, latest_reply_ms(250)) << asked;
+    EXPECT_LE(r.service_ms, latest_reply_ms(250)) << asked;
+    EXPECT_LE(r.round_trip_ms, latest_round_trip_ms(250)) << asked;
     EXPECT_NE(r.message.find("250.0 ms"), std::string::npos) << r.message;
   }
   EXPECT_EQ(client_->plan(image_request()).status, ReplyStatus::kOk);
