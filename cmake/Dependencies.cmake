@@ -8,7 +8,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Torch REQUIRED)
 find_package(NLopt REQUIRED)
 find_package(ompl REQUIRED CONFIG PATHS /usr/share/ompl/cmake)  # no imported target: OMPL_INCLUDE_DIRS / OMPL_LIBRARIES
-find_package(mujoco 2.2 REQUIRED)    # needs libqhull-dev (NOTES.md)
+find_package(mujoco 2.2 REQUIRED)    # its CMake config needs libqhull-dev (scripts/install-deps.sh)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 find_package(HDF5 REQUIRED COMPONENTS C CXX)
 find_package(CycloneDDS 0.10 REQUIRED CONFIG)

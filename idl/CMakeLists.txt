@@ -1,4 +1,4 @@
-# DDS types, compiled once into a static library (NOTES.md: idlc_generate's
+# DDS types, compiled once into a static library (idlc_generate's
 # INTERFACE library would recompile the generated .c into every consumer).
 idlc_generate(TARGET stamo_idl_gen FILES plan.idl WARNINGS no-implicit-extensibility)
 add_library(stamo_idl STATIC)

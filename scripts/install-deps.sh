@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs every build and run-time dependency of StaMo Planner from Debian (bookworm).
-# Idempotent; needs root (or sudo). Packaging fixes from NOTES.md are included:
+# Idempotent; needs root (or sudo). Packaging fixes for Debian bookworm are included:
 #  - libqhull-dev: MuJoCo's CMake config names the qhull include folder.
 #  - libboost-{serialization,filesystem,system}-dev: OMPL's CMake config needs them.
 #  - libopenblas0-openmp: replaces the reference BLAS that makes libtorch 5-6x slower.

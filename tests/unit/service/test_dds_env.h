@@ -1,6 +1,6 @@
 #pragma once
 
-// Loopback-only Cyclone DDS configuration for tests (NOTES.md): one domain id
+// Loopback-only Cyclone DDS configuration for tests: one domain id
 // per test binary so parallel ctest runs do not see each other.
 #include <cstdlib>
 #include <string>
