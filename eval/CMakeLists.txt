@@ -4,6 +4,7 @@
 add_library(stamo_eval STATIC
   runner.cc
   episode_planner.cc
+  dinowm_options.cc
   report.cc
   report_table.cc
   training_seeds.cc

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 
+#include "stamo/common/timing.h"
 #include "stamo/dinowm/dinowm_planner.h"
 #include "stamo/planner/planner.h"
 #include "stamo/planner/runner.h"
@@ -67,6 +68,7 @@ void DinoWmEpisodePlanner::begin_episode(const cv::Mat& goal_image, uint64_t epi
   history_.clear();
   warm_.resize(0, 0);
   have_warm_ = false;
+  last_cost_ = std::numeric_limits<double>::quiet_NaN();
   open_ = run.mode == "open";
   replan_every_ = run.replan_every;
 }
@@ -76,9 +78,11 @@ PlanResult DinoWmEpisodePlanner::plan(const cv::Mat& current_image) {
   history_.push_back(planner_.encoder().dense_features(current_image));
   const int hist_len = planner_.predictor().options().history;
   if (static_cast<int>(history_.size()) > hist_len) history_.erase(history_.begin());
-  const double enc_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  PlanResult r = planner_.plan_features(history_, goal_, options_, rng_, nullptr, have_warm_ ? &warm_ : nullptr);
+  const double enc_ms = ms_since(t0);
+  DynamicsSearchInfo info;
+  PlanResult r = planner_.plan_features(history_, goal_, options_, rng_, &info, have_warm_ ? &warm_ : nullptr);
   r.timings.encode_ms = enc_ms;
+  last_cost_ = r ? info.cost : std::numeric_limits<double>::quiet_NaN();
   if (r && !open_) {
     // MPC warm start: the rest of this plan, shifted by the chunks the loop executes.
     const int k = planner_.predictor().options().frameskip;
@@ -93,8 +97,16 @@ PlanResult DinoWmEpisodePlanner::plan(const cv::Mat& current_image) {
 
 namespace stamo {
 
+void DinoWmEpisodePlanner::set_horizon(int chunks) {
+  DynamicsSearchOptions o = options_;
+  o.horizon = chunks;
+  o.validate();
+  options_ = o;
+}
+
 nlohmann::json DinoWmEpisodePlanner::settings() const {
   nlohmann::json j = search_settings(options_);
+  if (episode_horizons_) j["horizon"] = "auto";
   j["planner"] = "dinowm";
   j["history"] = planner_.predictor().options().history;
   j["frameskip"] = planner_.predictor().options().frameskip;

@@ -46,12 +46,15 @@ double mean(const std::vector<double>& v) {
 }
 
 json record_json(const EpisodeRecord& e) {
-  return {{"episode", e.episode},         {"seed", e.seed},
-          {"success", e.success},         {"steps", e.steps},
-          {"plans", e.plans},             {"failed_plans", e.failed_plans},
-          {"ompl_plans", e.ompl_plans},   {"final_distance", e.final_distance},
-          {"plan_ms", e.plan_ms},         {"call_ms", e.call_ms},
-          {"message", e.message}};
+  json j = {{"episode", e.episode},         {"seed", e.seed},
+            {"success", e.success},         {"steps", e.steps},
+            {"plans", e.plans},             {"failed_plans", e.failed_plans},
+            {"ompl_plans", e.ompl_plans},   {"final_distance", e.final_distance},
+            {"plan_ms", e.plan_ms},         {"call_ms", e.call_ms},
+            {"message", e.message}};
+  if (e.goal_steps > 0) j["goal_steps"] = e.goal_steps;
+  if (e.horizon > 0) j["horizon"] = e.horizon;
+  return j;
 }
 
 /// A record of any schema: missing fields keep their defaults; plans defaults to the calls listed.
@@ -73,6 +76,8 @@ EpisodeRecord record_from(const json& e, int index, const json& header) {
   double sum = 0;
   for (double c : r.call_ms) sum += c;
   r.plan_ms = e.value("plan_ms", sum);
+  r.goal_steps = e.value("goal_steps", 0);
+  r.horizon = e.value("horizon", 0);
   return r;
 }
 
@@ -456,6 +461,32 @@ std::string report_markdown(const Report& r) {
   if (ro > 0 || rm > 0) {
     auto x = [](double v) { return v > 0 ? fmt("%.0fx", v) : std::string("n/a (not run)"); };
     md << "\nDINO-WM plan call / StaMo plan call (p50): open " << x(ro) << ", MPC " << x(rm) << "\n";
+  }
+  if (h.contains("dinowm") && h["dinowm"].is_object()) {
+    // Where DINO-WM's main options came from (the bundle, a flag or the built-in default).
+    md << "\nDINO-WM options (source):\n";
+    for (const auto& [name, e] : h["dinowm"].items()) {
+      if (!e.is_object()) continue;
+      const json opts = e.value("options", json::object()), src = e.value("source", json::object());
+      md << "- " << name << ":";
+      for (const char* k : {"method", "samples", "topk", "iterations", "horizon", "objective"})
+        if (opts.contains(k)) md << " " << k << " " << scalar_text(opts[k]) << " (" << scalar_text(src.value(k, json("?"))) << ");";
+      if (e.contains("horizon_rule")) md << " auto horizon " << scalar_text(e["horizon_rule"]) << ";";
+      if (const MethodReport* m = r.method(name)) {
+        int lo = 0, hi = 0;
+        double sum = 0;
+        int n = 0;
+        for (const auto& ep : m->episodes)
+          if (ep.horizon > 0) {
+            lo = n ? std::min(lo, ep.horizon) : ep.horizon;
+            hi = std::max(hi, ep.horizon);
+            sum += ep.horizon;
+            ++n;
+          }
+        if (n > 0 && lo != hi) md << " horizon per episode " << lo << ".." << hi << " (mean " << fmt("%.1f", sum / n) << ");";
+      }
+      md << "\n";
+    }
   }
   md << "\nSettings:\n";
   for (const auto& m : r.methods) {

@@ -6,6 +6,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "stamo/eval/episode_goal.h"
 #include "stamo/eval/episode_planner.h"
 #include "stamo/planner/planner.h"
 
@@ -82,13 +83,27 @@ RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::M
   return run_episode(stamo, env, goal_image, 0, o, render);
 }
 
-Eigen::VectorXd make_episode_goal(sim::Environment& env, uint64_t seed, const GoalOptions& g) {
+namespace {
+
+/// The goal of make_episode_goal; with `max_steps` > 0 also the expert steps to it (see EpisodeGoal).
+EpisodeGoal episode_goal(sim::Environment& env, uint64_t seed, const GoalOptions& g, int max_steps) {
+  EpisodeGoal out;
   env.reset(seed);
   if (g.kind == "random") {
     std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 17);
-    const Eigen::VectorXd goal = env.sample_goal(rng);
-    env.set_goal(goal);
-    return goal;
+    out.state = env.sample_goal(rng);
+    env.set_goal(out.state);
+    if (max_steps > 0) {
+      auto expert = sim::make_policy(env, "expert", g.expert_noise, seed + 1000003ull);
+      expert->reset();
+      while (out.expert_steps < max_steps && !env.success()) {
+        (void)env.step(expert->act(env));
+        ++out.expert_steps;
+      }
+      env.reset(seed);  // back at the start (and step counter at 0)
+      env.set_goal(out.state);
+    }
+    return out;
   }
   if (g.kind != "dset")
     throw std::invalid_argument("make_episode_goal: goals must be 'dset' or 'random', got '" + g.kind + "'");
@@ -98,13 +113,26 @@ Eigen::VectorXd make_episode_goal(sim::Environment& env, uint64_t seed, const Go
   expert->reset();
   for (int t = 0; t < steps; ++t) {
     const sim::StepResult s = env.step(expert->act(env));
+    ++out.expert_steps;
     if (s.success) break;  // the expert reached its own goal: the segment ends here
   }
-  const Eigen::VectorXd goal = env.state();
+  out.state = env.state();
   env.reset(seed);  // the same start (and step counter at 0)
   env.set_state(start);
-  env.set_goal(goal);
-  return goal;
+  env.set_goal(out.state);
+  return out;
+}
+
+}  // namespace
+
+Eigen::VectorXd make_episode_goal(sim::Environment& env, uint64_t seed, const GoalOptions& g) {
+  return episode_goal(env, seed, g, 0).state;
+}
+
+EpisodeGoal make_episode_goal_measured(sim::Environment& env, uint64_t seed, const GoalOptions& g, int max_steps) {
+  if (max_steps < 1)
+    throw std::invalid_argument("make_episode_goal_measured: max_steps must be >= 1, got " + std::to_string(max_steps));
+  return episode_goal(env, seed, g, max_steps);
 }
 
 }  // namespace stamo

@@ -3,6 +3,7 @@
 # link stamo_planner, and stamo_planner does not link it.
 add_library(stamo_dinowm STATIC
   dinowm_planner.cc
+  dinowm_defaults.cc
 )
 target_link_libraries(stamo_dinowm PUBLIC stamo_optimize)
 stamo_warnings(stamo_dinowm)

@@ -11,20 +11,19 @@
 #include <stdexcept>
 #include <string>
 
+#include "stamo/common/timing.h"
 #include "stamo/latent/bundle.h"
 
 namespace stamo {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 }  // namespace
 
-DinoWmPlanner::DinoWmPlanner(std::shared_ptr<const Encoder> encoder, std::shared_ptr<const LatentDynamics> predictor)
-    : encoder_(std::move(encoder)), predictor_(std::move(predictor)) {
+DinoWmPlanner::DinoWmPlanner(std::shared_ptr<const Encoder> encoder, std::shared_ptr<const LatentDynamics> predictor,
+                             DinoWmBundleDefaults defaults)
+    : encoder_(std::move(encoder)), predictor_(std::move(predictor)), defaults_(std::move(defaults)) {
   if (!encoder_ || !predictor_) throw std::invalid_argument("DinoWmPlanner: null encoder or predictor");
   const auto info = encoder_->info();
   const auto& o = predictor_->options();
@@ -72,6 +71,8 @@ PlanResult DinoWmPlanner::plan_features(const std::vector<MatrixRowF>& history, 
 
 DinoWmPlanner load_dinowm_planner(const std::string& bundle_dir) {
   const Manifest m = read_manifest(bundle_dir);
+  DinoWmBundleDefaults defaults =
+      dinowm_bundle_defaults(m, (std::filesystem::path(bundle_dir) / kManifestFileName).string());
   if (!m.has_part("predictor")) {
     std::string have;
     for (const auto& [name, spec] : m.parts) have += (have.empty() ? "" : ", ") + name;
@@ -99,7 +100,7 @@ DinoWmPlanner load_dinowm_planner(const std::string& bundle_dir) {
   if (o.action_dim != m.action.dim)
     throw std::runtime_error("predictor " + file.string() + " has action_dim " + std::to_string(o.action_dim) +
                              " but bundle " + bundle_dir + " has action dim " + std::to_string(m.action.dim));
-  return DinoWmPlanner(encoder, predictor);
+  return DinoWmPlanner(encoder, predictor, std::move(defaults));
 }
 
 }  // namespace stamo

@@ -23,6 +23,7 @@
 #include "stamo/common/text.h"
 #include "stamo/latent/bundle.h"
 #include "stamo/common/json_text.h"
+#include "stamo/dinowm/dinowm_defaults.h"
 #include "stamo/latent/bundle_init.h"
 #include "stamo/latent/bundle_update.h"
 #include "stamo/planner/head_training.h"
@@ -289,7 +290,8 @@ void run_bundle_rehash(const BundleRehashArgs& a, const GlobalOptions& g) {
 constexpr size_t kMaxRecipeBytes = 256 * 1024;
 
 /// The steps of `stamo bundle build`, in the order they run.
-const std::vector<std::string> kBuildSteps = {"init", "manifold", "heads", "predictors", "transitions", "planner"};
+const std::vector<std::string> kBuildSteps = {"init",        "manifold", "heads", "predictors",
+                                               "transitions", "planner",  "dinowm"};
 
 /// A recipe (recipes/<env>.json): what `stamo bundle build` does to a bundle folder holding an
 /// encoder. Every setting is {"value": V, "why": "reason"}; a section's settings not given keep
@@ -301,6 +303,7 @@ struct Recipe {
   nlohmann::json transitions;            ///< null: the bundle has no transition graph
   std::vector<nlohmann::json> predictors;
   nlohmann::json planner = nlohmann::json::object();
+  nlohmann::json dinowm = nlohmann::json::object();  ///< the DINO-WM baseline's search defaults
 };
 
 /// The values of a section of settings {"name": {"value": V, "why": "..."}}, refusing names not in
@@ -343,7 +346,8 @@ Recipe read_recipe(const fs::path& path) {
     throw UsageError(origin + ": not a recipe: " + e.what());
   }
   if (!j.is_object()) throw UsageError(origin + ": a recipe is a JSON object");
-  const std::set<std::string> top = {"env", "why", "init", "manifold", "heads", "predictors", "transitions", "planner"};
+  const std::set<std::string> top = {"env",        "why",         "init",    "manifold", "heads",
+                                     "predictors", "transitions", "planner", "dinowm"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!top.count(it.key())) throw UsageError(origin + ": unknown key '" + escape_for_message(it.key()) + "'");
   if (!j.contains("env") || !j["env"].is_string()) throw UsageError(origin + ": \"env\" (a string) is required");
@@ -365,6 +369,7 @@ Recipe read_recipe(const fs::path& path) {
   if (j.contains("transitions"))
     r.transitions = recipe_section(j["transitions"], "transitions", {"stride", "link_scale", "max_links"}, origin);
   r.planner = recipe_section(j.value("planner", empty), "planner", {}, origin);
+  r.dinowm = recipe_section(j.value("dinowm", empty), "dinowm", {}, origin);
   return r;
 }
 
@@ -396,7 +401,7 @@ void run_bundle_build(const BundleBuildArgs& a, const GlobalOptions& g) {
     for (std::string s; std::getline(ss, s, ',');) {
       if (std::find(kBuildSteps.begin(), kBuildSteps.end(), s) == kBuildSteps.end())
         throw UsageError("--only: unknown step '" + escape_for_message(s) + "' (valid: init, manifold, heads, "
-                         "predictors, transitions, planner)");
+                         "predictors, transitions, planner, dinowm)");
       steps.insert(s);
     }
   }
@@ -518,6 +523,17 @@ void run_bundle_build(const BundleBuildArgs& a, const GlobalOptions& g) {
     report["planner"] = cfg;
     say("planner     " + cfg.dump());
   }
+  if (steps.count("dinowm")) {
+    // The recipe's DINO-WM search defaults replace the manifest's "dinowm" section (none: removed).
+    try {
+      BundleUpdate up(dir);
+      up.commit([&](Manifest& m) { m.extra = with_dinowm_search(m.extra, r.dinowm, r.origin); });
+    } catch (const std::exception& e) {
+      throw UsageError(e.what());
+    }
+    report["dinowm"] = r.dinowm;
+    say("dinowm      " + r.dinowm.dump());
+  }
   if (g.json) std::printf("%s\n", report.dump().c_str());
 }
 
@@ -561,7 +577,7 @@ void add_bundle_command(CLI::App& app, GlobalOptions& g) {
   build->add_option("--recipe", ba->recipe, "Recipe file (JSON; every setting with its reason)")->required();
   build->add_option("--data", ba->data, "HDF5 dataset of the recipe's environment (not needed for --only planner)");
   build->add_option("--model", ba->model, "Bundle directory holding the encoder")->required();
-  build->add_option("--only", ba->only, "Comma-separated steps to run (init, manifold, heads, predictors, transitions, planner; "
+  build->add_option("--only", ba->only, "Comma-separated steps to run (init, manifold, heads, predictors, transitions, planner, dinowm; "
                                         "default all)");
   build->add_flag("--force", ba->force, "Replace the bundle's manifest, parts and pictures if there");
   build->callback([ba, &g] { run_bundle_build(*ba, g); });

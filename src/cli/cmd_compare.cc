@@ -14,6 +14,7 @@
 #include <functional>
 #include <iostream>
 #include <map>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -21,9 +22,13 @@
 #include "cli_util.h"
 #include "commands.h"
 #include "predictor_data.h"
+#include "stamo/common/text.h"
+#include "stamo/common/timing.h"
 #include "stamo/data/dataset.h"
 #include "stamo/latent/bundle.h"
 #include "stamo/dinowm/dinowm_planner.h"
+#include "stamo/eval/dinowm_options.h"
+#include "stamo/eval/episode_goal.h"
 #include "stamo/eval/episode_planner.h"
 #include "stamo/eval/report.h"
 #include "stamo/eval/training_seeds.h"
@@ -40,7 +45,6 @@ using Clock = std::chrono::steady_clock;
 
 /// The four compared methods, in report and chart order.
 constexpr std::array<const char*, 4> kMethods = {"stamo-open", "stamo-mpc", "dinowm-open", "dinowm-mpc"};
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 struct CompareArgs {
   std::string env;
@@ -56,12 +60,16 @@ struct CompareArgs {
   std::string goals = "dset";
   int budget = 0;         // 0: the environment's max_episode_steps
   int replan_every = 1;   // chunks executed between MPC plans (both planners)
+  // DINO-WM's search: a flag given explicitly overrides the bundle's "dinowm" section, which overrides
+  // DynamicsSearchOptions{} (`given` names the flags given; resolve_dinowm_options).
   int cem_samples = 300;
   int cem_topk = 30;
   int cem_iters = 30;
-  int horizon = 5;
+  std::string horizon = "auto";  // "auto" (open loop: covers the goal; MPC: the bundle's) or chunks
   std::string dinowm_method = "cem";
   std::string dinowm_objective = "last";
+  std::set<std::string> given;  // the long names of the flags given ("--cem-iters", ...)
+  std::string pictures;  // folder: one PNG per episode and method
   std::string stamo_path = PlanOptions{}.path_planner;  // StaMo's latent path planner
   std::string data;       // optional: recompute predictor errors + NN picture
   std::string nn_out;
@@ -189,14 +197,31 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
       throw UsageError("unknown method '" + m + "' (known: stamo-open, stamo-mpc, dinowm-open, dinowm-mpc)");
   if (methods.empty()) throw UsageError("--methods is empty");
 
-  DynamicsSearchOptions dopt;
-  dopt.method = a.dinowm_method;
-  dopt.samples = a.cem_samples;
-  dopt.topk = a.cem_topk;
-  dopt.iterations = a.cem_iters;
-  dopt.horizon = a.horizon;
-  dopt.objective = a.dinowm_objective;
-  dopt.validate();  // std::invalid_argument -> exit 2, naming the value
+  // DINO-WM's options given explicitly (the others come from the bundle, else the defaults).
+  nlohmann::json dflags = nlohmann::json::object();
+  if (a.given.count("--dinowm-method")) dflags["method"] = a.dinowm_method;
+  if (a.given.count("--cem-samples")) dflags["samples"] = a.cem_samples;
+  if (a.given.count("--cem-topk")) dflags["topk"] = a.cem_topk;
+  if (a.given.count("--cem-iters")) dflags["iterations"] = a.cem_iters;
+  if (a.given.count("--dinowm-objective")) dflags["objective"] = a.dinowm_objective;
+  const bool auto_horizon_flag = a.horizon == "auto";
+  if (!auto_horizon_flag) {
+    int h = 0;
+    size_t used = 0;
+    try {
+      h = std::stoi(a.horizon, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != a.horizon.size())
+      throw UsageError("--horizon must be auto or a number of chunks, got '" + escape_for_message(a.horizon) + "'");
+    dflags["horizon"] = h;
+  }
+  {
+    DynamicsSearchOptions check;  // bad flag values fail before the bundle is read
+    from_json(dflags, check);
+    check.validate();  // std::invalid_argument -> exit 2, naming the value
+  }
   if (a.goals != "dset" && a.goals != "random") throw UsageError("--goals must be dset or random, got '" + a.goals + "'");
   require_file(fs::path(model) / kManifestFileName, "bundle manifest");
 
@@ -215,7 +240,14 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   std::unique_ptr<Planner> stamo;
   if (need_stamo) stamo = Planner::load(model);
   std::unique_ptr<DinoWmPlanner> dwm;
-  if (need_dwm) dwm = std::make_unique<DinoWmPlanner>(load_dinowm_planner(model));
+  DinoWmResolvedOptions dres;  // the MPC options; open loop differs only in the horizon
+  if (need_dwm) {
+    dwm = std::make_unique<DinoWmPlanner>(load_dinowm_planner(model));
+    dres = resolve_dinowm_options(dwm->bundle_defaults(), dflags);
+  }
+  const DynamicsSearchOptions& dopt = dres.options;
+  const bool open_auto = need_dwm && (auto_horizon_flag || !a.given.count("--horizon"));
+  const int frameskip = dwm ? dwm->predictor().options().frameskip : 1;
 
   // Untimed warm-up of both planners on a grey image planned to itself (a straight zero-length path, no
   // OMPL and so no random numbers drawn; DINO-WM with one CEM iteration and its own generator): the first
@@ -249,8 +281,16 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
     so.seed_per_episode = true;
     stamo_ep = std::make_unique<StamoEpisodePlanner>(*stamo, so);
   }
-  std::unique_ptr<DinoWmEpisodePlanner> dwm_ep;
-  if (dwm) dwm_ep = std::make_unique<DinoWmEpisodePlanner>(*dwm, dopt);
+  std::unique_ptr<DinoWmEpisodePlanner> dwm_mpc, dwm_open;
+  if (dwm) {
+    dwm_mpc = std::make_unique<DinoWmEpisodePlanner>(*dwm, dopt);
+    dwm_open = std::make_unique<DinoWmEpisodePlanner>(*dwm, dopt);
+    if (open_auto) dwm_open->use_episode_horizons();
+  }
+  auto planner_of = [&](const std::string& m) -> EpisodePlanner& {
+    if (m.rfind("stamo", 0) == 0) return *stamo_ep;
+    return m == "dinowm-open" ? static_cast<EpisodePlanner&>(*dwm_open) : *dwm_mpc;
+  };
   RunOptions run;
   run.replan_every = a.replan_every;
   run.max_steps = budget;
@@ -266,10 +306,25 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
                         {"replan_every_chunks", a.replan_every},
                         {"training_data", training_json(training)},
                         {"training_seed_overlap", overlap}});
+  if (need_dwm) {
+    // The effective DINO-WM options of each DINO-WM method and where each came from.
+    nlohmann::json d = nlohmann::json::object();
+    for (const auto& m : methods) {
+      if (m.rfind("dinowm", 0) != 0) continue;
+      nlohmann::json e = {{"options", search_settings(dopt)}, {"source", dres.source}};
+      if (m == "dinowm-open" && open_auto) {
+        e["options"]["horizon"] = "auto";
+        e["source"]["horizon"] = auto_horizon_flag && a.given.count("--horizon") ? "flag" : "default";
+        e["horizon_rule"] = auto_horizon_rule(frameskip, budget);
+      }
+      d[m] = std::move(e);
+    }
+    report.header["dinowm"] = std::move(d);
+  }
   for (const auto& m : methods) {
     MethodReport mr;
     mr.name = m;
-    mr.settings = (m.rfind("stamo", 0) == 0 ? static_cast<const EpisodePlanner&>(*stamo_ep) : *dwm_ep).settings();
+    mr.settings = planner_of(m).settings();
     mr.settings["mode"] = m.find("open") != std::string::npos ? "open" : "mpc";
     report.methods.push_back(std::move(mr));
   }
@@ -279,13 +334,22 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
     const uint64_t seed = a.seed * 1000003ull + static_cast<uint64_t>(ep);
     for (auto& mr : report.methods) {
       const std::string& m = mr.name;
-      const Eigen::VectorXd goal_state = make_episode_goal(*env, seed, goals);
-      const cv::Mat goal_img = render_state(*env, goal_state, ro);
+      // With DINO-WM in the run the goal's expert steps are measured (its auto horizon, the records);
+      // a StaMo-only run makes its goals as before.
+      EpisodeGoal goal;
+      if (need_dwm) goal = make_episode_goal_measured(*env, seed, goals, budget);
+      else goal.state = make_episode_goal(*env, seed, goals);
+      const cv::Mat goal_img = render_state(*env, goal.state, ro);
       run.mode = mr.settings["mode"].get<std::string>();
-      EpisodePlanner& planner = m.rfind("stamo", 0) == 0 ? static_cast<EpisodePlanner&>(*stamo_ep) : *dwm_ep;
-      const RunResult r = run_episode(planner, *env, goal_img, seed, run, ro);
+      int horizon = 0;
+      if (m == "dinowm-open" && open_auto) dwm_open->set_horizon(auto_horizon(goal.expert_steps, frameskip, budget));
+      if (m.rfind("dinowm", 0) == 0) horizon = (m == "dinowm-open" ? *dwm_open : *dwm_mpc).options().horizon;
+      const RunResult r = run_episode(planner_of(m), *env, goal_img, seed, run, ro);
       if (!r.success) spdlog::debug("{} episode {} (seed {}): {}", m, ep, seed, r.message);
-      mr.episodes.push_back(episode_record(r, ep, seed));
+      EpisodeRecord rec = episode_record(r, ep, seed);
+      rec.goal_steps = goal.expert_steps;
+      rec.horizon = horizon;
+      mr.episodes.push_back(std::move(rec));
       bar.update(++done);
     }
   }
@@ -360,13 +424,19 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--goals", a->goals, "dset (end of an expert segment) or random");
   c->add_option("--budget", a->budget, "Environment step budget per episode (0: env default)");
   c->add_option("--replan-every", a->replan_every, "MPC: chunks executed between plans (both planners)");
-  c->add_option("--cem-samples", a->cem_samples, "DINO-WM CEM samples per iteration (default 300)");
-  c->add_option("--cem-topk", a->cem_topk, "DINO-WM CEM elites (default 30)");
-  c->add_option("--cem-iters", a->cem_iters, "DINO-WM CEM iterations (default 30)");
-  c->add_option("--horizon", a->horizon, "DINO-WM horizon in chunks (default 5)");
-  c->add_option("--dinowm-method", a->dinowm_method, "cem or gd");
+  c->add_option("--cem-samples", a->cem_samples,
+                "DINO-WM CEM samples per iteration (default: the bundle's \"dinowm\" section, else 300)");
+  c->add_option("--cem-topk", a->cem_topk, "DINO-WM CEM elites (default: the bundle's, else 30)");
+  c->add_option("--cem-iters", a->cem_iters,
+                "DINO-WM CEM iterations (default: the bundle's, e.g. 10 on wall and point_maze as DINO-WM's "
+                "authors, else 30)");
+  c->add_option("--horizon", a->horizon,
+                "DINO-WM horizon in chunks, or auto (default): open loop ceil(goal expert steps / frameskip) "
+                "(at most the step budget), MPC the bundle's (else 5)");
+  c->add_option("--dinowm-method", a->dinowm_method, "cem or gd (default: the bundle's, else cem)");
   c->add_option("--dinowm-objective", a->dinowm_objective,
-                "last (final predicted features vs goal, DINO-WM's default) or all (every chunk, weighted 2^i)");
+                "last (final predicted features vs goal, DINO-WM's default) or all (every chunk, weighted 2^i) "
+                "(default: the bundle's, else last)");
   c->add_option("--stamo-path", a->stamo_path, "StaMo's latent path planner (default: the planner's)")
       ->check(CLI::IsMember(path_planner_names()));
   c->add_option("--data", a->data, "Dataset: recompute the predictor's held-out errors and the NN picture");
@@ -375,7 +445,10 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
               "Run episodes whose seeds the bundle's training data was collected from (warns loudly)");
   c->add_option("--chart-from", a->chart_from,
                 "Run nothing: draw the chart (--out) of a report JSON (--json-out, or merged by `stamo report merge`)");
-  c->callback([a, &g] {
+  c->callback([a, &g, c] {
+    for (const char* f : {"--cem-samples", "--cem-topk", "--cem-iters", "--horizon", "--dinowm-method",
+                          "--dinowm-objective"})
+      if (c->get_option(f)->count() > 0) a->given.insert(f);
     // Before a comparison's long work; --chart-from (instant) reports a bad report first, the write checks.
     if (a->chart_from.empty()) check_outputs({a->out, a->md, a->json_out, a->nn_out}, a->force);
     run(*a, g);

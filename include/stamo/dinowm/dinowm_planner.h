@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "stamo/dinowm/dinowm_defaults.h"
 #include "stamo/latent/encoder.h"
 #include "stamo/planner/deadline.h"
 #include "stamo/planner/dynamics_search.h"
@@ -28,11 +29,15 @@ class DinoWmPlanner {
   /// `encoder` provides dense_features; throws std::invalid_argument if its
   /// dense shape (EncoderInfo::dense_tokens x dense_dim) differs from the
   /// predictor's, naming both shapes. (The encoder hash is checked by
-  /// load_dinowm_planner against the bundle manifest.)
-  DinoWmPlanner(std::shared_ptr<const Encoder> encoder, std::shared_ptr<const LatentDynamics> predictor);
+  /// load_dinowm_planner against the bundle manifest.) `defaults`: the
+  /// bundle's search defaults (its "dinowm" section), kept for callers.
+  DinoWmPlanner(std::shared_ptr<const Encoder> encoder, std::shared_ptr<const LatentDynamics> predictor,
+                DinoWmBundleDefaults defaults = {});
 
   const LatentDynamics& predictor() const { return *predictor_; }
   const Encoder& encoder() const { return *encoder_; }
+  /// The bundle's DINO-WM search defaults (empty keys: the bundle sets none).
+  const DinoWmBundleDefaults& bundle_defaults() const { return defaults_; }
 
   /// Plans from a start and a goal image. PlanResult::actions has H*k rows
   /// (environment steps), chunk = k; waypoints hold nothing (no compact
@@ -52,12 +57,15 @@ class DinoWmPlanner {
  private:
   std::shared_ptr<const Encoder> encoder_;
   std::shared_ptr<const LatentDynamics> predictor_;
+  DinoWmBundleDefaults defaults_;
 };
 
-/// Loads the DINO-WM parts of a bundle: the bundle's encoder and its
-/// "predictor" part (predictor.pt). Throws std::runtime_error naming what is
-/// missing (no predictor part / file) or mismatched (predictor trained for
-/// another encoder hash or feature shape), both sides named.
+/// Loads the DINO-WM parts of a bundle: the bundle's encoder, its
+/// "predictor" part (predictor.pt) and its search defaults (the manifest's
+/// "dinowm" section, dinowm_defaults.h). Throws std::runtime_error naming what is
+/// missing (no predictor part / file), mismatched (predictor trained for
+/// another encoder hash or feature shape, both sides named) or malformed (the
+/// "dinowm" section: the key and value).
 DinoWmPlanner load_dinowm_planner(const std::string& bundle_dir);
 
 }  // namespace stamo

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <random>
@@ -33,6 +34,9 @@ class EpisodePlanner {
   /// What the planner runs with, for reports: every option that decides its plans
   /// (for a CEM search: method, horizon, samples, topk, iterations).
   virtual nlohmann::json settings() const = 0;
+  /// The planner's own predicted final cost of its last plan (DINO-WM: the search objective, a
+  /// normalised feature MSE); NaN for a planner that predicts none, or before the first plan.
+  virtual double last_cost() const { return std::numeric_limits<double>::quiet_NaN(); }
 };
 
 /// The options of a dynamics search as a JSON object (every field of DynamicsSearchOptions).
@@ -80,12 +84,24 @@ class DinoWmEpisodePlanner final : public EpisodePlanner {
   DinoWmEpisodePlanner(const DinoWmPlanner& planner, DynamicsSearchOptions options);
   void begin_episode(const cv::Mat& goal_image, uint64_t episode_seed, const RunOptions& run) override;
   PlanResult plan(const cv::Mat& current_image) override;
-  /// search_settings of the options, and the predictor's history and frameskip.
+  /// search_settings of the options ("horizon": "auto" after use_episode_horizons), and the
+  /// predictor's history and frameskip.
   nlohmann::json settings() const override;
+  /// The final objective of the last plan (DynamicsSearchInfo::cost); NaN before the first.
+  double last_cost() const override { return last_cost_; }
+  /// The horizon (chunks) of the plans of the episodes that follow; validated as
+  /// DynamicsSearchOptions (std::invalid_argument).
+  void set_horizon(int chunks);
+  /// The horizon is set per episode (set_horizon): settings() names it "auto".
+  void use_episode_horizons() { episode_horizons_ = true; }
+  /// The options the next plan runs with.
+  const DynamicsSearchOptions& options() const { return options_; }
 
  private:
   const DinoWmPlanner& planner_;
   DynamicsSearchOptions options_;
+  bool episode_horizons_ = false;
+  double last_cost_ = std::numeric_limits<double>::quiet_NaN();
   std::mt19937_64 rng_;
   MatrixRowF goal_;
   std::vector<MatrixRowF> history_;

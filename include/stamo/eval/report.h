@@ -26,6 +26,12 @@ struct EpisodeRecord {
   double plan_ms = 0;       ///< planning time of the episode (sum of call_ms)
   std::vector<double> call_ms;  ///< each planning call (empty in old eval reports)
   std::string message;      ///< why the episode ended if not by success
+  /// Expert steps from the start to the episode's goal, when the run measured them (0: not
+  /// recorded; JSON key "goal_steps", written only when recorded).
+  int goal_steps = 0;
+  /// DINO-WM: the horizon (chunks) its plans had in this episode (0: not recorded, as every
+  /// StaMo record and reports before it; JSON key "horizon", written only when recorded).
+  int horizon = 0;
 };
 
 /// The record of episode `episode` (environment seed `seed`) run as `r` says.
