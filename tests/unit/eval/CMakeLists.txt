@@ -10,3 +10,7 @@ stamo_test(training_seeds_test
   LABELS unit eval)
 target_compile_definitions(training_seeds_test PRIVATE STAMO_BIN="$<TARGET_FILE:stamo>")
 add_dependencies(training_seeds_test stamo)
+stamo_test(dinowm_options_test
+  SOURCES dinowm_options_test.cc
+  LIBS stamo_eval stamo_latent
+  LABELS unit eval dinowm)
