@@ -5,6 +5,8 @@ add_library(stamo_eval STATIC
   runner.cc
   episode_planner.cc
   dinowm_options.cc
+  episode_trace.cc
+  episode_picture.cc
   report.cc
   report_table.cc
   training_seeds.cc

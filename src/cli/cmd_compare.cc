@@ -29,7 +29,9 @@
 #include "stamo/dinowm/dinowm_planner.h"
 #include "stamo/eval/dinowm_options.h"
 #include "stamo/eval/episode_goal.h"
+#include "stamo/eval/episode_picture.h"
 #include "stamo/eval/episode_planner.h"
+#include "stamo/eval/episode_trace.h"
 #include "stamo/eval/report.h"
 #include "stamo/eval/training_seeds.h"
 #include "stamo/planner/planner.h"
@@ -224,6 +226,13 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   }
   if (a.goals != "dset" && a.goals != "random") throw UsageError("--goals must be dset or random, got '" + a.goals + "'");
   require_file(fs::path(model) / kManifestFileName, "bundle manifest");
+  if (!a.pictures.empty()) {
+    std::error_code ec;
+    fs::create_directories(a.pictures, ec);
+    if (ec || !fs::is_directory(a.pictures))
+      throw UsageError("--pictures: cannot make the folder " + escape_for_message(a.pictures) +
+                       (ec ? ": " + ec.message() : ""));
+  }
 
   const Manifest manifest = read_manifest(model);
   auto env = sim::make_environment(a.env);
@@ -344,11 +353,36 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
       int horizon = 0;
       if (m == "dinowm-open" && open_auto) dwm_open->set_horizon(auto_horizon(goal.expert_steps, frameskip, budget));
       if (m.rfind("dinowm", 0) == 0) horizon = (m == "dinowm-open" ? *dwm_open : *dwm_mpc).options().horizon;
-      const RunResult r = run_episode(planner_of(m), *env, goal_img, seed, run, ro);
+      TracingEpisodePlanner traced(planner_of(m), *env);
+      const Eigen::VectorXd start_state = env->state();
+      const RunResult r = run_episode(a.pictures.empty() ? planner_of(m) : traced, *env, goal_img, seed, run, ro);
       if (!r.success) spdlog::debug("{} episode {} (seed {}): {}", m, ep, seed, r.message);
       EpisodeRecord rec = episode_record(r, ep, seed);
       rec.goal_steps = goal.expert_steps;
       rec.horizon = horizon;
+      if (!a.pictures.empty()) {
+        EpisodePictureInput pic;
+        pic.title = m + ", " + a.env + ", episode " + std::to_string(ep) + " (seed " + std::to_string(seed) + ")";
+        pic.start_state = start_state;
+        pic.goal_state = goal.state;
+        pic.calls = traced.calls();
+        pic.steps = r.steps;
+        pic.success = r.success;
+        pic.goal_steps = goal.expert_steps;
+        if (goal.expert_steps > 0)
+          pic.notes.push_back("goal: " + std::to_string(goal.expert_steps) + " expert steps away (" + a.goals +
+                              "); budget " + std::to_string(budget) + " steps");
+        if (horizon > 0)
+          pic.notes.push_back("plan: H " + std::to_string(horizon) + " x k " + std::to_string(frameskip) + " = " +
+                              std::to_string(horizon * frameskip) + " steps" +
+                              (run.mode == "mpc" ? ", " + std::to_string(run.replan_every * frameskip) +
+                                                       " executed per call"
+                                                 : ", executed once"));
+        if (!r.success) pic.notes.push_back("ended: " + r.message.substr(0, 56));
+        char name[96];
+        std::snprintf(name, sizeof name, "%s_episode%03d.png", m.c_str(), ep);
+        write_rgb(fs::path(a.pictures) / name, render_episode_picture(*env, pic), a.force);
+      }
       mr.episodes.push_back(std::move(rec));
       bar.update(++done);
     }
@@ -439,6 +473,9 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
                 "(default: the bundle's, else last)");
   c->add_option("--stamo-path", a->stamo_path, "StaMo's latent path planner (default: the planner's)")
       ->check(CLI::IsMember(path_planner_names()));
+  c->add_option("--pictures", a->pictures,
+                "Folder: one PNG per episode and method (<method>_episodeNNN.png): the path taken over the "
+                "top-down view, each plan's end, start/goal/final frames, predicted cost against distance per call");
   c->add_option("--data", a->data, "Dataset: recompute the predictor's held-out errors and the NN picture");
   c->add_option("--nn-out", a->nn_out, "With --data: write the nearest-neighbour picture (PNG)");
   c->add_flag("--allow-training-seeds", a->allow_training_seeds,

@@ -14,3 +14,7 @@ stamo_test(dinowm_options_test
   SOURCES dinowm_options_test.cc
   LIBS stamo_eval stamo_latent
   LABELS unit eval dinowm)
+stamo_test(episode_picture_test
+  SOURCES episode_picture_test.cc
+  LIBS stamo_eval
+  LABELS unit eval)
