@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -137,6 +138,24 @@ TEST(CompareDinoWmOptions, BadHorizonsAndBadBundleSectionsAreRefusedNamingTheVal
   EXPECT_NE(err.find("iterations"), std::string::npos) << err;
   EXPECT_EQ(json::parse(std::ifstream(b / kManifestFileName))["dinowm"], after["dinowm"]);
   fs::remove_all(b);
+}
+
+// The shipped bundles carry their recipe's DINO-WM defaults (`stamo bundle build --only dinowm` wrote
+// them): 10 CEM iterations on wall and point_maze (DINO-WM's authors' conf/plan_wall.yaml and
+// conf/plan_point_maze.yaml), 30 on push_cube (their PushT setting) and reach.
+TEST(CompareDinoWmOptions, TheShippedBundlesCarryTheirRecipesDinoWmDefaults) {
+  const std::map<std::string, int> iterations = {{"wall", 10}, {"point_maze", 10}, {"push_cube", 30}, {"reach", 30}};
+  for (const auto& [env, iters] : iterations) {
+    const fs::path dir = fs::path(STAMO_SOURCE_DIR) / "models" / env;
+    if (!fs::exists(dir / kManifestFileName)) continue;
+    const json recipe = json::parse(std::ifstream(fs::path(STAMO_SOURCE_DIR) / "recipes" / (env + ".json")));
+    json values = json::object();
+    for (const auto& [k, v] : recipe.at("dinowm").items()) values[k] = v.at("value");
+    const json manifest = json::parse(std::ifstream(dir / kManifestFileName));
+    EXPECT_EQ(manifest["dinowm"]["search"], values) << env;
+    EXPECT_EQ(manifest["dinowm"]["search"]["iterations"], iters) << env;
+    EXPECT_EQ(manifest["dinowm"]["search"]["objective"], "last") << env;  // the authors' objective mode
+  }
 }
 
 }  // namespace
