@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <stdexcept>
@@ -133,8 +134,8 @@ void dashed(cv::Mat& img, cv::Point a, cv::Point b, const cv::Scalar& c) {
 /// Per call: the goal distance at the call and where its plan would end (left axis, linear), the
 /// predicted final cost (right axis, log10), each plan's span of steps, the goal's expert steps.
 cv::Mat call_plot(const std::vector<int>& call_steps, const std::vector<int>& plan_rows, const std::vector<double>& dist,
-                  const std::vector<double>& plan_end, const std::vector<double>& cost, double threshold, int steps,
-                  int goal_steps, int width) {
+                  const std::vector<double>& plan_end, const std::vector<double>& cost,
+                  const std::vector<double>& end_cost, double threshold, int steps, int goal_steps, int width) {
   const int h = 250, left = 60, right = 70, top = 30, bottom = 58;
   cv::Mat img(h, width, CV_8UC3, kWhite);
   const int pw = width - left - right, ph = h - top - bottom;
@@ -145,16 +146,17 @@ cv::Mat call_plot(const std::vector<int>& call_steps, const std::vector<int>& pl
   for (double v : plan_end) dmax = std::max(dmax, v);
   dmax *= 1.08;
   double lmin = 1e300, lmax = -1e300;
-  for (double c : cost)
-    if (std::isfinite(c) && c > 0) lmin = std::min(lmin, std::log10(c)), lmax = std::max(lmax, std::log10(c));
+  for (const auto* v : {&cost, &end_cost})
+    for (double c : *v)
+      if (std::isfinite(c) && c > 0) lmin = std::min(lmin, std::log10(c)), lmax = std::max(lmax, std::log10(c));
   const bool have_cost = lmin <= lmax;
   if (have_cost) lmin = std::floor(lmin), lmax = std::max(lmin + 1, std::ceil(lmax));
   auto X = [&](double t) { return left + static_cast<int>(std::lround(t / tmax * pw)); };
   auto Yd = [&](double v) { return top + static_cast<int>(std::lround((1 - v / dmax) * ph)); };
   auto Yc = [&](double c) { return top + static_cast<int>(std::lround((1 - (std::log10(c) - lmin) / (lmax - lmin)) * ph)); };
   cv::rectangle(img, cv::Rect(left, top, pw, ph), kBlack, 1);
-  text(img, "per plan call: goal distance at the call (black), at the plan's end in the simulator (blue x), "
-            "predicted cost (red, log)", 8, 18, 0.38);
+  text(img, "per call: goal distance at the call (black), at the plan's end in the simulator (blue x); log: cost "
+            "predicted (red), of the plan's real end (purple)", 8, 18, 0.36);
   // Axes labels.
   for (int i = 0; i <= 4; ++i) {
     const double v = dmax * i / 4;
@@ -194,6 +196,8 @@ cv::Mat call_plot(const std::vector<int>& call_steps, const std::vector<int>& pl
       dashed(img, pd, pe, kPlanEnd);
       cv::drawMarker(img, pe, kPlanEnd, cv::MARKER_TILTED_CROSS, 8, 1, cv::LINE_AA);
     }
+    if (have_cost && std::isfinite(end_cost[i]) && end_cost[i] > 0)
+      cv::circle(img, {X(call_steps[i] + plan_rows[i]), Yc(end_cost[i])}, 4, kFinal, 1, cv::LINE_AA);
     if (have_cost && std::isfinite(cost[i]) && cost[i] > 0) {
       const cv::Point pc(X(call_steps[i]), Yc(cost[i]));
       cv::drawMarker(img, pc, kCost, cv::MARKER_DIAMOND, 8, 2, cv::LINE_AA);
@@ -224,7 +228,7 @@ cv::Mat render_episode_picture(sim::Environment& env, const EpisodePictureInput&
   std::vector<Vec> path = {goal_part(env, in.start_state)};
   std::vector<std::vector<Vec>> plans;
   std::vector<int> call_steps, plan_rows;
-  std::vector<double> dist, plan_end, cost;
+  std::vector<double> dist, plan_end, cost, end_cost;
   for (size_t i = 0; i < in.calls.size(); ++i) {
     const TracedCall& c = in.calls[i];
     const int rows = static_cast<int>(c.actions.rows());
@@ -242,6 +246,8 @@ cv::Mat render_episode_picture(sim::Environment& env, const EpisodePictureInput&
       (void)env.step(c.actions.row(t).transpose());
       plan.push_back(goal_part(env, env.state()));
     }
+    end_cost.push_back(in.image_cost && c.ok ? in.image_cost(env.render(in.planner_view))
+                                             : std::numeric_limits<double>::quiet_NaN());
     call_steps.push_back(c.step);
     plan_rows.push_back(rows);
     dist.push_back(distance(c.state));
@@ -326,7 +332,7 @@ cv::Mat render_episode_picture(sim::Environment& env, const EpisodePictureInput&
   strip.copyTo(top(cv::Rect(x0, ty, strip.cols, strip.rows)));
   top = top(cv::Rect(0, 0, W, std::max(kEpisodePictureView + 8, ty + strip.rows + 4))).clone();
   const cv::Mat plot =
-      call_plot(call_steps, plan_rows, dist, plan_end, cost, env.success_threshold(), in.steps, in.goal_steps, W);
+      call_plot(call_steps, plan_rows, dist, plan_end, cost, end_cost, env.success_threshold(), in.steps, in.goal_steps, W);
   cv::Mat out;
   cv::vconcat(std::vector<cv::Mat>{top, plot}, out);
   env.set_state(final_state);

@@ -97,6 +97,11 @@ PlanResult DinoWmEpisodePlanner::plan(const cv::Mat& current_image) {
 
 namespace stamo {
 
+double DinoWmEpisodePlanner::cost_of(const cv::Mat& image) const {
+  if (goal_.size() == 0) return std::numeric_limits<double>::quiet_NaN();
+  return planner_.predictor().feature_mse(planner_.encoder().dense_features(image), goal_);
+}
+
 void DinoWmEpisodePlanner::set_horizon(int chunks) {
   DynamicsSearchOptions o = options_;
   o.horizon = chunks;

@@ -369,6 +369,8 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
         pic.steps = r.steps;
         pic.success = r.success;
         pic.goal_steps = goal.expert_steps;
+        pic.image_cost = [&traced](const cv::Mat& img) { return traced.cost_of(img); };
+        pic.planner_view = ro;
         if (goal.expert_steps > 0)
           pic.notes.push_back("goal: " + std::to_string(goal.expert_steps) + " expert steps away (" + a.goals +
                               "); budget " + std::to_string(budget) + " steps");

@@ -37,6 +37,13 @@ class EpisodePlanner {
   /// The planner's own predicted final cost of its last plan (DINO-WM: the search objective, a
   /// normalised feature MSE); NaN for a planner that predicts none, or before the first plan.
   virtual double last_cost() const { return std::numeric_limits<double>::quiet_NaN(); }
+  /// The cost the planner's objective gives an observed image against the episode's goal (DINO-WM:
+  /// the normalised feature MSE of its dense features to the goal's, what last_cost predicts for a
+  /// plan's end); NaN for a planner without one. Call after begin_episode.
+  virtual double cost_of(const cv::Mat& image) const {
+    (void)image;
+    return std::numeric_limits<double>::quiet_NaN();
+  }
 };
 
 /// The options of a dynamics search as a JSON object (every field of DynamicsSearchOptions).
@@ -89,6 +96,8 @@ class DinoWmEpisodePlanner final : public EpisodePlanner {
   nlohmann::json settings() const override;
   /// The final objective of the last plan (DynamicsSearchInfo::cost); NaN before the first.
   double last_cost() const override { return last_cost_; }
+  /// feature_mse of the image's dense features to the goal's (normalised units, as the search's cost).
+  double cost_of(const cv::Mat& image) const override;
   /// The horizon (chunks) of the plans of the episodes that follow; validated as
   /// DynamicsSearchOptions (std::invalid_argument).
   void set_horizon(int chunks);

@@ -29,6 +29,7 @@ class TracingEpisodePlanner final : public EpisodePlanner {
   PlanResult plan(const cv::Mat& current_image) override;
   nlohmann::json settings() const override { return inner_.settings(); }
   double last_cost() const override { return inner_.last_cost(); }
+  double cost_of(const cv::Mat& image) const override { return inner_.cost_of(image); }
   /// The calls of the current episode, in order.
   const std::vector<TracedCall>& calls() const { return calls_; }
 

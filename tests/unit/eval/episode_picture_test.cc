@@ -62,8 +62,16 @@ TEST(EpisodePicture, TheTraceRecordsEveryCallAndThePictureIsAValidPngWithThePath
   in.calls = traced.calls();
   in.steps = r.steps;
   in.goal_steps = goal.expert_steps;
+  int costed = 0;  // the image cost is asked once per call, of the image the plan really ends in
+  in.image_cost = [&](const cv::Mat& img) {
+    ++costed;
+    EXPECT_EQ(img.cols, ro.width);
+    return 0.2;
+  };
+  in.planner_view = ro;
   const Eigen::VectorXd final_state = env->state();
   const cv::Mat pic = render_episode_picture(*env, in);
+  EXPECT_EQ(costed, 3);
   EXPECT_TRUE(env->state().isApprox(final_state)) << "the picture left the environment elsewhere";
   ASSERT_EQ(pic.type(), CV_8UC3);
   EXPECT_GE(pic.cols, kEpisodePictureView);
