@@ -155,8 +155,8 @@ cv::Mat call_plot(const std::vector<int>& call_steps, const std::vector<int>& pl
   auto Yd = [&](double v) { return top + static_cast<int>(std::lround((1 - v / dmax) * ph)); };
   auto Yc = [&](double c) { return top + static_cast<int>(std::lround((1 - (std::log10(c) - lmin) / (lmax - lmin)) * ph)); };
   cv::rectangle(img, cv::Rect(left, top, pw, ph), kBlack, 1);
-  text(img, "per call: goal distance at the call (black), at the plan's end in the simulator (blue x); log: cost "
-            "predicted (red), of the plan's real end (purple)", 8, 18, 0.36);
+  text(img, "per call: goal distance at the call (black) and at its plan's end in the simulator (blue x); "
+            "log: plan-end cost predicted (red), real (purple)", 8, 18, 0.36);
   // Axes labels.
   for (int i = 0; i <= 4; ++i) {
     const double v = dmax * i / 4;
@@ -199,10 +199,11 @@ cv::Mat call_plot(const std::vector<int>& call_steps, const std::vector<int>& pl
     if (have_cost && std::isfinite(end_cost[i]) && end_cost[i] > 0)
       cv::circle(img, {X(call_steps[i] + plan_rows[i]), Yc(end_cost[i])}, 4, kFinal, 1, cv::LINE_AA);
     if (have_cost && std::isfinite(cost[i]) && cost[i] > 0) {
-      const cv::Point pc(X(call_steps[i]), Yc(cost[i]));
+      // At the plan's end, the step it predicts for: beside the real end's cost (purple).
+      const cv::Point pc(X(call_steps[i] + plan_rows[i]), Yc(cost[i]));
       cv::drawMarker(img, pc, kCost, cv::MARKER_DIAMOND, 8, 2, cv::LINE_AA);
       if (i + 1 < call_steps.size() && std::isfinite(cost[i + 1]) && cost[i + 1] > 0)
-        cv::line(img, pc, {X(call_steps[i + 1]), Yc(cost[i + 1])}, kCost, 1, cv::LINE_AA);
+        cv::line(img, pc, {X(call_steps[i + 1] + plan_rows[i + 1]), Yc(cost[i + 1])}, kCost, 1, cv::LINE_AA);
     }
   }
   return img;
