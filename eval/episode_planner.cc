@@ -30,7 +30,7 @@ PlanResult StamoEpisodePlanner::plan(const cv::Mat& current_image) {
   PlanResult r = planner_.plan(current_image, goal_, episode_plan_);
   if (!r && r.status == PlanStatus::kNoPath && fallback_) {
     PlanOptions straight = episode_plan_;
-    straight.path_planner = "none";
+    straight.path_planner = PathPlanner::kNone;
     r = planner_.plan(current_image, goal_, straight);
   }
   return r;
@@ -38,7 +38,7 @@ PlanResult StamoEpisodePlanner::plan(const cv::Mat& current_image) {
 
 nlohmann::json StamoEpisodePlanner::settings() const {
   const PlanOptions& p = options_.plan;
-  const std::string search = p.search.empty() ? planner_.default_search() : p.search;
+  const std::string search(to_string(p.search.value_or(planner_.default_search())));
   nlohmann::json j = {{"planner", "stamo"},
                       {"path_planner", p.path_planner},
                       {"head", p.head.empty() ? planner_.default_head() : p.head},
@@ -49,7 +49,7 @@ nlohmann::json StamoEpisodePlanner::settings() const {
                       {"straight_fallback", options_.straight_fallback}};
   if (search == "cem") {
     j["search_options"] = search_settings(planner_.search_options());
-    j["search_seed"] = p.search_seed.empty() ? planner_.default_search_seed() : p.search_seed;
+    j["search_seed"] = std::string(to_string(p.search_seed.value_or(planner_.default_search_seed())));
   }
   if (options_.seed_per_episode) j["seed"] = "episode";
   else j["seed"] = p.seed;

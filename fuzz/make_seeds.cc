@@ -93,8 +93,8 @@ int main(int argc, char** argv) {
     raw.model = "test";
     raw.start = ImageData::raw(small_rgb(4, 3));
     raw.goal = ImageData::raw(small_rgb(4, 3));
-    raw.options.path_planner = "rrtconnect";
-    raw.options.search = "cem";
+    raw.options.path_planner = PathPlanner::kRrtConnect;
+    raw.options.search = PlanSearch::kCem;
     raw.options.head = "mlp";
     raw.options.deadline_ms = 250;
     raw.options.max_waypoints = 8;

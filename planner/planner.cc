@@ -42,9 +42,23 @@ std::string deadline_message(double deadline_ms, const std::string& stage) {
 
 }  // namespace
 
+std::string_view to_string(SeedSpacing spacing) { return spacing == SeedSpacing::kLength ? "length" : "steps"; }
+
+SeedSpacing parse_seed_spacing(std::string_view name) {
+  if (name == "steps") return SeedSpacing::kSteps;
+  if (name == "length") return SeedSpacing::kLength;
+  throw std::invalid_argument("unknown search seed spacing '" + printable(std::string(name)) + "' (steps, length)");
+}
+
+void to_json(nlohmann::json& j, SeedSpacing v) { j = std::string(to_string(v)); }
+void from_json(const nlohmann::json& j, SeedSpacing& v) {
+  if (!j.is_string()) throw std::invalid_argument("search seed spacing must be a string, not " + j.dump());
+  v = parse_seed_spacing(j.get<std::string>());
+}
+
 DynamicsSearchOptions default_latent_search_options() {
   DynamicsSearchOptions o;
-  o.method = "cem";
+  o.method = DynamicsMethod::kCem;
   o.horizon = 5;
   o.samples = 100;
   o.topk = 10;
@@ -133,20 +147,11 @@ Planner::Planner(PlannerParts parts) : impl_(std::make_unique<Impl>()) {
   if (!(std::isfinite(p.path.fallback_time_limit_s) && p.path.fallback_time_limit_s >= 0))
     throw std::invalid_argument(who + ": path fallback time limit must be >= 0 s, got " +
                                 std::to_string(p.path.fallback_time_limit_s));
-  try {
-    (void)parse_plan_search(p.search);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(who + ": " + e.what());
-  }
-  if (p.search == "cem" && !p.latent_predictor)
+  if (p.search == PlanSearch::kCem && !p.latent_predictor)
     throw std::invalid_argument(who + ": default search 'cem' needs a latent predictor");
-  if (p.search_seed != "line" && p.search_seed != "graph")
-    throw std::invalid_argument(who + ": unknown search seed '" + p.search_seed + "' (line, graph)");
-  if (p.search_seed == "graph" && !p.transitions)
+  if (p.search_seed == SearchSeed::kGraph && !p.transitions)
     throw std::invalid_argument(who + ": search seed 'graph' needs the '" + std::string(kTransitionsPart) +
                                 "' part (run `stamo build-transitions`)");
-  if (p.search_seed_spacing != "steps" && p.search_seed_spacing != "length")
-    throw std::invalid_argument(who + ": unknown search seed spacing '" + p.search_seed_spacing + "' (steps, length)");
   if (p.search_seed_join < 1 || p.search_seed_join > 64)
     throw std::invalid_argument(who + ": search_seed_join must be in [1, 64], got " +
                                 std::to_string(p.search_seed_join));
@@ -390,15 +395,15 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
     return done(PlanStatus::kInvalidInput, "head '" + printable(head_name) + "' is not in this model (have: " +
                                                (p.linear_head ? std::string("linear ") : "") +
                                                (p.mlp_head ? "mlp" : "") + ")");
-  const std::string search = o.search.empty() ? p.search : o.search;
-  if (search == "cem" && !p.latent_predictor)
+  const PlanSearch search = o.search.value_or(p.search);
+  if (search == PlanSearch::kCem && !p.latent_predictor)
     return done(PlanStatus::kInvalidInput,
                 "search 'cem' needs learned latent dynamics: this model has no '" +
                     std::string(kLatentPredictorPart) + "' part (run `stamo train-predictor --features latent`)");
 
   // Latent path.
   PathOptions po = p.path;
-  po.planner = parse_path_planner(o.path_planner);  // validate_plan_options checked the name
+  po.planner = o.path_planner;
   po.min_segments = o.min_waypoints;
   po.max_segments = o.max_waypoints;
   po.seed = o.seed;
@@ -509,25 +514,25 @@ PlanResult Planner::plan_latent(const LatentState& z0, const LatentState& zg, co
   // line suggests; measured on push_cube tuning episodes, the cap did better). The waypoints
   // become the predicted latents after each searched chunk; chunks after H (if K > H) stay as
   // the head decoded them, with their path waypoints.
-  if (search == "cem") {
+  if (search == PlanSearch::kCem) {
     const auto ts = Clock::now();
     // The first mean: the actions so far along the latent path, or (search_seed "graph") the head's
     // actions along the data's transition graph, whose K segments then cap the horizon.
     int seed_k = K_head;
     Eigen::MatrixXd seed_actions = r.actions;
     std::vector<LatentState> seed_waypoints = r.waypoints;
-    const std::string& seed_from = o.search_seed.empty() ? p.search_seed : o.search_seed;
-    if (seed_from == "graph" && !p.transitions)
+    const SearchSeed seed_from = o.search_seed.value_or(p.search_seed);
+    if (seed_from == SearchSeed::kGraph && !p.transitions)
       return done(PlanStatus::kInvalidInput, "search seed 'graph' needs the model's '" + std::string(kTransitionsPart) +
                                                  "' part (run `stamo build-transitions`)");
-    if (seed_from == "graph") {
+    if (seed_from == SearchSeed::kGraph) {
       const GraphPath gp = p.transitions->shortest_path(z0.flat(), zg.flat(), p.search_seed_join);
       if (gp.found) {
         std::vector<LatentState> line{z0};
         for (int node : gp.nodes)
           line.push_back(LatentState::from_flat(p.transitions->points().row(node).transpose(), impl_->tokens, impl_->dim));
         line.push_back(zg);
-        if (p.search_seed_spacing == "steps") {
+        if (p.search_seed_spacing == SeedSpacing::kSteps) {
           // Waypoints at every chunk-th node (each a recorded step of the data), the goal last.
           const int stride = std::max(1, p.chunk / std::max(1, p.transitions->stride()));
           const int nodes = static_cast<int>(gp.nodes.size());
@@ -590,8 +595,8 @@ const LatentManifold* Planner::manifold() const { return impl_->p.manifold.get()
 const ForwardModel* Planner::forward() const { return impl_->p.forward.get(); }
 const LatentDynamics* Planner::latent_predictor() const { return impl_->p.latent_predictor.get(); }
 const TransitionGraph* Planner::transitions() const { return impl_->p.transitions.get(); }
-const std::string& Planner::default_search() const { return impl_->p.search; }
-const std::string& Planner::default_search_seed() const { return impl_->p.search_seed; }
+PlanSearch Planner::default_search() const { return impl_->p.search; }
+SearchSeed Planner::default_search_seed() const { return impl_->p.search_seed; }
 const DynamicsSearchOptions& Planner::search_options() const { return impl_->p.search_options; }
 const RefinerOptions& Planner::refiner_options() const { return impl_->p.refiner; }
 const ActionHead* Planner::head(const std::string& name) const {

@@ -109,15 +109,17 @@ py::dict timings_to_dict(const PlanTimings& t) {
   return d;
 }
 
-/// The PlanOptions keyword arguments every plan() takes (defaults from PlanOptions).
+/// The PlanOptions keyword arguments every plan() takes (defaults from PlanOptions; path_planner and
+/// search by name, search "" = the bundle's default). Throws std::invalid_argument (ValueError) for
+/// an unknown name, with parse_path_planner's / parse_plan_search's message.
 PlanOptions make_options(bool refine, const std::string& head, const std::string& path_planner,
                          const std::string& search, int max_waypoints, int min_waypoints, double deadline_ms,
                          unsigned long long seed) {
   PlanOptions o;
   o.refine = refine;
   o.head = head;
-  o.path_planner = path_planner;
-  o.search = search;
+  o.path_planner = parse_path_planner(path_planner);
+  if (!search.empty()) o.search = parse_plan_search(search);
   o.max_waypoints = max_waypoints;
   o.min_waypoints = min_waypoints;
   o.deadline_ms = deadline_ms;
@@ -125,9 +127,19 @@ PlanOptions make_options(bool refine, const std::string& head, const std::string
   return o;
 }
 
+/// An in-process plan() whose option names do not parse: the kInvalidInput result the planner gives
+/// for refused options (the parse message), not an exception.
+PlanResult refused_options(const Planner& p, const std::invalid_argument& e) {
+  PlanResult r;
+  r.status = PlanStatus::kInvalidInput;
+  r.chunk = p.chunk();
+  r.message = e.what();
+  return r;
+}
+
 #define STAMO_PLAN_OPTION_ARGS                                                                      \
   py::kw_only(), py::arg("refine") = PlanOptions{}.refine, py::arg("head") = PlanOptions{}.head,   \
-      py::arg("path_planner") = PlanOptions{}.path_planner, py::arg("search") = PlanOptions{}.search, \
+      py::arg("path_planner") = std::string(to_string(kDefaultPathPlanner)), py::arg("search") = std::string(), \
       py::arg("max_waypoints") = PlanOptions{}.max_waypoints,                                       \
       py::arg("min_waypoints") = PlanOptions{}.min_waypoints,                                       \
       py::arg("deadline_ms") = PlanOptions{}.deadline_ms, py::arg("seed") = PlanOptions{}.seed
@@ -182,8 +194,12 @@ PYBIND11_MODULE(stamo, m) {
              const std::string& path_planner, const std::string& search, int max_waypoints, int min_waypoints,
              double deadline_ms, unsigned long long seed) {
             cv::Mat s = image_from_numpy(start, "start"), g = image_from_numpy(goal, "goal");
-            PlanOptions o = make_options(refine, head, path_planner, search, max_waypoints, min_waypoints,
-                                         deadline_ms, seed);
+            PlanOptions o;
+            try {
+              o = make_options(refine, head, path_planner, search, max_waypoints, min_waypoints, deadline_ms, seed);
+            } catch (const std::invalid_argument& e) {
+              return refused_options(p, e);
+            }
             py::gil_scoped_release nogil;
             return p.plan(s, g, o);
           },
@@ -195,8 +211,12 @@ PYBIND11_MODULE(stamo, m) {
              const std::string& path_planner, const std::string& search, int max_waypoints, int min_waypoints,
              double deadline_ms, unsigned long long seed) {
             LatentState a = latent_from_numpy(z0, "z0"), b = latent_from_numpy(zg, "zg");
-            PlanOptions o = make_options(refine, head, path_planner, search, max_waypoints, min_waypoints,
-                                         deadline_ms, seed);
+            PlanOptions o;
+            try {
+              o = make_options(refine, head, path_planner, search, max_waypoints, min_waypoints, deadline_ms, seed);
+            } catch (const std::invalid_argument& e) {
+              return refused_options(p, e);
+            }
             py::gil_scoped_release nogil;
             return p.plan_latent(a, b, o);
           },
@@ -282,12 +302,22 @@ PYBIND11_MODULE(stamo, m) {
             req.model = model;
             req.start = wire_image(start, "start");
             req.goal = wire_image(goal, "goal");
-            req.options = make_options(refine, head, path_planner, search, max_waypoints, min_waypoints,
-                                       deadline_ms, seed);
             req.return_waypoints = return_waypoints;
             std::optional<std::chrono::milliseconds> t;
             if (timeout_ms && (!(*timeout_ms > 0) || *timeout_ms > 3.6e6))
               throw std::invalid_argument("timeout_ms must be in (0, 3600000], got " + std::to_string(*timeout_ms));
+            try {
+              req.options = make_options(refine, head, path_planner, search, max_waypoints, min_waypoints,
+                                         deadline_ms, seed);
+            } catch (const std::invalid_argument& e) {
+              // Names the service would refuse: the reply it would give (invalid_request, the same reason).
+              service::PlanReplyData r;
+              r.status = service::ReplyStatus::kInvalidRequest;
+              r.message = e.what();
+              r.result.status = PlanStatus::kInvalidInput;
+              r.result.message = e.what();
+              return r;
+            }
             if (timeout_ms) t = std::chrono::milliseconds(static_cast<long long>(*timeout_ms));
             py::gil_scoped_release nogil;
             return c.plan(req, t);

@@ -6,7 +6,7 @@
 # names, validate_plan_options), torch- and OMPL-free: the service and its client validate
 # requests with it without linking the planner.
 add_library(stamo_plan_types STATIC plan.cc plan_warnings.cc)
-target_link_libraries(stamo_plan_types PUBLIC stamo_headers stamo_latent_state)
+target_link_libraries(stamo_plan_types PUBLIC stamo_headers stamo_latent_state nlohmann_json::nlohmann_json)
 stamo_warnings(stamo_plan_types)
 
 add_library(stamo_models STATIC

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 
 #include "stamo/planner/latent_path.h"
@@ -55,6 +56,29 @@ PlanSearch parse_plan_search(std::string_view name) {
   throw std::invalid_argument("unknown search '" + printable(std::string(name)) + "' (none, cem)");
 }
 
+std::string_view to_string(SearchSeed seed) { return seed == SearchSeed::kGraph ? "graph" : "line"; }
+
+SearchSeed parse_search_seed(std::string_view name) {
+  if (name == "line") return SearchSeed::kLine;
+  if (name == "graph") return SearchSeed::kGraph;
+  throw std::invalid_argument("unknown search seed '" + printable(std::string(name)) + "' (line, graph)");
+}
+
+namespace {
+/// The name a JSON value holds, or std::invalid_argument for any other JSON type.
+std::string json_name(const nlohmann::json& j) {
+  if (!j.is_string()) throw std::invalid_argument("expected a name (a JSON string), not " + j.dump());
+  return j.get<std::string>();
+}
+}  // namespace
+
+void to_json(nlohmann::json& j, PathPlanner v) { j = std::string(to_string(v)); }
+void from_json(const nlohmann::json& j, PathPlanner& v) { v = parse_path_planner(json_name(j)); }
+void to_json(nlohmann::json& j, PlanSearch v) { j = std::string(to_string(v)); }
+void from_json(const nlohmann::json& j, PlanSearch& v) { v = parse_plan_search(json_name(j)); }
+void to_json(nlohmann::json& j, SearchSeed v) { j = std::string(to_string(v)); }
+void from_json(const nlohmann::json& j, SearchSeed& v) { v = parse_search_seed(json_name(j)); }
+
 const char* to_string(PlanStatus status) {
   switch (status) {
     case PlanStatus::kOk: return "ok";
@@ -99,22 +123,8 @@ std::string validate_plan_options(const PlanOptions& o) {
     return "deadline_ms must be finite and >= 0 (0: none), got " + std::to_string(o.deadline_ms);
   if (!o.head.empty() && o.head != "linear" && o.head != "mlp")
     return "unknown head '" + printable(o.head) + "' (linear, mlp, or empty for the model's default)";
-  if (!o.search.empty()) {
-    try {
-      (void)parse_plan_search(o.search);
-    } catch (const std::invalid_argument& e) {
-      return e.what();
-    }
-  }
-  if (!o.search_seed.empty() && o.search_seed != "line" && o.search_seed != "graph")
-    return "unknown search seed '" + printable(o.search_seed) + "' (line, graph)";
   if (o.max_path_checks < 0)
     return "max_path_checks must be >= 0 (0: no cap), got " + std::to_string(o.max_path_checks);
-  try {
-    (void)parse_path_planner(o.path_planner);
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
   return "";
 }
 

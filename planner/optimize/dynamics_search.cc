@@ -21,17 +21,6 @@ void need(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("DynamicsSearchOptions: " + what);
 }
 
-/// Whether `f(name)` parses.
-template <class Parse>
-bool parses(Parse f, const std::string& name) {
-  try {
-    (void)f(name);
-    return true;
-  } catch (const std::invalid_argument&) {
-    return false;
-  }
-}
-
 }  // namespace
 
 std::string_view to_string(DynamicsMethod method) { return method == DynamicsMethod::kGd ? "gd" : "cem"; }
@@ -52,8 +41,29 @@ DynamicsObjective parse_dynamics_objective(std::string_view name) {
   throw std::invalid_argument("unknown dynamics search objective '" + printable(std::string(name)) + "' (last, all)");
 }
 
+// Read from JSON with validate()'s message for a bad name (the key, the allowed names, the value).
+void to_json(nlohmann::json& j, DynamicsMethod v) { j = std::string(to_string(v)); }
+void from_json(const nlohmann::json& j, DynamicsMethod& v) {
+  if (j == "cem" || j == "gd") {
+    v = parse_dynamics_method(j.get<std::string>());
+    return;
+  }
+  throw std::invalid_argument("method must be \"cem\" or \"gd\", got " +
+                              (j.is_string() ? "\"" + printable(j.get<std::string>()) + "\"" : j.dump()));
+}
+void to_json(nlohmann::json& j, DynamicsObjective v) { j = std::string(to_string(v)); }
+void from_json(const nlohmann::json& j, DynamicsObjective& v) {
+  if (j == "last" || j == "all") {
+    v = parse_dynamics_objective(j.get<std::string>());
+    return;
+  }
+  throw std::invalid_argument("objective must be \"last\" or \"all\", got " +
+                              (j.is_string() ? "\"" + printable(j.get<std::string>()) + "\"" : j.dump()));
+}
+
 void DynamicsSearchOptions::validate() const {
-  need(parses(parse_dynamics_method, method), "method must be \"cem\" or \"gd\", got \"" + printable(method) + "\"");
+  need(method == DynamicsMethod::kCem || method == DynamicsMethod::kGd,
+       "method must be \"cem\" or \"gd\", got " + std::to_string(static_cast<int>(method)));
   need(horizon >= 1 && horizon <= 50, "horizon must be in [1, 50], got " + std::to_string(horizon));
   need(samples >= 2 && samples <= 100000, "samples must be in [2, 100000], got " + std::to_string(samples));
   need(topk >= 1 && topk <= samples,
@@ -66,14 +76,14 @@ void DynamicsSearchOptions::validate() const {
   need(gd_steps >= 1 && gd_steps <= 100000, "gd_steps must be in [1, 100000], got " + std::to_string(gd_steps));
   need(std::isfinite(gd_lr) && gd_lr > 0 && gd_lr <= 10, "gd_lr must be in (0, 10], got " + std::to_string(gd_lr));
   need(gd_restarts >= 1 && gd_restarts <= 1000, "gd_restarts must be in [1, 1000], got " + std::to_string(gd_restarts));
-  need(parses(parse_dynamics_objective, objective),
-       "objective must be \"last\" or \"all\", got \"" + printable(objective) + "\"");
+  need(objective == DynamicsObjective::kLast || objective == DynamicsObjective::kAll,
+       "objective must be \"last\" or \"all\", got " + std::to_string(static_cast<int>(objective)));
   need(std::isfinite(objective_base) && objective_base > 0 && objective_base <= 100,
        "objective_base must be in (0, 100], got " + std::to_string(objective_base));
 }
 
 std::vector<float> DynamicsSearchOptions::step_weights() const {
-  if (parse_dynamics_objective(objective) != DynamicsObjective::kAll) return {};
+  if (objective != DynamicsObjective::kAll) return {};
   std::vector<double> w(static_cast<size_t>(std::max(0, horizon)));
   double sum = 0;
   for (size_t i = 0; i < w.size(); ++i) sum += (w[i] = std::pow(objective_base, static_cast<double>(i)));
@@ -170,7 +180,7 @@ PlanResult dynamics_search(const LatentDynamics& predictor, const std::vector<Ma
     return true;
   };
 
-  if (parse_dynamics_method(options.method) == DynamicsMethod::kCem) {
+  if (options.method == DynamicsMethod::kCem) {
     Eigen::RowVectorXf sigma = Eigen::RowVectorXf::Constant(D, static_cast<float>(options.init_std));
     const int S = options.samples, K = options.topk;
     Eigen::MatrixXf u(S, D), raw(S, D);

@@ -9,8 +9,30 @@
 #include <stdexcept>
 
 #include "stamo/common/json_options.h"
+#include "stamo/planner/plan.h"
 
 namespace stamo {
+
+std::string_view to_string(RefinerAlgorithm algorithm) {
+  switch (algorithm) {
+    case RefinerAlgorithm::kMma: return "mma";
+    case RefinerAlgorithm::kSlsqp: return "slsqp";
+    case RefinerAlgorithm::kLbfgs: return "lbfgs";
+  }
+  return "unknown";
+}
+
+RefinerAlgorithm parse_refiner_algorithm(std::string_view name) {
+  for (const RefinerAlgorithm a : {RefinerAlgorithm::kSlsqp, RefinerAlgorithm::kMma, RefinerAlgorithm::kLbfgs})
+    if (to_string(a) == name) return a;
+  throw std::invalid_argument("refiner: unknown algorithm '" + printable(std::string(name)) + "' (slsqp, mma, lbfgs)");
+}
+
+void to_json(nlohmann::json& j, RefinerAlgorithm v) { j = std::string(to_string(v)); }
+void from_json(const nlohmann::json& j, RefinerAlgorithm& v) {
+  if (!j.is_string()) throw std::invalid_argument("refiner: algorithm must be a string, not " + j.dump());
+  v = parse_refiner_algorithm(j.get<std::string>());
+}
 
 void to_json(nlohmann::json& j, const RefinerOptions& o) {
   j = nlohmann::json{{"algorithm", o.algorithm},   {"w_head", o.w_head},
@@ -36,11 +58,13 @@ void from_json(const nlohmann::json& j, RefinerOptions& o) {
 
 namespace {
 
-nlopt::algorithm algorithm_of(const std::string& name) {
-  if (name == "slsqp") return nlopt::LD_SLSQP;
-  if (name == "mma") return nlopt::LD_MMA;
-  if (name == "lbfgs") return nlopt::LD_LBFGS;
-  throw std::invalid_argument("refiner: unknown algorithm '" + name + "' (slsqp, mma, lbfgs)");
+nlopt::algorithm algorithm_of(RefinerAlgorithm a) {
+  switch (a) {
+    case RefinerAlgorithm::kSlsqp: return nlopt::LD_SLSQP;
+    case RefinerAlgorithm::kMma: return nlopt::LD_MMA;
+    case RefinerAlgorithm::kLbfgs: return nlopt::LD_LBFGS;
+  }
+  throw std::invalid_argument("refiner: unknown algorithm " + std::to_string(static_cast<int>(a)) + " (slsqp, mma, lbfgs)");
 }
 
 const char* result_name(nlopt::result r) {
@@ -189,7 +213,7 @@ Problem build(const RefineProblem& pr, const ForwardModel* model, const RefinerO
   if (o.max_eval < 1) throw fail("max_eval must be >= 1, got " + std::to_string(o.max_eval));
   if (!(o.max_time_ms >= 0)) throw fail("max_time_ms must be >= 0, got " + std::to_string(o.max_time_ms));
   algorithm_of(o.algorithm);
-  if (o.algorithm == "lbfgs" && o.max_step_norm > 0)
+  if (o.algorithm == RefinerAlgorithm::kLbfgs && o.max_step_norm > 0)
     throw fail("lbfgs takes bounds only; max_step_norm needs slsqp or mma");
 
   const int a = static_cast<int>(pr.head_actions.cols());

@@ -62,7 +62,7 @@ struct CompareArgs {
   int horizon = 5;
   std::string dinowm_method = "cem";
   std::string dinowm_objective = "last";
-  std::string stamo_path = PlanOptions{}.path_planner;  // StaMo's latent path planner
+  std::string stamo_path = std::string(to_string(kDefaultPathPlanner));  // StaMo's latent path planner
   std::string data;       // optional: recompute predictor errors + NN picture
   std::string nn_out;
   std::string chart_from;  // re-draw the chart from this report JSON instead of running
@@ -190,12 +190,12 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   if (methods.empty()) throw UsageError("--methods is empty");
 
   DynamicsSearchOptions dopt;
-  dopt.method = a.dinowm_method;
+  dopt.method = parse_dynamics_method(a.dinowm_method);
   dopt.samples = a.cem_samples;
   dopt.topk = a.cem_topk;
   dopt.iterations = a.cem_iters;
   dopt.horizon = a.horizon;
-  dopt.objective = a.dinowm_objective;
+  dopt.objective = parse_dynamics_objective(a.dinowm_objective);
   dopt.validate();  // std::invalid_argument -> exit 2, naming the value
   if (a.goals != "dset" && a.goals != "random") throw UsageError("--goals must be dset or random, got '" + a.goals + "'");
   require_file(fs::path(model) / kManifestFileName, "bundle manifest");
@@ -227,7 +227,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
     const cv::Mat grey(manifest.image.height, manifest.image.width, CV_8UC3, cv::Scalar(128, 128, 128));
     if (stamo) {
       PlanOptions po;
-      po.path_planner = a.stamo_path;
+      po.path_planner = parse_path_planner(a.stamo_path);
       (void)stamo->plan(grey, grey, po);
     }
     if (dwm) {
@@ -245,7 +245,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   std::unique_ptr<StamoEpisodePlanner> stamo_ep;
   if (stamo) {
     StamoEpisodeOptions so;
-    so.plan.path_planner = a.stamo_path;
+    so.plan.path_planner = parse_path_planner(a.stamo_path);
     so.seed_per_episode = true;
     stamo_ep = std::make_unique<StamoEpisodePlanner>(*stamo, so);
   }

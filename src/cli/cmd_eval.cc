@@ -27,7 +27,7 @@ namespace stamo::cli {
 namespace {
 
 struct EvalArgs {
-  std::string env, model, mode = "mpc", goals = "dset", path = PlanOptions{}.path_planner, head, out, search, search_seed;
+  std::string env, model, mode = "mpc", goals = "dset", path = std::string(to_string(kDefaultPathPlanner)), head, out, search, search_seed;
   int episodes = 100;
   uint64_t seed = 100;  // the evaluation seed of the README's figures; 1 collected the shipped datasets
   bool no_refine = false;
@@ -153,9 +153,9 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
     ro.max_steps = a->max_steps;
     ro.plan.refine = !a->no_refine;
     ro.plan.head = a->head;
-    ro.plan.path_planner = a->path;
-    ro.plan.search = a->search;
-    ro.plan.search_seed = a->search_seed;
+    ro.plan.path_planner = parse_path_planner(a->path);
+    if (!a->search.empty()) ro.plan.search = parse_plan_search(a->search);
+    if (!a->search_seed.empty()) ro.plan.search_seed = parse_search_seed(a->search_seed);
     ro.plan.max_waypoints = a->max_waypoints;
     ro.plan.seed = a->seed;
     GoalOptions go;

@@ -23,7 +23,7 @@ namespace stamo::cli {
 namespace {
 
 struct PlanArgs {
-  std::string model, start, goal, viz, head, path = PlanOptions{}.path_planner, search, search_seed;
+  std::string model, start, goal, viz, head, path{to_string(kDefaultPathPlanner)}, search, search_seed;
   bool no_refine = false;
   bool force = false;
   int max_waypoints = 32;
@@ -140,9 +140,9 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
     PlanOptions o;
     o.refine = !a->no_refine;
     o.head = a->head;
-    o.path_planner = a->path;
-    o.search = a->search;
-    o.search_seed = a->search_seed;
+    o.path_planner = parse_path_planner(a->path);  // the flags' checks allow only names that parse
+    if (!a->search.empty()) o.search = parse_plan_search(a->search);
+    if (!a->search_seed.empty()) o.search_seed = parse_search_seed(a->search_seed);
     o.max_waypoints = a->max_waypoints;
     o.deadline_ms = a->deadline_ms;
     o.max_path_checks = a->max_path_checks;
@@ -154,8 +154,8 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
       nlohmann::json j = plan_json(r, *planner);
       j["head"] = a->head.empty() ? planner->default_head() : a->head;
       j["refine"] = o.refine;
-      j["path_planner"] = o.path_planner;
-      j["search"] = o.search.empty() ? planner->default_search() : o.search;
+      j["path_planner"] = std::string(to_string(o.path_planner));
+      j["search"] = std::string(to_string(o.search.value_or(planner->default_search())));
       if (!a->viz.empty() && r) j["viz"] = a->viz;
       j["warnings"] = warnings;
       std::printf("%s\n", j.dump(2).c_str());

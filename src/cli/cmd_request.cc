@@ -18,6 +18,7 @@ struct RequestArgs {
   int timeout_ms = 10000;
   bool no_refine = false;
   bool no_waypoints = false;
+  std::string planner, search;  ///< names, "" = the defaults (parsed in run_request)
   stamo::PlanOptions options;
 };
 
@@ -65,6 +66,12 @@ void run_request(const RequestArgs& a, const GlobalOptions& g) {
     throw UsageError(e.what());
   }
   req.options = a.options;
+  try {  // the names the service would refuse, refused as it would (the same one-line reason)
+    if (!a.planner.empty()) req.options.path_planner = parse_path_planner(a.planner);
+    if (!a.search.empty()) req.options.search = parse_plan_search(a.search);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("request rejected: ") + e.what());
+  }
   req.options.refine = !a.no_refine;
   req.return_waypoints = !a.no_waypoints;
   service::ClientOptions co;
@@ -118,10 +125,10 @@ void add_request_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--max-waypoints", a->options.max_waypoints,
                 "Upper bound on segments K (at most the service's max_waypoints, 256 by default)")
       ->check(CLI::PositiveNumber);
-  c->add_option("--planner", a->options.path_planner,
+  c->add_option("--planner", a->planner,
                 "Latent path planner: roadmap (default; also \"\"), rrtconnect, prm, bitstar, none");
   c->add_option("--head", a->options.head, "Action head: linear, mlp, or empty for the bundle's default");
-  c->add_option("--search", a->options.search,
+  c->add_option("--search", a->search,
                 "After the head: none, cem (through the bundle's latent dynamics), or empty for the bundle's default");
   c->add_option("--seed", a->options.seed, "Seed for sampling planners");
   c->add_flag("--no-refine", a->no_refine, "Skip the NLopt refinement");

@@ -159,8 +159,11 @@ void request_to_msg(const PlanRequestData& req, uint64_t guid, int64_t seq, stam
   latent_to_msg(req.goal_latent, out.goal_latent);
   out.options.refine = req.options.refine;
   out.options.head = cstr(req.options.head);
-  out.options.planner = cstr(req.options.path_planner);
-  out.options.search = cstr(req.options.search);
+  // The wire carries the names ("" = the bundle's default search); to_string's names are string
+  // literals, so their data() is NUL-terminated and outlives the message.
+  out.options.planner = const_cast<char*>(to_string(req.options.path_planner).data());
+  out.options.search = req.options.search ? const_cast<char*>(to_string(*req.options.search).data())
+                                          : const_cast<char*>("");
   out.options.max_waypoints = req.options.max_waypoints;
   out.options.min_waypoints = req.options.min_waypoints;
   out.options.deadline_ms = req.options.deadline_ms;
@@ -188,9 +191,15 @@ IncomingRequest request_from_msg(const stamo_msg_PlanRequest& m) {
   d.goal_latent = latent_from_msg(m.goal_latent, "goal", in.wire_error);
   d.options.refine = m.options.refine;
   d.options.head = m.options.head ? m.options.head : "";
-  // "" = the default path planner (the IDL's promise; the planner itself refuses "").
-  d.options.path_planner = m.options.planner && *m.options.planner ? m.options.planner : PlanOptions{}.path_planner;
-  d.options.search = m.options.search ? m.options.search : "";
+  // "" = the default path planner and the bundle's default search (the IDL's promise). Another
+  // name is refused here with the reason the planner gave before the names were parsed at the
+  // boundary (the reply: invalid_request, the parse_* message).
+  try {
+    if (m.options.planner && *m.options.planner) d.options.path_planner = parse_path_planner(m.options.planner);
+    if (m.options.search && *m.options.search) d.options.search = parse_plan_search(m.options.search);
+  } catch (const std::invalid_argument& e) {
+    if (in.wire_error.empty()) in.wire_error = e.what();
+  }
   d.options.max_waypoints = m.options.max_waypoints;
   d.options.min_waypoints = m.options.min_waypoints;
   d.options.deadline_ms = m.options.deadline_ms;

@@ -191,7 +191,7 @@ void BM_BundlePlan(benchmark::State& st, const std::string& env, const std::stri
   const cv::Mat &a = c->start, &b = c->goal;
   PlanOptions o;
   o.refine = st.range(0) != 0;
-  o.path_planner = path;
+  o.path_planner = parse_path_planner(path);
   (void)planner->plan(a, b, o);  // untimed: the first call warms libtorch (Planner::load built the roadmap)
   PlanTimings sum;
   int n = 0, detours = 0;
@@ -236,8 +236,8 @@ void BM_BundleRefine(benchmark::State& st, const std::string& env, const std::st
   const auto& planner = c->planner;
   PlanOptions po;
   po.refine = false;
-  po.search = "none";
-  po.path_planner = "roadmap";
+  po.search = PlanSearch::kNone;
+  po.path_planner = PathPlanner::kRoadmap;
   const PlanResult pr = planner->plan(c->start, c->goal, po);
   if (!pr) {
     st.SkipWithError(pr.message.c_str());
@@ -254,12 +254,12 @@ void BM_BundleRefine(benchmark::State& st, const std::string& env, const std::st
   RefinerOptions ro = planner->refiner_options();
   const std::shared_ptr<const ForwardModel> fwd(planner->forward(), [](const ForwardModel*) {});
   RefinerOptions ref = ro;
-  ref.algorithm = "slsqp";
+  ref.algorithm = RefinerAlgorithm::kSlsqp;
   ref.max_eval = 20000;
   ref.ftol_rel = 1e-12;
   ref.xtol_rel = 1e-10;
   const double best = Refiner(fwd, ref).refine(prob).objective;
-  ro.algorithm = algorithm.substr(0, algorithm.find(':'));
+  ro.algorithm = parse_refiner_algorithm(algorithm.substr(0, algorithm.find(':')));
   if (algorithm.find(':') != std::string::npos) ro.ftol_rel = std::stod(algorithm.substr(algorithm.find(':') + 1));
   const Refiner refiner(fwd, ro);
   RefineResult r;

@@ -182,7 +182,7 @@ void BM_InProcessPlan(benchmark::State& state) {
       std::fprintf(stderr, "in-process plan: model '%s' status %s, %ld actions (%ld x %ld, chunk %d), path %s (%s)\n",
                    q->model.c_str(), to_string(r.status), static_cast<long>(r.actions.size()),
                    static_cast<long>(r.actions.rows()), static_cast<long>(r.actions.cols()), r.chunk,
-                   to_string(r.mode), in.options.path_planner.c_str());
+                   to_string(r.mode), std::string(to_string(in.options.path_planner)).c_str());
     }
     if (!r) {
       state.SkipWithError(("in-process plan is " + std::string(to_string(r.status)) + ": " + r.message).c_str());

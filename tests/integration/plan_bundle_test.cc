@@ -117,7 +117,7 @@ TEST(PlanWall, EveryOmplPlannerDetoursOnTheManifoldFromTheExampleImages) {
   ASSERT_FALSE(start.empty() || goal.empty()) << "no examples/data/wall_{start,goal}.png";
   for (const std::string name : {"rrtconnect", "prm", "bitstar"}) {
     PlanOptions o;
-    o.path_planner = name;
+    o.path_planner = parse_path_planner(name);
     const PlanResult r = planner->plan(start, goal, o);
     ASSERT_EQ(r.status, PlanStatus::kOk) << name << ": " << r.message;
     EXPECT_EQ(r.mode, PathMode::kOmpl) << name;
@@ -207,10 +207,10 @@ TEST(PlanPushCube, CemSearchThroughLatentDynamicsBeatsTheStraightLineClosedLoop)
   configure_ompl(1, false);
   const auto planner = Planner::load(bundle("push_cube"));
   ASSERT_NE(planner->latent_predictor(), nullptr) << "the push_cube bundle has no latent_predictor part";
-  ASSERT_EQ(planner->default_search(), "cem");
+  ASSERT_EQ(planner->default_search(), PlanSearch::kCem);
   PlanOptions cem, none;
-  cem.search = "cem";
-  none.search = "none";
+  cem.search = PlanSearch::kCem;
+  none.search = PlanSearch::kNone;
   const int ok_cem = push_cube_seed7_successes(*planner, cem), ok_none = push_cube_seed7_successes(*planner, none);
   EXPECT_GE(ok_cem, 2) << "cem " << ok_cem << "/12";
   EXPECT_GT(ok_cem, ok_none) << "cem " << ok_cem << "/12, straight line " << ok_none << "/12";
@@ -226,10 +226,10 @@ TEST(PlanPushCube, GraphSeededSearchSucceedsInAtLeast5Of12ClosedLoopEpisodesAndB
   configure_ompl(1, false);
   const auto planner = Planner::load(bundle("push_cube"));
   ASSERT_NE(planner->transitions(), nullptr) << "the push_cube bundle has no transitions part";
-  ASSERT_EQ(planner->default_search_seed(), "graph");
+  ASSERT_EQ(planner->default_search_seed(), SearchSeed::kGraph);
   PlanOptions graph, line;
-  graph.search_seed = "graph";
-  line.search_seed = "line";
+  graph.search_seed = SearchSeed::kGraph;
+  line.search_seed = SearchSeed::kLine;
   const int ok_graph = push_cube_seed7_successes(*planner, graph), ok_line = push_cube_seed7_successes(*planner, line);
   EXPECT_GE(ok_graph, 5) << "graph " << ok_graph << "/12";
   EXPECT_GT(ok_graph, ok_line) << "graph " << ok_graph << "/12, line " << ok_line << "/12";
@@ -327,7 +327,7 @@ TEST(PlanLimits, FarApartHugeAndNonFiniteLatentsAndHugeWaypointCountsAreRefusedN
 /// The wall example's plan by `path_planner` with `seed`, as bytes (status, actions, waypoints).
 std::string example_plan_bytes(const Planner& planner, const std::string& path_planner, unsigned long long seed) {
   PlanOptions o;
-  o.path_planner = path_planner;
+  o.path_planner = parse_path_planner(path_planner);
   o.seed = seed;
   const PlanResult r = planner.plan(example_image("wall", "start"), example_image("wall", "goal"), o);
   std::string out = std::string(to_string(r.status)) + " " + r.message + "\n";

@@ -236,8 +236,8 @@ TEST_F(ServiceBundleTest, PlanOverDdsEqualsTheInProcessPlannerBitForBit) {
       q.model = name;
       q.start = ImageData::from_file(a_png.string());
       q.goal = ImageData::from_file(g_png.string());
-      q.options.path_planner = path_planner;
-      q.options.search = search;
+      q.options.path_planner = parse_path_planner(path_planner);
+      if (!search.empty()) q.options.search = parse_plan_search(search);
       const PlanReplyData r = client.plan(q);
       const PlanResult want = planner->plan(a_rgb, g_rgb, q.options);
       ASSERT_EQ(static_cast<int>(r.result.status), static_cast<int>(want.status)) << name << ": " << r.message
@@ -258,19 +258,19 @@ TEST_F(ServiceBundleTest, PlanOverDdsEqualsTheInProcessPlannerBitForBit) {
       EXPECT_EQ(r.result.chunk, want.chunk);
       EXPECT_EQ(r.model_hash, file_hash(b / kManifestFileName));
     }
-    {  // "" for the planner means the default one (the IDL's promise), as head and search do.
+    {  // The default planner (the client sends its name; "" on the wire, the IDL's promise for other
+       // clients, is read as the same planner: codec_test, fastdds_interop_test).
       PlanRequestData q;
       q.model = name;
       q.start = ImageData::from_file(a_png.string());
       q.goal = ImageData::from_file(g_png.string());
-      q.options.path_planner = "";
       const PlanReplyData r = client.plan(q);
       PlanOptions o = q.options;
-      o.path_planner = PlanOptions{}.path_planner;
+      o.path_planner = kDefaultPathPlanner;
       const PlanResult want = planner->plan(a_rgb, g_rgb, o);
       ASSERT_EQ(static_cast<int>(r.result.status), static_cast<int>(want.status)) << name << ": " << r.message;
       if (want) {
-        EXPECT_TRUE((r.result.actions.array() == want.actions.array()).all()) << name << " planner ''";
+        EXPECT_TRUE((r.result.actions.array() == want.actions.array()).all()) << name << " default planner";
       }
     }
     // push_cube searches by default: the plan without it differs, so the option crossed the wire.
@@ -296,7 +296,7 @@ TEST_F(ServiceBundleTest, APathSearchPastTheServiceWorkCapIsNoPathNamingTheCap) 
   q.model = "wall";
   q.start = ImageData::from_file(a_png.string());
   q.goal = ImageData::from_file(g_png.string());
-  q.options.path_planner = "rrtconnect";
+  q.options.path_planner = PathPlanner::kRrtConnect;
   const PlanReplyData r = client.plan(q);
   EXPECT_EQ(static_cast<int>(r.status), static_cast<int>(ReplyStatus::kNoPath)) << r.message;
   EXPECT_NE(r.message.find("max_path_checks"), std::string::npos) << r.message;

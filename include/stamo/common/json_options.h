@@ -15,6 +15,8 @@ namespace stamo {
 /// "<what>: 'key' must be a number, not \"x\"" (naming the key, which
 /// nlohmann's own type error does not); check_unknown() then refuses any key no
 /// read asked for, listing the known ones. A missing key keeps the default.
+/// An enum field is read from its name by the enum's from_json (a parse_* function), whose
+/// std::invalid_argument comes out as "<what>: <its message>".
 class JsonFields {
  public:
   JsonFields(const nlohmann::json& j, std::string what) : j_(j), what_(std::move(what)) {}
@@ -26,7 +28,15 @@ class JsonFields {
     if (it == j_.end()) return *this;
     if (!holds<T>(*it))
       throw std::invalid_argument(what_ + ": '" + key + "' must be " + type_name<T>() + ", not " + shown(*it));
-    dst = it->template get<T>();
+    if constexpr (std::is_enum_v<T>) {
+      try {
+        dst = it->template get<T>();
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(what_ + ": " + e.what());
+      }
+    } else {
+      dst = it->template get<T>();
+    }
     return *this;
   }
 
@@ -56,6 +66,7 @@ class JsonFields {
   template <class T>
   static bool holds(const nlohmann::json& v) {
     if constexpr (std::is_same_v<T, bool>) return v.is_boolean();
+    else if constexpr (std::is_enum_v<T>) return v.is_string();
     else if constexpr (std::is_integral_v<T>) return v.is_number_integer();
     else if constexpr (std::is_arithmetic_v<T>) return v.is_number();
     else if constexpr (std::is_same_v<T, std::string>) return v.is_string();
@@ -64,6 +75,7 @@ class JsonFields {
   template <class T>
   static std::string type_name() {
     if constexpr (std::is_same_v<T, bool>) return "true or false";
+    else if constexpr (std::is_enum_v<T>) return "a string";
     else if constexpr (std::is_integral_v<T>) return "an integer";
     else if constexpr (std::is_arithmetic_v<T>) return "a number";
     else if constexpr (std::is_same_v<T, std::string>) return "a string";

@@ -33,11 +33,17 @@ std::string_view to_string(DynamicsObjective objective);
 /// Inverse of to_string; throws std::invalid_argument naming the value and the valid names.
 DynamicsObjective parse_dynamics_objective(std::string_view name);
 
+/// JSON spelling: the names (to_string); reading parses them (std::invalid_argument as parse_*).
+void to_json(nlohmann::json& j, DynamicsMethod v);
+void from_json(const nlohmann::json& j, DynamicsMethod& v);
+void to_json(nlohmann::json& j, DynamicsObjective v);
+void from_json(const nlohmann::json& j, DynamicsObjective& v);
+
 /// Options of a search for H action chunks through learned latent dynamics (defaults are DINO-WM's
 /// CEM settings; the StaMo planner's own defaults are default_latent_search_options()).
 struct DynamicsSearchOptions {
-  /// A DynamicsMethod's name (as in manifests and flags): "cem" or "gd" (gradient descent through the predictor).
-  std::string method{to_string(DynamicsMethod::kCem)};
+  /// kCem or kGd (gradient descent through the predictor); manifests and flags spell it "cem" / "gd".
+  DynamicsMethod method = DynamicsMethod::kCem;
   int horizon = 5;             ///< H chunks of k actions
   int samples = 300;           ///< CEM candidates per iteration
   int topk = 30;               ///< CEM elites
@@ -47,12 +53,12 @@ struct DynamicsSearchOptions {
   int gd_steps = 100;          ///< gradient-descent iterations
   double gd_lr = 0.05;         ///< step size (normalised action units)
   int gd_restarts = 1;         ///< independent random initialisations; the best is kept
-  /// A DynamicsObjective's name. "last": MSE of the predicted final features to the goal's (DINO-WM's default). "all": the
-  /// predicted features after every chunk count, chunk i (0-based) weighted objective_base^i and the
-  /// weights normalised to sum 1 (DINO-WM's "all" mode), so reaching the goal early pays.
-  std::string objective{to_string(DynamicsObjective::kLast)};
+  /// kLast ("last"): MSE of the predicted final features to the goal's (DINO-WM's default). kAll ("all"):
+  /// the predicted features after every chunk count, chunk i (0-based) weighted objective_base^i and
+  /// the weights normalised to sum 1 (DINO-WM's "all" mode), so reaching the goal early pays.
+  DynamicsObjective objective = DynamicsObjective::kLast;
   double objective_base = 2.0;  ///< "all": weight ratio of consecutive chunks (DINO-WM: 2)
-  /// Per-chunk weights of the objective for `horizon` chunks: empty for "last", else as above.
+  /// Per-chunk weights of the objective for `horizon` chunks: empty for kLast, else as above.
   std::vector<float> step_weights() const;
   /// Throws std::invalid_argument naming the first value out of range.
   void validate() const;
@@ -60,7 +66,8 @@ struct DynamicsSearchOptions {
 
 /// Reads the keys present in `j` (method, horizon, samples, topk, iterations, init_std, min_std,
 /// gd_steps, gd_lr, gd_restarts, objective, objective_base) into `o`, keeping the others. Throws std::invalid_argument on a
-/// non-object, an unknown key or a value of the wrong type (ranges: DynamicsSearchOptions::validate).
+/// non-object, an unknown key, a value of the wrong type or an unknown method / objective name (ranges:
+/// DynamicsSearchOptions::validate).
 void from_json(const nlohmann::json& j, DynamicsSearchOptions& o);
 
 /// Diagnostics of one search (and, for DinoWmPlanner, of its encodes).

@@ -1,6 +1,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -52,6 +54,25 @@ std::string_view to_string(PlanSearch search);
 /// Inverse of to_string; throws std::invalid_argument naming the value and the valid names.
 PlanSearch parse_plan_search(std::string_view name);
 
+/// Where the "cem" search's first mean comes from.
+enum class SearchSeed {
+  kLine,   ///< "line": the head's actions along the latent path
+  kGraph,  ///< "graph": the head's actions along the bundle's transition graph
+};
+/// "line", "graph".
+std::string_view to_string(SearchSeed seed);
+/// Inverse of to_string; throws std::invalid_argument naming the value and the valid names.
+SearchSeed parse_search_seed(std::string_view name);
+
+/// JSON spelling of these enums: their names (to_string), never their numbers; reading parses the
+/// name (throws std::invalid_argument as the parse_* functions, or for a non-string).
+void to_json(nlohmann::json& j, PathPlanner v);
+void from_json(const nlohmann::json& j, PathPlanner& v);
+void to_json(nlohmann::json& j, PlanSearch v);
+void from_json(const nlohmann::json& j, PlanSearch& v);
+void to_json(nlohmann::json& j, SearchSeed v);
+void from_json(const nlohmann::json& j, SearchSeed& v);
+
 /// Limits every planning call holds its inputs to (Planner::plan / plan_latent refuse what exceeds
 /// them with kInvalidInput naming the limit, before spending time or memory on it; the service can
 /// check the same with validate_plan_options before queueing a request).
@@ -73,18 +94,19 @@ inline constexpr int kMaxEchoChars = 64;
 /// Options of one planning call (plain struct, serialisable to JSON).
 struct PlanOptions {
   bool refine = true;           ///< run the NLopt refiner on the head's actions
-  std::string head = "";        ///< "linear", "mlp", or "" for the bundle's default
-  /// A PathPlanner's name (parse_path_planner): "roadmap" (kDefaultPathPlanner: Dijkstra over a k-NN
-  /// roadmap of the manifold, deterministic), "rrtconnect", "prm", "bitstar" (OMPL), "none" (straight
-  /// line only). A name, as in requests and on the wire; validate_plan_options refuses others.
-  std::string path_planner{to_string(kDefaultPathPlanner)};
-  /// After the head (and refiner): a PlanSearch's name, "none" or "cem" (search the first chunks through
-  /// the bundle's learned latent dynamics, warm-started from the head's actions), or "" for the bundle's
-  /// default.
-  std::string search = "";
-  /// Where the "cem" search starts: "line" (the head's actions along the latent path), "graph" (along
-  /// the bundle's transition graph, see PlannerParts::search_seed), or "" for the bundle's default.
-  std::string search_seed = "";
+  /// "linear", "mlp", or "" for the bundle's default: the name of a bundle part (a head the bundle may
+  /// lack), so a string; validate_plan_options refuses other names.
+  std::string head = "";
+  /// The latent path planner: kRoadmap (kDefaultPathPlanner: Dijkstra over a k-NN roadmap of the
+  /// manifold, deterministic), kRrtConnect, kPrm, kBitStar (OMPL), kNone (straight line only). Requests,
+  /// flags and the wire spell it by name (parse_path_planner).
+  PathPlanner path_planner = kDefaultPathPlanner;
+  /// After the head (and refiner): kNone, or kCem (search the first chunks through the bundle's learned
+  /// latent dynamics, warm-started from the head's actions); nullopt for the bundle's default.
+  std::optional<PlanSearch> search;
+  /// Where the kCem search starts: kLine (the head's actions along the latent path), kGraph (along the
+  /// bundle's transition graph, see PlannerParts::search_seed); nullopt for the bundle's default.
+  std::optional<SearchSeed> search_seed;
   int max_waypoints = 32;       ///< upper bound on K segments, in [min_waypoints, kMaxSegments]
   int min_waypoints = 1;        ///< >= 1
   /// A hard budget in milliseconds, counted from the call's start (> 0), or 0 for none (library use;

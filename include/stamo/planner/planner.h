@@ -4,8 +4,10 @@
 #include <chrono>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json_fwd.hpp>
 #include <opencv2/core.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "stamo/latent/encoder.h"
@@ -24,6 +26,19 @@ class LatentManifold;
 class TransitionGraph;
 struct Manifest;
 
+/// How a transition-graph path becomes the "graph" search seed's waypoints.
+enum class SeedSpacing {
+  kSteps,   ///< "steps": every chunk-th node of the path (a recorded step per node)
+  kLength,  ///< "length": evenly by latent arc length, one typical chunk motion per segment
+};
+/// "steps", "length".
+std::string_view to_string(SeedSpacing spacing);
+/// Inverse of to_string; throws std::invalid_argument "unknown search seed spacing 'x' (steps, length)".
+SeedSpacing parse_seed_spacing(std::string_view name);
+/// JSON spelling: the name; reading parses it.
+void to_json(nlohmann::json& j, SeedSpacing v);
+void from_json(const nlohmann::json& j, SeedSpacing& v);
+
 /// The planner's default CEM settings for its "cem" search: horizon 5 chunks, 100 samples,
 /// top 10, 8 iterations, initial std 0.5 (normalised action units).
 DynamicsSearchOptions default_latent_search_options();
@@ -41,8 +56,8 @@ struct PlannerParts {
   /// Learned latent dynamics: a LatentDynamics trained on the T x D latents (bundle part
   /// "latent_predictor"); null: no "cem" search.
   std::shared_ptr<const LatentDynamics> latent_predictor;
-  /// Default search after the head and refiner ("none" or "cem"; manifest planner.search).
-  std::string search = "none";
+  /// Default search after the head and refiner (kNone or kCem; manifest planner.search, "none" / "cem").
+  PlanSearch search = PlanSearch::kNone;
   /// CEM over the first chunks through latent_predictor, from the head's (refined) actions; the
   /// horizon is capped at the plan's K segments. Cheaper than DINO-WM's defaults: the mean
   /// starts at the head's plan, not at zero (manifest planner.search_options).
@@ -51,17 +66,17 @@ struct PlannerParts {
   bool search_cap_to_path = true;
   /// The data's transition graph (bundle part "transitions"); null: none.
   std::shared_ptr<const TransitionGraph> transitions;
-  /// Where the "cem" search's first mean comes from (manifest planner.search_seed): "line", the
-  /// head's (refined) actions along the latent path; or "graph", the head's actions along the
+  /// Where the "cem" search's first mean comes from (manifest planner.search_seed, "line" / "graph"):
+  /// kLine, the head's (refined) actions along the latent path; or kGraph, the head's actions along the
   /// shortest path through `transitions` (the data's own motions), its K segments capping the
-  /// horizon; if the graph has no path, the line's. "graph" needs `transitions`.
-  std::string search_seed = "line";
+  /// horizon; if the graph has no path, the line's. kGraph needs `transitions`.
+  SearchSeed search_seed = SearchSeed::kLine;
   /// "graph": graph nodes nearest to the start (goal) joined to it.
   int search_seed_join = 4;
-  /// "graph": how the graph path becomes waypoints (manifest planner.search_seed_spacing): "steps",
-  /// every chunk-th node of the path (the data's own timing: a recorded step per node); "length",
-  /// evenly by latent arc length, one typical chunk motion per segment.
-  std::string search_seed_spacing = "steps";
+  /// kGraph: how the graph path becomes waypoints (manifest planner.search_seed_spacing, "steps" /
+  /// "length"): kSteps, every chunk-th node of the path (the data's own timing: a recorded step per
+  /// node); kLength, evenly by latent arc length, one typical chunk motion per segment.
+  SeedSpacing search_seed_spacing = SeedSpacing::kSteps;
   Eigen::VectorXd action_low, action_high;  ///< a each
   int chunk = 0;                            ///< k actions per segment
   /// Typical latent length of one chunk's motion (sets K); 0: the manifold's.
@@ -121,10 +136,10 @@ class Planner {
   const LatentDynamics* latent_predictor() const;
   /// The data's transition graph; null if absent.
   const TransitionGraph* transitions() const;
-  /// The default search ("none" or "cem") and its CEM settings.
-  const std::string& default_search() const;
-  /// Where the "cem" search starts by default ("line" or "graph").
-  const std::string& default_search_seed() const;
+  /// The default search (kNone or kCem) and its CEM settings.
+  PlanSearch default_search() const;
+  /// Where the kCem search starts by default (kLine or kGraph).
+  SearchSeed default_search_seed() const;
   const DynamicsSearchOptions& search_options() const;
   /// The refiner's options (RefinerOptions defaults, then the manifest's planner.refiner).
   const RefinerOptions& refiner_options() const;

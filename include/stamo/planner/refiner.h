@@ -4,6 +4,7 @@
 #include <memory>
 #include <nlohmann/json_fwd.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "stamo/latent/latent_state.h"
@@ -11,6 +12,20 @@
 #include "stamo/planner/forward_model.h"
 
 namespace stamo {
+
+/// The NLopt algorithms of the refiner (gradient-based, local).
+enum class RefinerAlgorithm {
+  kMma,    ///< "mma": method of moving asymptotes (the default)
+  kSlsqp,  ///< "slsqp": sequential least squares (dense, cubic in the plan length)
+  kLbfgs,  ///< "lbfgs": L-BFGS, bounds only
+};
+/// "mma", "slsqp", "lbfgs".
+std::string_view to_string(RefinerAlgorithm algorithm);
+/// Inverse of to_string; throws std::invalid_argument "refiner: unknown algorithm 'x' (slsqp, mma, lbfgs)".
+RefinerAlgorithm parse_refiner_algorithm(std::string_view name);
+/// JSON spelling: the name; reading parses it (std::invalid_argument as parse_refiner_algorithm).
+void to_json(nlohmann::json& j, RefinerAlgorithm v);
+void from_json(const nlohmann::json& j, RefinerAlgorithm& v);
 
 /// Options of the NLopt refiner. All weights are unitless: actions are
 /// measured in units of the half-range of their bounds, the goal mismatch in
@@ -22,18 +37,18 @@ namespace stamo {
 /// with h the head's actions, s the bounds' half-range, F the forward model,
 /// z_i the path's waypoints and A_i the i-th chunk.
 struct RefinerOptions {
-  /// "mma" (the default), "slsqp", "lbfgs" (bounds only). With ftol_rel 1e-10 MMA reaches SLSQP's
+  /// kMma (the default), kSlsqp, kLbfgs (bounds only). With ftol_rel 1e-10 MMA reaches SLSQP's
   /// optimum on the shipped bundles' plans (relative gap < 3e-9) 16-375x faster: SLSQP is dense, cubic
   /// in the plan length; L-BFGS stops early on push_cube (1.8% above). tests/bench/planner_bench
   /// BM_BundleRefine measures all three. refine()'s deadline is checked at each evaluation: SLSQP's
   /// dense step between two evaluations is not interrupted (O(n^3) in the K x k x a actions, seconds
   /// at kMaxSegments segments), so only MMA and L-BFGS hold a short deadline on long plans.
-  std::string algorithm = "mma";
+  RefinerAlgorithm algorithm = RefinerAlgorithm::kMma;
   double w_head = 1.0;
   double w_smooth = 0.1;
   double w_goal = 1.0;              ///< ignored without a forward model
   /// Per-step limit on the Euclidean norm of one action row (action units);
-  /// 0 = off. Not available with "lbfgs" (throws std::invalid_argument).
+  /// 0 = off. Not available with kLbfgs (throws std::invalid_argument).
   double max_step_norm = 0;
   int max_eval = 200;               ///< objective evaluations
   /// Wall-clock budget, 0 = none (the default: an evaluation budget keeps plans

@@ -228,7 +228,7 @@ void expect_same_plan(const PlanResult& a, const PlanResult& b, const std::strin
 TEST(Deadline, PushCubeCemSearchEndsWithinTwentyPercentOfADeadlineOf30PercentOfThePlan) {
   if (!has_bundle("push_cube")) GTEST_SKIP() << "no bundle at " << bundle("push_cube");
   const auto planner = Planner::load(bundle("push_cube"));
-  ASSERT_EQ(planner->default_search(), "cem");
+  ASSERT_EQ(planner->default_search(), PlanSearch::kCem);
   const Scene scene = episode_scene(*planner, "push_cube", 7 * 1000003ull);
   PlanResult full;
   const double ms = plan_ms(*planner, scene, PlanOptions{}, &full);
@@ -246,7 +246,7 @@ TEST(Deadline, WallRrtConnectSearchesEndWithinTwentyPercentOfAShortDeadline) {
   if (!has_bundle("wall")) GTEST_SKIP() << "no bundle at " << bundle("wall");
   const auto planner = Planner::load(bundle("wall"));
   PlanOptions o;
-  o.path_planner = "rrtconnect";
+  o.path_planner = PathPlanner::kRrtConnect;
   // Episode 5 of seed 1000: from its start RRTConnect finds nothing for the bundle's 5 s.
   auto env = sim::make_environment("wall");
   const auto render = render_for(*planner);

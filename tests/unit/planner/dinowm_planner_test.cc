@@ -101,7 +101,7 @@ TEST(DinoWmPlanner, GradientDescentLowersTheCostOfItsStart) {
   testing::PooledEncoder enc;
   const auto fs = enc.dense_features(disc_image({0.4, 0.4})), fg = enc.dense_features(disc_image({0.52, 0.52}));
   DynamicsSearchOptions o;
-  o.method = "gd";
+  o.method = DynamicsMethod::kGd;
   o.horizon = 3;
   o.gd_steps = 60;
   std::mt19937_64 rng(1);
@@ -151,14 +151,19 @@ TEST(DinoWmPlanner, OptionsOutOfRangeThrowNamingTheValue) {
   o = small_cem();
   o.samples = 1;
   expect_named(o, "samples");
+  // An unknown method or objective is refused where its name is read (manifests, flags), naming the key.
+  for (const auto& [key, value] : {std::pair{"method", "mppi"}, std::pair{"objective", "first"}}) {
+    DynamicsSearchOptions read = small_cem();
+    try {
+      from_json(nlohmann::json{{key, value}}, read);
+      ADD_FAILURE() << "no exception for " << key << " " << value;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string(key) + " must be"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(value), std::string::npos) << e.what();
+    }
+  }
   o = small_cem();
-  o.method = "mppi";
-  expect_named(o, "method");
-  o = small_cem();
-  o.objective = "first";
-  expect_named(o, "objective");
-  o = small_cem();
-  o.objective = "all";
+  o.objective = DynamicsObjective::kAll;
   o.objective_base = 0;
   expect_named(o, "objective_base");
 }
@@ -167,7 +172,7 @@ TEST(DinoWmPlanner, AllObjectiveWeightsGrowByTheBaseAndSumToOne) {
   DynamicsSearchOptions o;
   o.horizon = 3;
   EXPECT_TRUE(o.step_weights().empty());  // "last"
-  o.objective = "all";
+  o.objective = DynamicsObjective::kAll;
   const auto w = o.step_weights();
   ASSERT_EQ(w.size(), 3u);
   EXPECT_NEAR(w[0], 1.0 / 7, 1e-6);
@@ -178,7 +183,7 @@ TEST(DinoWmPlanner, AllObjectiveWeightsGrowByTheBaseAndSumToOne) {
   const nlohmann::json j = {{"objective", "all"}, {"objective_base", 3.0}};
   DynamicsSearchOptions p;
   from_json(j, p);
-  EXPECT_EQ(p.objective, "all");
+  EXPECT_EQ(p.objective, DynamicsObjective::kAll);
   EXPECT_EQ(p.objective_base, 3.0);
 }
 
@@ -222,7 +227,7 @@ TEST(DinoWmPlanner, AllObjectiveMakesTheFirstChunkMoveTowardsTheGoal) {
     const Eigen::Vector2d s(0.3 + 0.05 * trial, 0.35), g(0.45 + 0.05 * trial, 0.5);
     for (const char* objective : {"last", "all"}) {
       auto o = small_cem();
-      o.objective = objective;
+      o.objective = parse_dynamics_objective(objective);
       std::mt19937_64 rng(100 + trial);
       const PlanResult r = pl.plan(disc_image(s), disc_image(g), o, rng);
       ASSERT_TRUE(r) << r.message;

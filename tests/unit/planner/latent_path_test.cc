@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <random>
 
 #include "planner_fixtures.h"
@@ -356,6 +357,7 @@ TEST(PlanEnums, EveryNameParsesToTheValueThatPrintsIt) {
   for (const std::string& name : path_planner_names()) EXPECT_EQ(to_string(parse_path_planner(name)), name);
   EXPECT_EQ(path_planner_names(), (std::vector<std::string>{"rrtconnect", "roadmap", "prm", "bitstar", "none"}));
   for (const char* name : {"none", "cem"}) EXPECT_EQ(to_string(parse_plan_search(name)), name);
+  for (const char* name : {"line", "graph"}) EXPECT_EQ(to_string(parse_search_seed(name)), name);
   for (const char* name : {"cem", "gd"}) EXPECT_EQ(to_string(parse_dynamics_method(name)), name);
   for (const char* name : {"last", "all"}) EXPECT_EQ(to_string(parse_dynamics_objective(name)), name);
 }
@@ -373,16 +375,41 @@ TEST(PlanEnums, AnUnknownNameIsRefusedNamingItAndTheValidNames) {
   EXPECT_NE(p.find("'astar'"), std::string::npos) << p;
   EXPECT_NE(p.find("rrtconnect, roadmap, prm, bitstar, none"), std::string::npos) << p;
   EXPECT_NE(message(parse_plan_search, "mppi").find("'mppi' (none, cem)"), std::string::npos);
+  EXPECT_NE(message(parse_search_seed, "tree").find("unknown search seed 'tree' (line, graph)"), std::string::npos);
   EXPECT_NE(message(parse_dynamics_method, "adam").find("'adam' (cem, gd)"), std::string::npos);
   EXPECT_NE(message(parse_dynamics_objective, "first").find("'first' (last, all)"), std::string::npos);
   EXPECT_NE(message(parse_path_planner, "Roadmap").find("unknown"), std::string::npos) << "names are case-sensitive";
 }
 
 TEST(PlanEnums, ThePlanCallAndThePathQueryHaveTheSameDefaultPathPlanner) {
-  EXPECT_EQ(PlanOptions{}.path_planner, to_string(kDefaultPathPlanner));
+  EXPECT_EQ(PlanOptions{}.path_planner, kDefaultPathPlanner);
   EXPECT_EQ(PathOptions{}.planner, kDefaultPathPlanner);
-  EXPECT_EQ(DynamicsSearchOptions{}.method, "cem");
-  EXPECT_EQ(DynamicsSearchOptions{}.objective, "last");
+  EXPECT_FALSE(PlanOptions{}.search.has_value()) << "the bundle's default search";
+  EXPECT_FALSE(PlanOptions{}.search_seed.has_value()) << "the bundle's default search seed";
+  EXPECT_EQ(DynamicsSearchOptions{}.method, DynamicsMethod::kCem);
+  EXPECT_EQ(DynamicsSearchOptions{}.objective, DynamicsObjective::kLast);
+}
+
+TEST(PlanEnums, JsonSpellsThemByNameAndReadsOnlyTheNames) {
+  // Reports and manifests carry the names, never the enums' numbers.
+  EXPECT_EQ(nlohmann::json(PathPlanner::kBitStar), "bitstar");
+  EXPECT_EQ(nlohmann::json(PlanSearch::kCem), "cem");
+  EXPECT_EQ(nlohmann::json(SearchSeed::kGraph), "graph");
+  EXPECT_EQ(nlohmann::json(DynamicsMethod::kGd), "gd");
+  EXPECT_EQ(nlohmann::json(DynamicsObjective::kAll), "all");
+  EXPECT_EQ(nlohmann::json("prm").get<PathPlanner>(), PathPlanner::kPrm);
+  EXPECT_THROW((void)nlohmann::json("astar").get<PathPlanner>(), std::invalid_argument);
+  EXPECT_THROW((void)nlohmann::json(1).get<PlanSearch>(), std::invalid_argument);
+  DynamicsSearchOptions o;
+  try {
+    from_json(nlohmann::json::parse(R"({"method": "adam"})"), o);
+    ADD_FAILURE() << "method 'adam' read";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("method must be \"cem\" or \"gd\", got \"adam\""), std::string::npos) << e.what();
+  }
+  from_json(nlohmann::json::parse(R"({"method": "gd", "objective": "all"})"), o);
+  EXPECT_EQ(o.method, DynamicsMethod::kGd);
+  EXPECT_EQ(o.objective, DynamicsObjective::kAll);
 }
 
 TEST(PathOptions, ValidateNamesTheFirstBadField) {

@@ -96,14 +96,14 @@ TEST_F(PlannerSearch, CemThroughLearnedDynamicsFixesAWeakHead) {
   const Eigen::Vector2d start(0.2, 0.2), goal(0.2, 0.4);
   PlanOptions o;
   o.refine = false;
-  o.path_planner = "none";
-  o.search = "none";
+  o.path_planner = PathPlanner::kNone;
+  o.search = PlanSearch::kNone;
   const PlanResult head_only = planner.plan_latent(e_(start.x(), start.y()), e_(goal.x(), goal.y()), o);
   ASSERT_TRUE(head_only) << head_only.message;
   const double head_err = (execute(start, head_only.actions) - goal).norm();
   EXPECT_NEAR(head_err, 0.1, 0.01);  // the half head stops halfway
 
-  o.search = "cem";
+  o.search = PlanSearch::kCem;
   const PlanResult searched = planner.plan_latent(e_(start.x(), start.y()), e_(goal.x(), goal.y()), o);
   ASSERT_TRUE(searched) << searched.message;
   const int K = static_cast<int>(head_only.waypoints.size()) - 1;  // 4 segments of 0.05
@@ -126,32 +126,36 @@ TEST_F(PlannerSearch, CemThroughLearnedDynamicsFixesAWeakHead) {
 
 TEST_F(PlannerSearch, BundleDefaultSearchApplies) {
   PlannerParts p = parts(e_, dynamics_);
-  p.search = "cem";
+  p.search = PlanSearch::kCem;
   const Planner planner(std::move(p));
-  EXPECT_EQ(planner.default_search(), "cem");
+  EXPECT_EQ(planner.default_search(), PlanSearch::kCem);
   PlanOptions o;
   o.refine = false;
-  o.path_planner = "none";
+  o.path_planner = PathPlanner::kNone;
   const PlanResult r = planner.plan_latent(e_(0.2, 0.2), e_(0.2, 0.4), o);
   ASSERT_TRUE(r) << r.message;
   EXPECT_GT(r.timings.search_ms, 0.0);
-  o.search = "none";
+  o.search = PlanSearch::kNone;
   EXPECT_EQ(planner.plan_latent(e_(0.2, 0.2), e_(0.2, 0.4), o).timings.search_ms, 0.0);
 }
 
 TEST_F(PlannerSearch, BadSearchRequestsAreInvalidInput) {
   const Planner without(parts(e_, nullptr));
   PlanOptions o;
-  o.search = "cem";
+  o.search = PlanSearch::kCem;
   const PlanResult r = without.plan_latent(e_(0.2, 0.2), e_(0.2, 0.4), o);
   EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
   EXPECT_NE(r.message.find("latent_predictor"), std::string::npos) << r.message;
 
   const Planner with(parts(e_, dynamics_));
-  o.search = "mppi";
-  const PlanResult u = with.plan_latent(e_(0.2, 0.2), e_(0.2, 0.4), o);
-  EXPECT_EQ(u.status, PlanStatus::kInvalidInput);
-  EXPECT_NE(u.message.find("unknown search 'mppi'"), std::string::npos) << u.message;
+  try {  // an unknown search is refused where its name is read (flags, manifests, the wire)
+    (void)parse_plan_search("mppi");
+    ADD_FAILURE() << "search 'mppi' parsed";
+  } catch (const std::invalid_argument& x) {
+    EXPECT_NE(std::string(x.what()).find("unknown search 'mppi'"), std::string::npos) << x.what();
+  }
+  o.search = PlanSearch::kCem;
+  EXPECT_TRUE(with.plan_latent(e_(0.2, 0.2), e_(0.2, 0.4), o)) << "the planner with dynamics searches";
 }
 
 TEST_F(PlannerSearch, MismatchedDynamicsAreRefusedNamingBothShapes) {
@@ -166,7 +170,7 @@ TEST_F(PlannerSearch, MismatchedDynamicsAreRefusedNamingBothShapes) {
     EXPECT_NE(m.find("2x4"), std::string::npos) << m;
   }
   PlannerParts p = parts(e_, nullptr);
-  p.search = "cem";
+  p.search = PlanSearch::kCem;
   EXPECT_THROW(Planner{std::move(p)}, std::invalid_argument);
 }
 

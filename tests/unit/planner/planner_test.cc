@@ -69,7 +69,7 @@ TEST(Planner, WallDetourIsCollisionFreeAndTheStraightPlanIsNot) {
   PlanOptions o;
   o.max_waypoints = 64;
   o.refine = false;  // without a forward model, refinement only smooths (it may round corners)
-  o.path_planner = "rrtconnect";  // an OMPL detour (the roadmap's: latent_path_test WallDetour)
+  o.path_planner = PathPlanner::kRrtConnect;  // an OMPL detour (the roadmap's: latent_path_test WallDetour)
   const PlanResult r = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
   if (!r.message.empty()) ADD_FAILURE() << r.message;
   ASSERT_TRUE(r) << r.message;
@@ -80,7 +80,7 @@ TEST(Planner, WallDetourIsCollisionFreeAndTheStraightPlanIsNot) {
   for (long t = 0; t < r.actions.rows(); ++t)
     EXPECT_LE(r.actions.row(t).cwiseAbs().maxCoeff(), 0.03 + 1e-12) << "step " << t;
 
-  o.path_planner = "none";
+  o.path_planner = PathPlanner::kNone;
   const PlanResult straight = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
   ASSERT_TRUE(straight);
   EXPECT_EQ(straight.mode, PathMode::kStraight);
@@ -134,9 +134,7 @@ TEST(Planner, BadInputIsAnInvalidInputStatusNotACrash) {
   r = planner.plan_latent(e(0.1, 0.1), e(0.2, 0.2), o);
   EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
   EXPECT_NE(r.message.find("mlp"), std::string::npos) << r.message;
-  o = PlanOptions{};
-  o.path_planner = "dijkstra";
-  EXPECT_EQ(planner.plan_latent(e(0.1, 0.1), e(0.2, 0.2), o).status, PlanStatus::kInvalidInput);
+  EXPECT_THROW(parse_path_planner("dijkstra"), std::invalid_argument);  // refused where the name is read
 }
 
 TEST(Planner, PathBudgetsOutOfRangeAreRefusedNamingThem) {
@@ -210,12 +208,20 @@ TEST(Planner, BadDeadlinesAndOverlongNamesAreInvalidInputWithPrintableMessages) 
     EXPECT_EQ(r.status, PlanStatus::kInvalidInput) << bad;
     EXPECT_NE(r.message.find("deadline_ms"), std::string::npos) << r.message;
   }
+  const std::string huge = std::string(1 << 20, 'x') + "\n\x1b[2J";
   PlanOptions o;
-  o.path_planner = std::string(1 << 20, 'x') + "\n\x1b[2J";
+  o.head = huge;
   const PlanResult r = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
   EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
   EXPECT_LT(r.message.size(), 300u) << "a 1 MB name came back in the message";
   EXPECT_EQ(r.message.find('\x1b'), std::string::npos) << "control characters echoed";
+  try {  // the names parsed where they are read (flags, manifests, the wire) are cut and escaped the same way
+    (void)parse_path_planner(huge);
+    ADD_FAILURE() << "a 1 MB path planner name parsed";
+  } catch (const std::invalid_argument& x) {
+    EXPECT_LT(std::string(x.what()).size(), 300u) << "a 1 MB name came back in the message";
+    EXPECT_EQ(std::string(x.what()).find('\x1b'), std::string::npos) << "control characters echoed";
+  }
   EXPECT_EQ(printable("a\nb\x7f"), "a\\x0ab\\x7f");
 }
 
@@ -249,7 +255,7 @@ TEST(Planner, LatentsAMillionApartAreRefusedWithoutABigAllocation) {
     far.matrix()(0, 0) += apart;
     for (const std::string path : {"roadmap", "rrtconnect", "none"}) {
       PlanOptions o;
-      o.path_planner = path;
+      o.path_planner = parse_path_planner(path);
       const PlanResult r = planner.plan_latent(e(0.2, 0.3), far, o);
       EXPECT_EQ(r.status, PlanStatus::kInvalidInput) << apart << " " << path << ": " << r.message;
       EXPECT_NE(r.message.find("beyond the limit"), std::string::npos) << r.message;
@@ -263,7 +269,7 @@ TEST(Planner, AGenerousDeadlineLeavesThePlanBitIdentical) {
   const Planner planner(world_parts());
   for (const std::string path : {"roadmap", "rrtconnect"}) {
     PlanOptions o;
-    o.path_planner = path;
+    o.path_planner = parse_path_planner(path);
     const PlanResult a = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);
     o.deadline_ms = 600e3;
     const PlanResult b = planner.plan_latent(e(0.2, 0.3), e(0.8, 0.3), o);

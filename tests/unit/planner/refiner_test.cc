@@ -67,7 +67,7 @@ TEST(RefinerTest, RefinedActionsAreWithinBoundsAndLowerTheObjectiveForEveryAlgor
   Fixture f;
   for (const std::string algo : {"slsqp", "mma", "lbfgs"}) {
     RefinerOptions o;
-    o.algorithm = algo;
+    o.algorithm = parse_refiner_algorithm(algo);
     o.max_time_ms = 0;
     o.max_eval = 500;
     Refiner refiner(f.model, o);
@@ -90,7 +90,7 @@ TEST(RefinerTest, PerStepNormLimitHolds) {
   Fixture f;
   for (const std::string algo : {"slsqp", "mma"}) {
     RefinerOptions o;
-    o.algorithm = algo;
+    o.algorithm = parse_refiner_algorithm(algo);
     o.max_step_norm = 0.03;
     o.max_time_ms = 0;
     const RefineResult r = Refiner(f.model, o).refine(f.problem);
@@ -100,7 +100,7 @@ TEST(RefinerTest, PerStepNormLimitHolds) {
     EXPECT_LE(r.objective, r.initial_objective) << algo;
   }
   RefinerOptions lb;
-  lb.algorithm = "lbfgs";
+  lb.algorithm = RefinerAlgorithm::kLbfgs;
   lb.max_step_norm = 0.03;
   EXPECT_THROW(Refiner(f.model, lb).refine(f.problem), std::invalid_argument);
 }
@@ -158,23 +158,23 @@ TEST(RefinerTest, BadInputThrowsInvalidArgument) {
   p = f.problem;
   p.action_low[0] = 1.0;  // low > high
   EXPECT_THROW(refiner.refine(p), std::invalid_argument);
+  EXPECT_THROW(parse_refiner_algorithm("cobyla"), std::invalid_argument);
+  EXPECT_THROW(nlohmann::json::parse(R"({"algorithm": "cobyla"})").get<RefinerOptions>(), std::invalid_argument);
   RefinerOptions bad;
-  bad.algorithm = "cobyla";
-  EXPECT_THROW(Refiner(f.model, bad).refine(f.problem), std::invalid_argument);
-  bad = RefinerOptions{};
   bad.w_head = -1;
   EXPECT_THROW(Refiner(f.model, bad).refine(f.problem), std::invalid_argument);
 }
 
 TEST(RefinerTest, OptionsRoundTripThroughJsonAndUnknownKeysAreRefused) {
   RefinerOptions o;
-  o.algorithm = "mma";
+  o.algorithm = RefinerAlgorithm::kSlsqp;
   o.w_goal = 3.5;
   o.max_step_norm = 0.2;
   o.max_eval = 42;
   const nlohmann::json j = o;
   const RefinerOptions back = j.get<RefinerOptions>();
-  EXPECT_EQ(back.algorithm, "mma");
+  EXPECT_EQ(back.algorithm, RefinerAlgorithm::kSlsqp);
+  EXPECT_EQ(j["algorithm"], "slsqp");  // by name, never by number
   EXPECT_DOUBLE_EQ(back.w_goal, 3.5);
   EXPECT_DOUBLE_EQ(back.max_step_norm, 0.2);
   EXPECT_EQ(back.max_eval, 42);
@@ -195,17 +195,17 @@ TEST(RefinerTest, EveryAlgorithmLowersTheObjectiveOfATypicalPlan) {
     const RefineResult r = refiner.refine(f.problem);
     ms.push_back(r.time_ms);
     evals = r.evaluations;
-    if (i == 0) std::printf("%s objective %.4f (initial %.4f)\n", o.algorithm.c_str(), r.objective, r.initial_objective);
+    if (i == 0) std::printf("%s objective %.4f (initial %.4f)\n", std::string(to_string(o.algorithm)).c_str(), r.objective, r.initial_objective);
     ASSERT_LT(r.objective, r.initial_objective) << r.termination << " after " << r.evaluations << " evaluations, " << r.time_ms << " ms";
   }
   const double cpu_ms = 1000.0 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC / 30;
   std::sort(ms.begin(), ms.end());
-  std::printf("refine 16x2, %s: mean CPU time %.3f ms per refine\n", o.algorithm.c_str(), cpu_ms);
-  std::printf("refine 16x2, %s: p50 %.3f ms, max %.3f ms, %d evaluations\n", o.algorithm.c_str(), ms[ms.size() / 2],
+  std::printf("refine 16x2, %s: mean CPU time %.3f ms per refine\n", std::string(to_string(o.algorithm)).c_str(), cpu_ms);
+  std::printf("refine 16x2, %s: p50 %.3f ms, max %.3f ms, %d evaluations\n", std::string(to_string(o.algorithm)).c_str(), ms[ms.size() / 2],
               ms.back(), evals);
   for (const std::string algo : {"slsqp", "lbfgs"}) {
     RefinerOptions oa = o;
-    oa.algorithm = algo;
+    oa.algorithm = parse_refiner_algorithm(algo);
     Refiner ra(f.model, oa);
     const std::clock_t c1 = std::clock();
     RefineResult r;

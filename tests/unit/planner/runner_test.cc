@@ -44,7 +44,7 @@ TEST(Runner, ClosedLoopWithOmplCrossesTheWallAndStraightLineDoesNot) {
   EXPECT_GT(ok.ompl_plans, 0);
 
   env.reset(0);
-  o.plan.path_planner = "none";
+  o.plan.path_planner = PathPlanner::kNone;
   const RunResult blocked = run_episode(*planner, env, goal, o);
   EXPECT_FALSE(blocked.success);
   EXPECT_EQ(blocked.steps, env.max_episode_steps());

@@ -72,8 +72,8 @@ TEST(ServiceCodec, RequestRoundTripKeepsEveryField) {
   q.goal = ImageData::encoded({9, 8, 7});
   q.options.refine = false;
   q.options.head = "mlp";
-  q.options.path_planner = "prm";
-  q.options.search = "cem";
+  q.options.path_planner = PathPlanner::kPrm;
+  q.options.search = PlanSearch::kCem;
   q.options.max_waypoints = 9;
   q.options.min_waypoints = 2;
   q.options.deadline_ms = 12.5;
@@ -93,8 +93,8 @@ TEST(ServiceCodec, RequestRoundTripKeepsEveryField) {
   EXPECT_EQ(in.data.goal.bytes, q.goal.bytes);
   EXPECT_FALSE(in.data.options.refine);
   EXPECT_EQ(in.data.options.head, "mlp");
-  EXPECT_EQ(in.data.options.path_planner, "prm");
-  EXPECT_EQ(in.data.options.search, "cem");
+  EXPECT_EQ(in.data.options.path_planner, PathPlanner::kPrm);
+  EXPECT_EQ(in.data.options.search, PlanSearch::kCem);
   EXPECT_EQ(in.data.options.max_waypoints, 9);
   EXPECT_EQ(in.data.options.min_waypoints, 2);
   EXPECT_EQ(in.data.options.deadline_ms, 12.5);
@@ -109,15 +109,34 @@ TEST(ServiceCodec, AnEmptyPlannerNameMeansTheDefaultPlannerAndEmptyHeadAndSearch
   q.model = "m";
   q.start_latent = LatentState(1, 2);
   q.goal_latent = LatentState(1, 2);
-  q.options.path_planner = "";
+  q.options.path_planner = PathPlanner::kNone;
   stamo_msg_PlanRequest msg;
   detail::request_to_msg(q, 1, 1, msg);
+  EXPECT_STREQ(msg.options.planner, "none");
+  EXPECT_STREQ(msg.options.search, "");  // no search asked: the bundle's default
+  msg.options.planner = const_cast<char*>("");  // another client's sample
   const detail::IncomingRequest in = detail::request_from_msg(msg);
-  EXPECT_EQ(in.data.options.path_planner, PlanOptions{}.path_planner);
-  EXPECT_EQ(in.data.options.head, "");    // the planner resolves "" to the bundle's default head
-  EXPECT_EQ(in.data.options.search, "");  // ... and search
-  msg.options.planner = nullptr;          // a hand-made sample
-  EXPECT_EQ(detail::request_from_msg(msg).data.options.path_planner, PlanOptions{}.path_planner);
+  EXPECT_TRUE(in.wire_error.empty()) << in.wire_error;
+  EXPECT_EQ(in.data.options.path_planner, kDefaultPathPlanner);
+  EXPECT_EQ(in.data.options.head, "");                // the planner resolves "" to the bundle's default head
+  EXPECT_FALSE(in.data.options.search.has_value());  // ... and search
+  msg.options.planner = nullptr;                      // a hand-made sample
+  EXPECT_EQ(detail::request_from_msg(msg).data.options.path_planner, kDefaultPathPlanner);
+}
+
+TEST(ServiceCodec, AnUnknownPlannerOrSearchNameIsAWireErrorWithTheParseReason) {
+  PlanRequestData q;
+  q.model = "m";
+  q.start_latent = LatentState(1, 2);
+  q.goal_latent = LatentState(1, 2);
+  stamo_msg_PlanRequest msg;
+  detail::request_to_msg(q, 1, 1, msg);
+  msg.options.planner = const_cast<char*>("dijkstra\n");
+  EXPECT_EQ(detail::request_from_msg(msg).wire_error,
+            "unknown path planner 'dijkstra\\x0a' (rrtconnect, roadmap, prm, bitstar, none)");
+  msg.options.planner = const_cast<char*>("prm");
+  msg.options.search = const_cast<char*>("mppi");
+  EXPECT_EQ(detail::request_from_msg(msg).wire_error, "unknown search 'mppi' (none, cem)");
 }
 
 TEST(ServiceCodec, LatentWhoseValueCountDisagreesWithItsShapeIsFlagged) {

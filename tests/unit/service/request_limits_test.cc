@@ -151,14 +151,19 @@ TEST(RequestLimits, AHugeModelNameIsRefusedWithAShortEscapedMessage) {
   EXPECT_TRUE(has(e, "aaa\\x0a\\x1baaa")) << e;
   EXPECT_LT(e.size(), 200u);
   for (char c : e) EXPECT_TRUE(c >= 0x20 && c < 0x7f) << static_cast<int>(c);
-  for (auto field : {&PlanOptions::head, &PlanOptions::search}) {
-    Wire o = images();
-    o.d.options.*field = std::string(300, 'x');
-    EXPECT_TRUE(has(check_request(o.msg(), ServiceLimits{}), "is 300 bytes, over the limit of 256"));
-  }
+  Wire h = images();
+  h.d.options.head = std::string(300, 'x');
+  EXPECT_TRUE(has(check_request(h.msg(), ServiceLimits{}), "options.head is 300 bytes, over the limit of 256"));
+  // The client sends only names it parsed; another sender's strings (a hand-made sample) are bounded.
+  std::string search(300, 'x'), planner(257, 'p');
+  Wire s = images();
+  stamo_msg_PlanRequest sm = s.msg();
+  sm.options.search = search.data();
+  EXPECT_TRUE(has(check_request(sm, ServiceLimits{}), "options.search is 300 bytes, over the limit of 256"));
   Wire p = images();
-  p.d.options.path_planner = std::string(257, 'p');
-  EXPECT_TRUE(has(check_request(p.msg(), ServiceLimits{}), "options.planner is 257 bytes"));
+  stamo_msg_PlanRequest pm = p.msg();
+  pm.options.planner = planner.data();
+  EXPECT_TRUE(has(check_request(pm, ServiceLimits{}), "options.planner is 257 bytes"));
   Wire none = images();
   none.d.model = "";
   EXPECT_EQ(check_request(none.msg(), ServiceLimits{}), "model name is empty");
