@@ -164,6 +164,11 @@ Planner::Planner(PlannerParts parts) : impl_(std::make_unique<Impl>()) {
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(who + ": search options: " + e.what());
   }
+  try {
+    p.refiner.validate();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(who + ": refiner options: " + e.what());
+  }
   if (p.default_head.empty()) {
     if (p.linear_head && p.mlp_head) {
       const double l = p.linear_head->spec().test_mse, m = p.mlp_head->spec().test_mse;

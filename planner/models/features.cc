@@ -49,10 +49,18 @@ Eigen::RowVectorXf pool_dense(const MatrixRowF& dense, int out_grid) {
   return v / static_cast<float>(b * b);
 }
 
+void FeatureOptions::validate() const {
+  if (pixel_grid < 1 || pixel_grid > 256)
+    throw std::invalid_argument("FeatureOptions: pixel_grid must be in [1, 256], got " + std::to_string(pixel_grid));
+  if (dense_grid < 1 || dense_grid > 64)
+    throw std::invalid_argument("FeatureOptions: dense_grid must be in [1, 64], got " + std::to_string(dense_grid));
+}
+
 std::map<FeatureKind, std::vector<EpisodeFeatures>> extract_features(
     const data::Dataset& dataset, const std::vector<int>& episodes, const Encoder* encoder,
     const std::vector<FeatureKind>& kinds, const FeatureOptions& options,
     const std::function<void(int, int)>& progress) {
+  options.validate();
   auto wants = [&](FeatureKind k) { return std::find(kinds.begin(), kinds.end(), k) != kinds.end(); };
   if (!encoder && (wants(FeatureKind::kLatent) || wants(FeatureKind::kDense)))
     throw std::invalid_argument("extract_features: latent or dense features need an encoder");

@@ -14,15 +14,12 @@
 #include "stamo/planner/action_head.h"
 #include "stamo/planner/features.h"
 #include "stamo/planner/forward_model.h"
+#include "stamo/common/timing.h"
 #include "stamo/planner/mlp_head.h"
 
 namespace stamo {
 namespace {
 namespace fs = std::filesystem;
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 double mean_floor(const Tuples& fit, const Tuples& test) {
   const Eigen::RowVectorXd mean = fit.targets.colwise().mean();
@@ -39,6 +36,20 @@ std::vector<double> per_dim_mse(const Eigen::MatrixXd& pred, const Eigen::Matrix
   return out;
 }
 
+/// Fits a head with `fit_head()`, measures it on the held-out tuples `test` (recording its test MSE on
+/// the head) and fills `report`: fitting time, test MSE, MSE per action dimension.
+template <class Fit>
+auto fit_and_measure(Fit&& fit_head, const Tuples& test, int action_dim, HeadFitReport& report) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto head = fit_head();
+  report.seconds = seconds_since(t0);
+  const Eigen::MatrixXd pred = head->predict_rows(test.inputs);
+  head->set_test_mse(mean_squared_error(pred, test.targets));
+  report.test_mse = head->spec().test_mse;
+  report.per_dim = per_dim_mse(pred, test.targets, action_dim);
+  return head;
+}
+
 }  // namespace
 
 void HeadTrainingOptions::validate() const {
@@ -52,6 +63,17 @@ HeadTrainingReport train_bundle_heads(const fs::path& dir, const fs::path& data,
                                       const std::function<void(int, int)>& progress) {
   const auto t_start = std::chrono::steady_clock::now();
   a.validate();
+  // The fits' options, checked before any episode is encoded.
+  TupleOptions to;
+  to.horizon = a.horizon;
+  to.with_state = a.with_state;
+  to.validate();
+  MlpOptions mo;
+  mo.seed = a.seed;
+  mo.max_epochs = a.max_epochs;
+  mo.max_seconds = a.max_seconds;
+  mo.threads = a.threads;
+  mo.validate();
   const TrainingInputs in = open_training_inputs(dir, data, a.obs_key);
   const Manifest& m = in.manifest;
   const Encoder* enc = in.encoder.get();
@@ -77,9 +99,6 @@ HeadTrainingReport train_bundle_heads(const fs::path& dir, const fs::path& data,
   split_every(static_cast<int>(train.size()), 10, &fit_idx, &val_idx);
   const auto fit_eps = select(train, fit_idx), val_eps = select(train, val_idx);
 
-  TupleOptions to;
-  to.horizon = a.horizon;
-  to.with_state = a.with_state;
   const Tuples fit = make_tuples(fit_eps, to), val = make_tuples(val_eps, to), tst = make_tuples(test, to);
   to.with_state = true;
   const Tuples fit_s = make_tuples(fit_eps, to), val_s = make_tuples(val_eps, to), tst_s = make_tuples(test, to);
@@ -106,24 +125,10 @@ HeadTrainingReport train_bundle_heads(const fs::path& dir, const fs::path& data,
   r.action_dim = spec.action_dim;
   spdlog::info("train-head: {} fit / {} validation / {} held-out tuples, input {} -> {}x{}", fit.rows(),
                val.rows(), tst.rows(), spec.input_dim, spec.chunk, spec.action_dim);
-  auto t0 = std::chrono::steady_clock::now();
-  auto lin = LinearHead::fit(fit, val, spec);
-  r.linear.seconds = seconds_since(t0);
-  const Eigen::MatrixXd lin_pred = lin->predict_rows(tst.inputs);
-  lin->set_test_mse(mean_squared_error(lin_pred, tst.targets));
-
-  MlpOptions mo;
-  mo.seed = a.seed;
-  mo.max_epochs = a.max_epochs;
-  mo.max_seconds = a.max_seconds;
-  mo.threads = a.threads;
-  t0 = std::chrono::steady_clock::now();
+  auto lin = fit_and_measure([&] { return LinearHead::fit(fit, val, spec); }, tst, adim, r.linear);
   spdlog::info("train-head: fitting the MLP head (2 x {} {}, Adam, early stopping; up to {} epochs / {:.0f} s)",
                mo.hidden, mo.activation, mo.max_epochs, mo.max_seconds);
-  auto mlp = MlpHead::fit(fit, val, spec, mo);
-  r.mlp.seconds = seconds_since(t0);
-  const Eigen::MatrixXd mlp_pred = mlp->predict_rows(tst.inputs);
-  mlp->set_test_mse(mean_squared_error(mlp_pred, tst.targets));
+  auto mlp = fit_and_measure([&] { return MlpHead::fit(fit, val, spec, mo); }, tst, adim, r.mlp);
 
   ForwardModelSpec fspec;
   fspec.tokens = info.tokens;
@@ -180,11 +185,7 @@ HeadTrainingReport train_bundle_heads(const fs::path& dir, const fs::path& data,
     r.written = true;
   }
 
-  r.linear.test_mse = lin->spec().test_mse;
-  r.linear.per_dim = per_dim_mse(lin_pred, tst.targets, adim);
   r.linear_lambda = lin->ridge().lambda();
-  r.mlp.test_mse = mlp->spec().test_mse;
-  r.mlp.per_dim = per_dim_mse(mlp_pred, tst.targets, adim);
   r.mlp_epochs = mlp->epochs();
   r.forward_test_mse = fwd_mse;
   r.forward_motion_variance = dz_var;

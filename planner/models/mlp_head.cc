@@ -15,6 +15,8 @@
 #include <stdexcept>
 
 #include "stamo/common/atomic_file.h"
+#include "stamo/planner/plan.h"
+#include "stamo/common/timing.h"
 
 namespace stamo {
 namespace {
@@ -81,17 +83,29 @@ MlpHead::MlpHead(HeadSpec spec, std::string activation, Eigen::VectorXf in_mean,
                                 std::to_string(spec_.input_dim) + " -> output " + std::to_string(out));
 }
 
+void MlpOptions::validate() const {
+  const auto fail = [](const std::string& m) { return std::invalid_argument("MlpOptions: " + m); };
+  if (hidden < 1 || hidden > 65536) throw fail("hidden must be in [1, 65536], got " + std::to_string(hidden));
+  if (layers < 1 || layers > 64) throw fail("layers must be in [1, 64], got " + std::to_string(layers));
+  if (activation != "gelu" && activation != "relu")
+    throw fail("activation must be \"gelu\" or \"relu\", got \"" + printable(activation) + "\"");
+  if (!(learning_rate > 0) || !std::isfinite(learning_rate))
+    throw fail("learning_rate must be finite and > 0, got " + std::to_string(learning_rate));
+  if (!(weight_decay >= 0) || !std::isfinite(weight_decay))
+    throw fail("weight_decay must be finite and >= 0, got " + std::to_string(weight_decay));
+  if (batch < 1) throw fail("batch must be >= 1, got " + std::to_string(batch));
+  if (max_epochs < 1) throw fail("max_epochs must be >= 1, got " + std::to_string(max_epochs));
+  if (patience < 1) throw fail("patience must be >= 1, got " + std::to_string(patience));
+  if (!(max_seconds >= 0) || !std::isfinite(max_seconds))
+    throw fail("max_seconds must be finite and >= 0 (0: none), got " + std::to_string(max_seconds));
+  if (threads < 0) throw fail("threads must be >= 0, got " + std::to_string(threads));
+}
+
 std::unique_ptr<MlpHead> MlpHead::fit(const Tuples& fit, const Tuples& val, HeadSpec spec,
                                       const MlpOptions& o) {
   check_tuples(fit, spec, "training");
   check_tuples(val, spec, "validation");
-  if (o.hidden < 1 || o.layers < 1 || o.batch < 1 || o.max_epochs < 1 || o.learning_rate <= 0)
-    throw std::invalid_argument("mlp head: bad options (hidden " + std::to_string(o.hidden) +
-                                ", layers " + std::to_string(o.layers) + ", batch " +
-                                std::to_string(o.batch) + ", epochs " +
-                                std::to_string(o.max_epochs) + ")");
-  if (o.activation != "gelu" && o.activation != "relu")
-    throw std::invalid_argument("mlp head: unknown activation '" + o.activation + "' (gelu, relu)");
+  o.validate();
   at::set_num_threads(std::max(1, o.threads));
   torch::manual_seed(o.seed);
   std::mt19937_64 rng(o.seed ^ 0x9E3779B97F4A7C15ull);
@@ -140,7 +154,7 @@ std::unique_ptr<MlpHead> MlpHead::fit(const Tuples& fit, const Tuples& val, Head
     bool out_of_time = false;
     for (int64_t b = 0; b < n; b += o.batch) {
       if (o.max_seconds > 0 && epoch > 0 &&
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > o.max_seconds) {
+          seconds_since(t0) > o.max_seconds) {
         out_of_time = true;  // the budget is checked per batch; the first epoch always completes
         break;
       }
@@ -168,7 +182,7 @@ std::unique_ptr<MlpHead> MlpHead::fit(const Tuples& fit, const Tuples& val, Head
       break;
     }
     const double secs =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        seconds_since(t0);
     if (o.max_seconds > 0 && secs > o.max_seconds) {
       spdlog::debug("mlp head: time budget {:.0f} s reached after {} epochs", o.max_seconds, epochs);
       break;

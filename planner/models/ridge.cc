@@ -54,6 +54,14 @@ double mean_squared_error(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   return (a - b).squaredNorm() / static_cast<double>(a.size());
 }
 
+void RidgeOptions::validate() const {
+  if (lambdas.empty()) throw std::invalid_argument("RidgeOptions: lambdas must not be empty");
+  for (size_t i = 0; i < lambdas.size(); ++i)
+    if (!(lambdas[i] >= 0) || !std::isfinite(lambdas[i]))
+      throw std::invalid_argument("RidgeOptions: lambdas[" + std::to_string(i) + "] must be finite and >= 0, got " +
+                                  std::to_string(lambdas[i]));
+}
+
 void RidgeRegression::fit(const Eigen::MatrixXd& x_train, const Eigen::MatrixXd& y_train,
                           const Eigen::MatrixXd& x_val, const Eigen::MatrixXd& y_val,
                           const RidgeOptions& options) {
@@ -63,10 +71,7 @@ void RidgeRegression::fit(const Eigen::MatrixXd& x_train, const Eigen::MatrixXd&
     throw std::invalid_argument("ridge: validation shapes x " + shape(x_val) + ", y " +
                                 shape(y_val) + " do not match training x " + shape(x_train) +
                                 ", y " + shape(y_train));
-  if (options.lambdas.empty()) throw std::invalid_argument("ridge: empty lambda grid");
-  for (double l : options.lambdas)
-    if (!(l >= 0) || !std::isfinite(l))
-      throw std::invalid_argument("ridge: bad lambda " + std::to_string(l));
+  options.validate();
 
   const double n = static_cast<double>(x_train.rows());
   const Standardised st = standardise_stats(x_train, options.standardize);

@@ -8,14 +8,16 @@
 
 namespace stamo {
 
+void TupleOptions::validate() const {
+  if (horizon < 1) throw std::invalid_argument("TupleOptions: horizon must be >= 1, got " + std::to_string(horizon));
+  if (stride < 1) throw std::invalid_argument("TupleOptions: stride must be >= 1, got " + std::to_string(stride));
+  if (max_tuples < 0)
+    throw std::invalid_argument("TupleOptions: max_tuples must be >= 0 (0: all), got " + std::to_string(max_tuples));
+}
+
 Tuples make_tuples(const std::vector<EpisodeFeatures>& episodes, const TupleOptions& options) {
+  options.validate();
   const int k = options.horizon;
-  if (k < 1) throw std::invalid_argument("tuples: horizon must be >= 1, got " + std::to_string(k));
-  if (options.stride < 1)
-    throw std::invalid_argument("tuples: stride must be >= 1, got " + std::to_string(options.stride));
-  if (options.max_tuples < 0)
-    throw std::invalid_argument("tuples: max_tuples must be >= 0, got " +
-                                std::to_string(options.max_tuples));
   Eigen::Index f = -1, a = -1;
   long total = 0;
   for (size_t e = 0; e < episodes.size(); ++e) {

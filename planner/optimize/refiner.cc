@@ -34,6 +34,21 @@ void from_json(const nlohmann::json& j, RefinerAlgorithm& v) {
   v = parse_refiner_algorithm(j.get<std::string>());
 }
 
+void RefinerOptions::validate() const {
+  const auto fail = [](const std::string& m) { return std::invalid_argument("RefinerOptions: " + m); };
+  if (algorithm != RefinerAlgorithm::kMma && algorithm != RefinerAlgorithm::kSlsqp && algorithm != RefinerAlgorithm::kLbfgs)
+    throw fail("algorithm must be mma, slsqp or lbfgs, got " + std::to_string(static_cast<int>(algorithm)));
+  for (const auto& [name, w] : {std::pair{"w_head", w_head}, std::pair{"w_smooth", w_smooth},
+                                std::pair{"w_goal", w_goal}, std::pair{"max_step_norm", max_step_norm}})
+    if (!(w >= 0) || !std::isfinite(w)) throw fail(std::string(name) + " must be finite and >= 0, got " + std::to_string(w));
+  if (max_eval < 1) throw fail("max_eval must be >= 1, got " + std::to_string(max_eval));
+  if (!(max_time_ms >= 0)) throw fail("max_time_ms must be >= 0, got " + std::to_string(max_time_ms));
+  for (const auto& [name, t] : {std::pair{"ftol_rel", ftol_rel}, std::pair{"xtol_rel", xtol_rel}})
+    if (!(t >= 0) || !std::isfinite(t)) throw fail(std::string(name) + " must be finite and >= 0, got " + std::to_string(t));
+  if (algorithm == RefinerAlgorithm::kLbfgs && max_step_norm > 0)
+    throw fail("lbfgs takes bounds only; max_step_norm needs slsqp or mma");
+}
+
 void to_json(nlohmann::json& j, const RefinerOptions& o) {
   j = nlohmann::json{{"algorithm", o.algorithm},   {"w_head", o.w_head},
                      {"w_smooth", o.w_smooth},     {"w_goal", o.w_goal},
@@ -207,14 +222,7 @@ void norm_cb(unsigned m, double* result, unsigned n, const double* u, double* gr
 
 Problem build(const RefineProblem& pr, const ForwardModel* model, const RefinerOptions& o) {
   const auto fail = [](const std::string& m) { return std::invalid_argument("refiner: " + m); };
-  for (const auto& [name, w] : {std::pair{"w_head", o.w_head}, std::pair{"w_smooth", o.w_smooth},
-                                std::pair{"w_goal", o.w_goal}, std::pair{"max_step_norm", o.max_step_norm}})
-    if (!(w >= 0) || !std::isfinite(w)) throw fail(std::string(name) + " must be finite and >= 0, got " + std::to_string(w));
-  if (o.max_eval < 1) throw fail("max_eval must be >= 1, got " + std::to_string(o.max_eval));
-  if (!(o.max_time_ms >= 0)) throw fail("max_time_ms must be >= 0, got " + std::to_string(o.max_time_ms));
-  algorithm_of(o.algorithm);
-  if (o.algorithm == RefinerAlgorithm::kLbfgs && o.max_step_norm > 0)
-    throw fail("lbfgs takes bounds only; max_step_norm needs slsqp or mma");
+  o.validate();
 
   const int a = static_cast<int>(pr.head_actions.cols());
   const int steps = static_cast<int>(pr.head_actions.rows());

@@ -11,11 +11,17 @@
 
 namespace stamo {
 
+void RoadmapOptions::validate() const {
+  if (neighbours < 1 || neighbours > 1000)
+    throw std::invalid_argument("RoadmapOptions: neighbours must be in [1, 1000], got " + std::to_string(neighbours));
+  if (!(resolution >= 0) || !std::isfinite(resolution))
+    throw std::invalid_argument("RoadmapOptions: resolution must be finite and >= 0 (0: the manifold's radius / 2), got " +
+                                std::to_string(resolution));
+}
+
 LatentRoadmap LatentRoadmap::build(const LatentManifold& m, const RoadmapOptions& options) {
   if (m.empty()) throw std::invalid_argument("LatentRoadmap: the manifold is empty");
-  if (options.neighbours < 1)
-    throw std::invalid_argument("LatentRoadmap: neighbours must be >= 1, got " +
-                                std::to_string(options.neighbours));
+  options.validate();
   const MatrixRowF& P = m.points();
   const int n = m.size();
   const int nb = std::min(options.neighbours, n - 1);

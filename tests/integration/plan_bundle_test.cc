@@ -271,6 +271,18 @@ TEST(PlanBundle, BadSearchSettingsInTheManifestAreRefusedNamingThem) {
   EXPECT_EQ(load_with({{"search", "none"}}), "");  // a valid setting loads
 }
 
+// The manifest's refiner settings are checked when the bundle loads (RefinerOptions::validate), not
+// when a plan's refinement would have been skipped for them.
+TEST(PlanBundle, BadRefinerSettingsInTheManifestAreRefusedNamingThem) {
+  if (!has_bundle("reach")) GTEST_SKIP() << "no bundle at " << bundle("reach");
+  auto load_with = [](const nlohmann::json& cfg) { return load_error_with_planner("reach", cfg); };
+  std::string e = load_with({{"refiner", {{"w_head", -1}}}});
+  EXPECT_NE(e.find("refiner options: RefinerOptions: w_head must be finite and >= 0, got -1"), std::string::npos) << e;
+  e = load_with({{"refiner", {{"algorithm", "cobyla"}}}});
+  EXPECT_NE(e.find("unknown algorithm 'cobyla' (slsqp, mma, lbfgs)"), std::string::npos) << e;
+  EXPECT_EQ(load_with({{"refiner", {{"algorithm", "slsqp"}}}}), "");  // a valid setting loads
+}
+
 // The manifest's top-level "planner" object: a key of the wrong type is named, a key nothing reads
 // (here a typo of path_time_limit_s) is refused instead of silently planning with the default.
 TEST(PlanBundle, BadPlannerKeysInTheManifestAreRefusedNamingThem) {

@@ -29,6 +29,9 @@ struct FeatureOptions {
   /// dense_grid x d (when grid is a multiple of it), 4 x 4 x 64 = 1024 values
   /// for the built-in encoder, as measured in NOTES.md.
   int dense_grid = 4;
+  /// Throws std::invalid_argument naming the first bad field and its value (pixel_grid in [1, 256],
+  /// dense_grid in [1, 64]).
+  void validate() const;
 };
 
 /// 8x8 (pixel_grid) area-resized RGB image as grid*grid*3 floats in [0, 1].

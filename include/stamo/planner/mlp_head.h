@@ -25,6 +25,10 @@ struct MlpOptions {
   double max_seconds = 120;          ///< wall-clock budget of one fit (0: none)
   int threads = 2;                   ///< at::set_num_threads during training
   uint64_t seed = 0;                 ///< weights init and batch order
+  /// Throws std::invalid_argument naming the first bad field and its value (hidden in [1, 65536],
+  /// layers in [1, 64], activation "gelu" or "relu", learning_rate finite and > 0, weight_decay finite
+  /// and >= 0, batch, max_epochs and patience >= 1, max_seconds finite and >= 0, threads >= 0).
+  void validate() const;
 };
 
 /// Small MLP head: standardised input -> hidden layers -> standardised chunk.

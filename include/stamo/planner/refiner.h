@@ -59,6 +59,10 @@ struct RefinerOptions {
   /// closed-loop wall episode went (plan_bundle_test PlanWall).
   double ftol_rel = 1e-10;
   double xtol_rel = 1e-5;
+  /// Throws std::invalid_argument naming the first bad field and its value (weights and the step
+  /// norm finite and >= 0, max_eval >= 1, max_time_ms >= 0, tolerances finite and >= 0, no
+  /// max_step_norm with kLbfgs).
+  void validate() const;
 };
 void to_json(nlohmann::json& j, const RefinerOptions& o);
 /// Throws std::invalid_argument for an unknown key or a bad value.

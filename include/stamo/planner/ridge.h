@@ -13,6 +13,9 @@ struct RidgeOptions {
   /// validation MSE is kept.
   std::vector<double> lambdas = {1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 3e-2, 1e-1, 3e-1, 1, 3, 10, 100};
   bool standardize = true;  ///< per-feature mean/std standardisation of the inputs
+  /// Throws std::invalid_argument naming the first bad field and its value (lambdas not empty, each
+  /// finite and >= 0).
+  void validate() const;
 };
 
 /// Multi-output ridge regression Y ~ A x + c, solved in closed form (Eigen).

@@ -12,6 +12,9 @@ namespace stamo {
 struct RoadmapOptions {
   int neighbours = 10;    ///< candidate edges from each node to its nearest other nodes
   double resolution = 0;  ///< validity-check spacing along an edge (0: manifold radius / 2)
+  /// Throws std::invalid_argument naming the first bad field and its value (neighbours in [1, 1000],
+  /// resolution finite and >= 0).
+  void validate() const;
 };
 
 /// A roadmap over a data manifold: every stored latent is a node, joined to

@@ -24,6 +24,9 @@ struct TupleOptions {
   /// Keep at most this many tuples in all (0: all), a uniform seeded subsample.
   int max_tuples = 0;
   uint64_t seed = 0;        ///< for the subsample
+  /// Throws std::invalid_argument naming the first bad field and its value (horizon >= 1, stride >= 1,
+  /// max_tuples >= 0).
+  void validate() const;
 };
 
 /// Tuples as matrices, one row per tuple.

@@ -52,6 +52,10 @@ stamo_test(refiner_test
   SOURCES refiner_test.cc
   LIBS stamo_planner
   LABELS unit planner)
+stamo_test(options_validate_test
+  SOURCES options_validate_test.cc
+  LIBS stamo_planner
+  LABELS unit planner)
 stamo_test(probe_test
   SOURCES probe_test.cc
   LIBS stamo_eval

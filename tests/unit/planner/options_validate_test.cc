@@ -1,0 +1,121 @@
+// validate() of the options structs filled from flags, recipes and manifests: the defaults pass, a
+// bad value is refused naming the field and the value, and the function that uses the options
+// refuses them the same way.
+#include <gtest/gtest.h>
+
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "stamo/planner/features.h"
+#include "stamo/planner/mlp_head.h"
+#include "stamo/planner/refiner.h"
+#include "stamo/planner/ridge.h"
+#include "stamo/planner/roadmap.h"
+#include "stamo/planner/tuples.h"
+
+namespace stamo {
+namespace {
+
+/// The message of `o.validate()`, or "" if it passed.
+template <class Options>
+std::string refusal(const Options& o) {
+  try {
+    o.validate();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+/// Whether `message` names every one of `words`.
+::testing::AssertionResult names(const std::string& message, std::initializer_list<const char*> words) {
+  if (message.empty()) return ::testing::AssertionFailure() << "accepted";
+  for (const char* w : words)
+    if (message.find(w) == std::string::npos) return ::testing::AssertionFailure() << "'" << w << "' not in: " << message;
+  return ::testing::AssertionSuccess();
+}
+
+TEST(RefinerOptions, DefaultsPassAndABadValueIsRefusedNamingTheField) {
+  EXPECT_EQ(refusal(RefinerOptions{}), "");
+  RefinerOptions o;
+  o.w_smooth = -0.5;
+  EXPECT_TRUE(names(refusal(o), {"RefinerOptions", "w_smooth", "-0.5"}));
+  o = {};
+  o.max_eval = 0;
+  EXPECT_TRUE(names(refusal(o), {"max_eval", "0"}));
+  o = {};
+  o.ftol_rel = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(names(refusal(o), {"ftol_rel", "nan"}));
+  o = {};
+  o.algorithm = RefinerAlgorithm::kLbfgs;
+  o.max_step_norm = 0.1;
+  EXPECT_TRUE(names(refusal(o), {"lbfgs", "max_step_norm"}));
+}
+
+TEST(RoadmapOptions, DefaultsPassAndABadValueIsRefusedNamingTheField) {
+  EXPECT_EQ(refusal(RoadmapOptions{}), "");
+  RoadmapOptions o;
+  o.neighbours = 0;
+  EXPECT_TRUE(names(refusal(o), {"RoadmapOptions", "neighbours", "0"}));
+  o = {};
+  o.resolution = -1;
+  EXPECT_TRUE(names(refusal(o), {"resolution", "-1"}));
+}
+
+TEST(TupleOptions, DefaultsPassAndABadValueIsRefusedNamingTheFieldAlsoByMakeTuples) {
+  EXPECT_EQ(refusal(TupleOptions{}), "");
+  TupleOptions o;
+  o.stride = 0;
+  EXPECT_TRUE(names(refusal(o), {"TupleOptions", "stride", "0"}));
+  try {
+    (void)make_tuples({}, o);
+    ADD_FAILURE() << "make_tuples accepted stride 0";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_TRUE(names(e.what(), {"stride"}));
+  }
+  o = {};
+  o.horizon = 0;
+  EXPECT_TRUE(names(refusal(o), {"horizon", "0"}));
+  o = {};
+  o.max_tuples = -3;
+  EXPECT_TRUE(names(refusal(o), {"max_tuples", "-3"}));
+}
+
+TEST(MlpOptions, DefaultsPassAndABadValueIsRefusedNamingTheField) {
+  EXPECT_EQ(refusal(MlpOptions{}), "");
+  MlpOptions o;
+  o.activation = "tanh";
+  EXPECT_TRUE(names(refusal(o), {"MlpOptions", "activation", "tanh"}));
+  o = {};
+  o.learning_rate = 0;
+  EXPECT_TRUE(names(refusal(o), {"learning_rate", "0"}));
+  o = {};
+  o.patience = 0;
+  EXPECT_TRUE(names(refusal(o), {"patience"}));
+  o = {};
+  o.layers = 1000;
+  EXPECT_TRUE(names(refusal(o), {"layers", "1000"}));
+}
+
+TEST(RidgeOptions, DefaultsPassAndABadValueIsRefusedNamingTheField) {
+  EXPECT_EQ(refusal(RidgeOptions{}), "");
+  RidgeOptions o;
+  o.lambdas = {1e-3, -1, 1};
+  EXPECT_TRUE(names(refusal(o), {"RidgeOptions", "lambdas[1]", "-1"}));
+  o.lambdas.clear();
+  EXPECT_TRUE(names(refusal(o), {"lambdas", "empty"}));
+}
+
+TEST(FeatureOptions, DefaultsPassAndABadValueIsRefusedNamingTheField) {
+  EXPECT_EQ(refusal(FeatureOptions{}), "");
+  FeatureOptions o;
+  o.dense_grid = 0;
+  EXPECT_TRUE(names(refusal(o), {"FeatureOptions", "dense_grid", "0"}));
+  o = {};
+  o.pixel_grid = 100000;
+  EXPECT_TRUE(names(refusal(o), {"pixel_grid", "100000"}));
+}
+
+}  // namespace
+}  // namespace stamo
