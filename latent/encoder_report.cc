@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "stamo/latent/image_metrics.h"
+#include "stamo/common/timing.h"
 
 namespace stamo {
 namespace {
@@ -321,7 +322,7 @@ EncoderReport encoder_report(const StamoEncoder& encoder, const data::Dataset& d
     }
     rep.readouts.push_back(std::move(fr));
   }
-  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  rep.seconds = seconds_since(t0);
   return rep;
 }
 

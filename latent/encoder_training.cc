@@ -10,6 +10,7 @@
 
 #include "stamo/common/atomic_file.h"
 #include "stamo_net.h"
+#include "stamo/common/timing.h"
 
 namespace stamo {
 
@@ -184,7 +185,7 @@ TrainingResult train_stamo_encoder(const std::vector<cv::Mat>& frames, const Enc
   net->eval();
   res.final_loss_ema = ema;
   res.steps_done = o.steps - start;
-  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  res.seconds = seconds_since(t0);
   return res;
 }
 

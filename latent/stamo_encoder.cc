@@ -328,9 +328,9 @@ EncoderInfo StamoEncoder::info() const {
   i.dense_dim = impl_->opt.feature_dim;
   // FNV-1a 64 over every parameter and buffer, in registration order: a fingerprint of the weights
   // that head files record (not tamper evidence: the bundle's SHA-256 file hashes are that). Its start
-  // value is 1469598103934665603, not FNV's offset basis 14695981039346656037 (a digit short): kept,
-  // because the shipped head files record fingerprints computed from it.
-  uint64_t h = 1469598103934665603ull;
+  // value is kFnv1a64ShortBasis, not FNV's offset basis: kept, because the shipped head files record
+  // fingerprints computed from it.
+  uint64_t h = kFnv1a64ShortBasis;
   auto mix = [&](const torch::Tensor& t) {
     auto c = t.detach().to(torch::kFloat32).contiguous();
     h = fnv1a64(c.data_ptr(), size_t(c.numel()) * sizeof(float), h);

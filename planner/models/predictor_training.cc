@@ -14,6 +14,7 @@
 #include "stamo/latent/bundle.h"
 #include "stamo/latent/bundle_init.h"
 #include "stamo/latent/bundle_update.h"
+#include "stamo/common/timing.h"
 
 namespace stamo {
 namespace fs = std::filesystem;
@@ -174,7 +175,7 @@ PredictorTrainingReport train_bundle_predictor(const fs::path& dir, const fs::pa
     to.threads = a.threads;
     r.final_train_loss = train_predictor(pred, train, to, train_progress);
   }
-  r.train_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.train_seconds = seconds_since(t0);
   std::vector<data::Episode> valid_eps;
   auto valid = dynamics_feature_episodes(*enc, ds, ds.valid_indices(), &valid_eps, a.features, encode_progress);
   r.eval = evaluate_predictor(pred, valid, 5);

@@ -11,6 +11,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "stamo/common/hash.h"
+
 namespace stamo {
 namespace {
 
@@ -23,15 +25,6 @@ double kth_distance(Eigen::VectorXf& d2, int k) {
   const int kk = std::min(k, n) - 1;
   std::nth_element(d2.data(), d2.data() + kk, d2.data() + n);
   return std::sqrt(std::max(0.0f, d2[kk]));
-}
-
-uint64_t fnv1a(const void* data, size_t bytes, uint64_t h = 1469598103934665603ull) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (size_t i = 0; i < bytes; ++i) {
-    h ^= p[i];
-    h *= 1099511628211ull;
-  }
-  return h;
 }
 
 }  // namespace
@@ -238,9 +231,9 @@ double LatentManifold::confidence(const Eigen::VectorXf& z) const {
 }
 
 std::string LatentManifold::hash() const {
-  uint64_t h = fnv1a(points_.data(), sizeof(float) * static_cast<size_t>(points_.size()));
+  uint64_t h = fnv1a64(points_.data(), sizeof(float) * static_cast<size_t>(points_.size()), kFnv1a64ShortBasis);
   const double header[3] = {radius_, static_cast<double>(k_), static_cast<double>(tokens_)};
-  h = fnv1a(header, sizeof(header), h);
+  h = fnv1a64(header, sizeof(header), h);
   char buf[17];
   std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(h));
   return buf;

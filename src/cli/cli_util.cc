@@ -10,6 +10,7 @@
 #include "commands.h"
 #include "stamo/common/atomic_file.h"
 #include "stamo/latent/bundle.h"
+#include "stamo/common/timing.h"
 
 namespace stamo::cli {
 
@@ -20,7 +21,7 @@ ProgressBar::ProgressBar(std::string label, long total)
 void ProgressBar::update(long done, const std::string& suffix) {
   const double frac = static_cast<double>(done) / static_cast<double>(total_);
   const double secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+      seconds_since(start_);
   const double eta = done > 0 ? secs * (1.0 - frac) / frac : 0.0;
   if (tty_) {
     const int width = 30;
@@ -42,7 +43,7 @@ void ProgressBar::update(long done, const std::string& suffix) {
 
 void ProgressBar::finish(const std::string& suffix) {
   const double secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+      seconds_since(start_);
   std::fprintf(stderr, "%s%s done %ld in %.1fs %s\n", tty_ ? "\r" : "", label_.c_str(), total_,
                secs, suffix.c_str());
 }

@@ -23,6 +23,7 @@
 #include "commands.h"
 #include "stamo/data/dataset.h"
 #include "stamo/sim/environment.h"
+#include "stamo/common/timing.h"
 
 namespace stamo::cli {
 
@@ -256,7 +257,7 @@ CollectResult run_collect(const CollectArgs& a, int threads) {
       }
       p.cv.notify_all();
       const double secs =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          seconds_since(t0);
       char suffix[96];
       std::snprintf(suffix, sizeof suffix, "%.1f ep/s, success %d%%", written / std::max(secs, 1e-9),
                     100 * r.successes / written);
@@ -274,7 +275,7 @@ CollectResult run_collect(const CollectArgs& a, int threads) {
   }
   writer.finish(a.valid_every);
   r.episodes = p.next_write;
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.seconds = seconds_since(t0);
   bar.finish();
   return r;
 }

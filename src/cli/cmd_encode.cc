@@ -9,6 +9,7 @@
 #include "stamo/latent/bundle.h"
 #include "stamo/latent/stamo_encoder.h"
 #include "stamo/latent/torchscript_encoder.h"
+#include "stamo/common/timing.h"
 
 namespace stamo::cli {
 namespace {
@@ -60,8 +61,7 @@ void run_encode(const EncodeArgs& a, const GlobalOptions& g) {
     throw UsageError("model '" + a.model + "' has no dense features (--dense)");
   const auto t0 = std::chrono::steady_clock::now();
   const LatentState z = enc->encode(img);
-  const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const double ms = ms_since(t0);
   if (!z.all_finite()) throw std::runtime_error("encoder returned non-finite values for '" + a.image + "'");
   nlohmann::json j = {
       {"image", a.image},

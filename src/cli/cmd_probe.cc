@@ -17,6 +17,7 @@
 #include "stamo/latent/bundle.h"
 #include "stamo/planner/features.h"
 #include "stamo/planner/probe.h"
+#include "stamo/common/timing.h"
 
 namespace stamo::cli {
 namespace {
@@ -133,7 +134,7 @@ void run(const ProbeArgs& a, const GlobalOptions& g) {
                             " (" + std::to_string(info.tokens) + "x" + std::to_string(info.dim) +
                             " latent), held-out episodes";
   if (!a.out.empty()) write_rgb(a.out, plot_probe(report, title, units), a.force);
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  const double secs = seconds_since(t_start);
   if (g.json) {
     nlohmann::json j = report.to_json();
     j["model"] = a.model;

@@ -17,7 +17,7 @@ add_library(stamo_service STATIC
 target_include_directories(stamo_service PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(stamo_service
   PUBLIC stamo_headers stamo_idl stamo_plan_types CycloneDDS::ddsc Threads::Threads
-  PRIVATE spdlog::spdlog)
+  PRIVATE stamo_common spdlog::spdlog)
 stamo_warnings(stamo_service)
 
 # The real backend (a model bundle planned with the Planner facade); a

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "codec.h"
+#include "stamo/common/hash.h"
 #include "stamo/service/dds.h"
 
 namespace stamo::service {
@@ -35,12 +36,6 @@ uint64_t mix(uint64_t h) {  // splitmix64 finaliser
   h ^= h >> 27;
   h *= 0x94d049bb133111ebull;
   return h ^ (h >> 31);
-}
-
-uint64_t fnv1a(const std::string& s) {
-  uint64_t h = 1469598103934665603ull;
-  for (const unsigned char ch : s) h = (h ^ ch) * 1099511628211ull;
-  return h;
 }
 
 /// A replica as its ServiceStatus announces it, with this client's writer in
@@ -194,7 +189,7 @@ struct PlanClient::Impl {
     uint64_t best_h = 0;
     for (auto& r : cand) {
       if (load(*r) > lo + kLoadSlack) continue;
-      const uint64_t h = mix(guid ^ mix(static_cast<uint64_t>(seq)) ^ fnv1a(r->id));
+      const uint64_t h = mix(guid ^ mix(static_cast<uint64_t>(seq)) ^ fnv1a64(r->id.data(), r->id.size(), kFnv1a64ShortBasis));
       if (!best || h > best_h) {
         best = r;
         best_h = h;

@@ -58,6 +58,12 @@ std::string to_hex(const uint8_t* data, size_t size);
 /// it as evidence that content was not changed on purpose.
 uint64_t fnv1a64(const void* data, size_t size, uint64_t state = 0xcbf29ce484222325ULL);
 
+/// The start value (instead of FNV's offset basis) of the FNV-1a fingerprints the project wrote
+/// before it used SHA-256: 1469598103934665603, the basis 14695981039346656037 a digit short. Kept
+/// because shipped files record fingerprints computed from it (the built-in encoder's weights hash in
+/// head files, a data manifold's content fingerprint), and the client's replica choice uses it.
+inline constexpr uint64_t kFnv1a64ShortBasis = 1469598103934665603ULL;
+
 /// FNV-1a 64 of a file's whole content, as 16 hex digits (the content hashes of
 /// manifests written before SHA-256; `stamo bundle rehash` checks them). Throws
 /// std::runtime_error naming the file if it cannot be read.
