@@ -137,6 +137,22 @@ PlanResult refused_options(const Planner& p, const std::invalid_argument& e) {
   return r;
 }
 
+/// `plan(options)` without the GIL for the keyword arguments of an in-process plan(), or
+/// refused_options when a name does not parse.
+template <class Plan>
+PlanResult plan_with_options(const Planner& p, bool refine, const std::string& head, const std::string& path_planner,
+                             const std::string& search, int max_waypoints, int min_waypoints, double deadline_ms,
+                             unsigned long long seed, Plan&& plan) {
+  PlanOptions o;
+  try {
+    o = make_options(refine, head, path_planner, search, max_waypoints, min_waypoints, deadline_ms, seed);
+  } catch (const std::invalid_argument& e) {
+    return refused_options(p, e);
+  }
+  py::gil_scoped_release nogil;
+  return plan(o);
+}
+
 #define STAMO_PLAN_OPTION_ARGS                                                                      \
   py::kw_only(), py::arg("refine") = PlanOptions{}.refine, py::arg("head") = PlanOptions{}.head,   \
       py::arg("path_planner") = std::string(to_string(kDefaultPathPlanner)), py::arg("search") = std::string(), \
@@ -194,14 +210,8 @@ PYBIND11_MODULE(stamo, m) {
              const std::string& path_planner, const std::string& search, int max_waypoints, int min_waypoints,
              double deadline_ms, unsigned long long seed) {
             cv::Mat s = image_from_numpy(start, "start"), g = image_from_numpy(goal, "goal");
-            PlanOptions o;
-            try {
-              o = make_options(refine, head, path_planner, search, max_waypoints, min_waypoints, deadline_ms, seed);
-            } catch (const std::invalid_argument& e) {
-              return refused_options(p, e);
-            }
-            py::gil_scoped_release nogil;
-            return p.plan(s, g, o);
+            return plan_with_options(p, refine, head, path_planner, search, max_waypoints, min_waypoints, deadline_ms,
+                                     seed, [&](const PlanOptions& o) { return p.plan(s, g, o); });
           },
           py::arg("start"), py::arg("goal"), STAMO_PLAN_OPTION_ARGS,
           "Plans from two H x W x 3 uint8 RGB images; returns a PlanResult.")
@@ -211,14 +221,8 @@ PYBIND11_MODULE(stamo, m) {
              const std::string& path_planner, const std::string& search, int max_waypoints, int min_waypoints,
              double deadline_ms, unsigned long long seed) {
             LatentState a = latent_from_numpy(z0, "z0"), b = latent_from_numpy(zg, "zg");
-            PlanOptions o;
-            try {
-              o = make_options(refine, head, path_planner, search, max_waypoints, min_waypoints, deadline_ms, seed);
-            } catch (const std::invalid_argument& e) {
-              return refused_options(p, e);
-            }
-            py::gil_scoped_release nogil;
-            return p.plan_latent(a, b, o);
+            return plan_with_options(p, refine, head, path_planner, search, max_waypoints, min_waypoints, deadline_ms,
+                                     seed, [&](const PlanOptions& o) { return p.plan_latent(a, b, o); });
           },
           py::arg("z0"), py::arg("zg"), STAMO_PLAN_OPTION_ARGS,
           "Plans between two tokens x dim latents; returns a PlanResult.")

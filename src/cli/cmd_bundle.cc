@@ -521,50 +521,59 @@ void run_bundle_build(const BundleBuildArgs& a, const GlobalOptions& g) {
   if (g.json) std::printf("%s\n", report.dump().c_str());
 }
 
+/// The subcommand `name` of `parent`, whose callback runs `run(*args, g)` after the parse.
+template <class Args>
+CLI::App* add_step(CLI::App* parent, const char* name, const std::string& help, const std::shared_ptr<Args>& args,
+                   void (*run)(const Args&, const GlobalOptions&), GlobalOptions& g) {
+  CLI::App* c = parent->add_subcommand(name, help);
+  c->callback([args, run, &g] { run(*args, g); });
+  return c;
+}
+
 }  // namespace
 
 void add_bundle_command(CLI::App& app, GlobalOptions& g) {
   auto* c = app.add_subcommand("bundle", "Inspect model bundles, change their planner settings, rehash them");
   c->require_subcommand(1);
   auto a = std::make_shared<BundleInfoArgs>();
-  auto* info = c->add_subcommand(
-      "info", "Show a bundle's manifest and check every listed file's content hash (exit 2 if any "
-              "file is missing or changed, or a part was trained for another encoder)");
+  auto* info = add_step(c, "info",
+                        "Show a bundle's manifest and check every listed file's content hash (exit 2 if any "
+                        "file is missing or changed, or a part was trained for another encoder)",
+                        a, run_bundle_info, g);
   info->add_option("DIR", a->dir, "Model bundle directory")->required();
-  info->callback([a, &g] { run_bundle_info(*a, g); });
 
   auto sa = std::make_shared<BundleSetArgs>();
-  auto* set = c->add_subcommand(
-      "set",
+  auto* set = add_step(
+      c, "set",
       "Change a bundle's planner settings (the manifest's \"planner\" object): KEY is a dotted path inside it "
       "(path_time_limit_s=5, refiner.w_goal=0, search=cem), VALUE is JSON or else a string, null removes the key. "
-      "The changed bundle is loaded by the Planner before the change is committed (all or nothing)");
+      "The changed bundle is loaded by the Planner before the change is committed (all or nothing)",
+      sa, run_bundle_set, g);
   set->add_option("DIR", sa->dir, "Model bundle directory")->required();
   set->add_option("KEY=VALUE", sa->assignments, "Settings to change");
   set->add_option("--json", sa->json, "A JSON object merged into the planner settings (objects merged one level)");
-  set->callback([sa, &g] { run_bundle_set(*sa, g); });
 
   auto ra = std::make_shared<BundleRehashArgs>();
-  auto* rehash = c->add_subcommand(
-      "rehash",
+  auto* rehash = add_step(
+      c, "rehash",
       "Move bundles written before SHA-256 to SHA-256 content hashes: every file is checked against its old "
-      "FNV-1a hash first (a changed file is refused); no model file is written");
+      "FNV-1a hash first (a changed file is refused); no model file is written",
+      ra, run_bundle_rehash, g);
   rehash->add_option("DIR", ra->dirs, "Model bundle directories")->required();
-  rehash->callback([ra, &g] { run_bundle_rehash(*ra, g); });
 
   auto ba = std::make_shared<BundleBuildArgs>();
-  auto* build = c->add_subcommand(
-      "build",
+  auto* build = add_step(
+      c, "build",
       "Build a bundle's planning parts from its encoder as a recipe says (recipes/<env>.json): the manifest, "
       "the data manifold, the action heads and forward model, the dynamics predictors, the planner settings "
-      "(the recipe's replace the manifest's)");
+      "(the recipe's replace the manifest's)",
+      ba, run_bundle_build, g);
   build->add_option("--recipe", ba->recipe, "Recipe file (JSON; every setting with its reason)")->required();
   build->add_option("--data", ba->data, "HDF5 dataset of the recipe's environment (not needed for --only planner)");
   build->add_option("--model", ba->model, "Bundle directory holding the encoder")->required();
   build->add_option("--only", ba->only, "Comma-separated steps to run (init, manifold, heads, predictors, transitions, planner; "
                                         "default all)");
   build->add_flag("--force", ba->force, "Replace the bundle's manifest, parts and pictures if there");
-  build->callback([ba, &g] { run_bundle_build(*ba, g); });
 }
 
 }  // namespace stamo::cli
