@@ -20,12 +20,13 @@ add_library(stamo_client SHARED
   ${PROJECT_SOURCE_DIR}/src/service/security.cc
   ${PROJECT_SOURCE_DIR}/latent/latent_state.cc
   ${PROJECT_SOURCE_DIR}/planner/models/plan.cc
+  ${PROJECT_SOURCE_DIR}/common/hash.cc
 )
 target_include_directories(stamo_client
   PRIVATE ${PROJECT_SOURCE_DIR}/src/service
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(stamo_client
-  PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs CycloneDDS::ddsc Threads::Threads
+  PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json CycloneDDS::ddsc Threads::Threads
   PRIVATE stamo_idl)
 target_link_options(stamo_client PRIVATE LINKER:--as-needed LINKER:--no-undefined)
 set_target_properties(stamo_client PROPERTIES EXPORT_NAME client
