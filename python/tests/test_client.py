@@ -72,6 +72,12 @@ def test_unknown_model_is_a_status_with_the_service_message(client):
     assert "no-such-model" in r.message
 
 
+def test_unknown_path_planner_is_the_invalid_request_the_service_gives(client):
+    r = client.plan("test", *images(), path_planner="astar")
+    assert r.status == "invalid_request" and not r.ok
+    assert "unknown path planner 'astar'" in r.message
+
+
 def test_bad_image_type_raises_value_error(client):
     with pytest.raises(ValueError, match="start: expected an H x W x 3 uint8 numpy array or PNG/JPEG bytes"):
         client.plan("test", [1, 2, 3], images()[1])

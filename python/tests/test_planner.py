@@ -59,6 +59,13 @@ def test_unknown_head_is_a_value_error_or_status_with_the_cpp_message(reach, ima
         assert not r.ok and "no-such-head" in r.message
 
 
+def test_unknown_path_planner_or_search_is_an_invalid_input_status_naming_it(reach, images):
+    r = reach.plan(*images, path_planner="astar")
+    assert r.status == "invalid_input" and "unknown path planner 'astar'" in r.message
+    r = reach.plan_latent(reach.encode(images[0]), reach.encode(images[1]), search="mppi")
+    assert r.status == "invalid_input" and "unknown search 'mppi' (none, cem)" in r.message
+
+
 def test_float_image_raises_value_error_naming_the_dtype(reach, images):
     with pytest.raises(ValueError, match="uint8.*float32"):
         reach.plan(images[0].astype(np.float32), images[1])
