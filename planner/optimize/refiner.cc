@@ -9,8 +9,45 @@
 #include <stdexcept>
 
 #include "stamo/common/json_options.h"
+#include "stamo/planner/plan.h"
 
 namespace stamo {
+
+std::string_view to_string(RefinerAlgorithm algorithm) {
+  switch (algorithm) {
+    case RefinerAlgorithm::kMma: return "mma";
+    case RefinerAlgorithm::kSlsqp: return "slsqp";
+    case RefinerAlgorithm::kLbfgs: return "lbfgs";
+  }
+  return "unknown";
+}
+
+RefinerAlgorithm parse_refiner_algorithm(std::string_view name) {
+  for (const RefinerAlgorithm a : {RefinerAlgorithm::kSlsqp, RefinerAlgorithm::kMma, RefinerAlgorithm::kLbfgs})
+    if (to_string(a) == name) return a;
+  throw std::invalid_argument("refiner: unknown algorithm '" + printable(std::string(name)) + "' (slsqp, mma, lbfgs)");
+}
+
+void to_json(nlohmann::json& j, RefinerAlgorithm v) { j = std::string(to_string(v)); }
+void from_json(const nlohmann::json& j, RefinerAlgorithm& v) {
+  if (!j.is_string()) throw std::invalid_argument("refiner: algorithm must be a string, not " + j.dump());
+  v = parse_refiner_algorithm(j.get<std::string>());
+}
+
+void RefinerOptions::validate() const {
+  const auto fail = [](const std::string& m) { return std::invalid_argument("RefinerOptions: " + m); };
+  if (algorithm != RefinerAlgorithm::kMma && algorithm != RefinerAlgorithm::kSlsqp && algorithm != RefinerAlgorithm::kLbfgs)
+    throw fail("algorithm must be mma, slsqp or lbfgs, got " + std::to_string(static_cast<int>(algorithm)));
+  for (const auto& [name, w] : {std::pair{"w_head", w_head}, std::pair{"w_smooth", w_smooth},
+                                std::pair{"w_goal", w_goal}, std::pair{"max_step_norm", max_step_norm}})
+    if (!(w >= 0) || !std::isfinite(w)) throw fail(std::string(name) + " must be finite and >= 0, got " + std::to_string(w));
+  if (max_eval < 1) throw fail("max_eval must be >= 1, got " + std::to_string(max_eval));
+  if (!(max_time_ms >= 0)) throw fail("max_time_ms must be >= 0, got " + std::to_string(max_time_ms));
+  for (const auto& [name, t] : {std::pair{"ftol_rel", ftol_rel}, std::pair{"xtol_rel", xtol_rel}})
+    if (!(t >= 0) || !std::isfinite(t)) throw fail(std::string(name) + " must be finite and >= 0, got " + std::to_string(t));
+  if (algorithm == RefinerAlgorithm::kLbfgs && max_step_norm > 0)
+    throw fail("lbfgs takes bounds only; max_step_norm needs slsqp or mma");
+}
 
 void to_json(nlohmann::json& j, const RefinerOptions& o) {
   j = nlohmann::json{{"algorithm", o.algorithm},   {"w_head", o.w_head},
@@ -36,11 +73,13 @@ void from_json(const nlohmann::json& j, RefinerOptions& o) {
 
 namespace {
 
-nlopt::algorithm algorithm_of(const std::string& name) {
-  if (name == "slsqp") return nlopt::LD_SLSQP;
-  if (name == "mma") return nlopt::LD_MMA;
-  if (name == "lbfgs") return nlopt::LD_LBFGS;
-  throw std::invalid_argument("refiner: unknown algorithm '" + name + "' (slsqp, mma, lbfgs)");
+nlopt::algorithm algorithm_of(RefinerAlgorithm a) {
+  switch (a) {
+    case RefinerAlgorithm::kSlsqp: return nlopt::LD_SLSQP;
+    case RefinerAlgorithm::kMma: return nlopt::LD_MMA;
+    case RefinerAlgorithm::kLbfgs: return nlopt::LD_LBFGS;
+  }
+  throw std::invalid_argument("refiner: unknown algorithm " + std::to_string(static_cast<int>(a)) + " (slsqp, mma, lbfgs)");
 }
 
 const char* result_name(nlopt::result r) {
@@ -183,14 +222,7 @@ void norm_cb(unsigned m, double* result, unsigned n, const double* u, double* gr
 
 Problem build(const RefineProblem& pr, const ForwardModel* model, const RefinerOptions& o) {
   const auto fail = [](const std::string& m) { return std::invalid_argument("refiner: " + m); };
-  for (const auto& [name, w] : {std::pair{"w_head", o.w_head}, std::pair{"w_smooth", o.w_smooth},
-                                std::pair{"w_goal", o.w_goal}, std::pair{"max_step_norm", o.max_step_norm}})
-    if (!(w >= 0) || !std::isfinite(w)) throw fail(std::string(name) + " must be finite and >= 0, got " + std::to_string(w));
-  if (o.max_eval < 1) throw fail("max_eval must be >= 1, got " + std::to_string(o.max_eval));
-  if (!(o.max_time_ms >= 0)) throw fail("max_time_ms must be >= 0, got " + std::to_string(o.max_time_ms));
-  algorithm_of(o.algorithm);
-  if (o.algorithm == "lbfgs" && o.max_step_norm > 0)
-    throw fail("lbfgs takes bounds only; max_step_norm needs slsqp or mma");
+  o.validate();
 
   const int a = static_cast<int>(pr.head_actions.cols());
   const int steps = static_cast<int>(pr.head_actions.rows());

@@ -72,7 +72,7 @@ struct CompareArgs {
   std::string dinowm_objective = "last";
   std::set<std::string> given;  // the long names of the flags given ("--cem-iters", ...)
   std::string pictures;  // folder: one PNG per episode and method
-  std::string stamo_path = PlanOptions{}.path_planner;  // StaMo's latent path planner
+  std::string stamo_path = std::string(to_string(kDefaultPathPlanner));  // StaMo's latent path planner
   std::string data;       // optional: recompute predictor errors + NN picture
   std::string nn_out;
   std::string chart_from;  // re-draw the chart from this report JSON instead of running
@@ -268,7 +268,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
     const cv::Mat grey(manifest.image.height, manifest.image.width, CV_8UC3, cv::Scalar(128, 128, 128));
     if (stamo) {
       PlanOptions po;
-      po.path_planner = a.stamo_path;
+      po.path_planner = parse_path_planner(a.stamo_path);
       (void)stamo->plan(grey, grey, po);
     }
     if (dwm) {
@@ -286,7 +286,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
   std::unique_ptr<StamoEpisodePlanner> stamo_ep;
   if (stamo) {
     StamoEpisodeOptions so;
-    so.plan.path_planner = a.stamo_path;
+    so.plan.path_planner = parse_path_planner(a.stamo_path);
     so.seed_per_episode = true;
     stamo_ep = std::make_unique<StamoEpisodePlanner>(*stamo, so);
   }
