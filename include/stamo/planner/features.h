@@ -27,7 +27,7 @@ struct FeatureOptions {
   int pixel_grid = 8;  ///< side of the pooled pixel image
   /// Dense patch maps (grid x grid x d) are average-pooled to dense_grid x
   /// dense_grid x d (when grid is a multiple of it), 4 x 4 x 64 = 1024 values
-  /// for the built-in encoder, as measured in NOTES.md.
+  /// for the built-in encoder (what the probes compare against).
   int dense_grid = 4;
   /// Throws std::invalid_argument naming the first bad field and its value (pixel_grid in [1, 256],
   /// dense_grid in [1, 64]).
