@@ -381,8 +381,8 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
                                                        " executed per call"
                                                  : ", executed once"));
         if (!r.success) pic.notes.push_back("ended: " + r.message.substr(0, 56));
-        char name[96];
-        std::snprintf(name, sizeof name, "%s_episode%03d.png", m.c_str(), ep);
+        char name[128];  // the env in the name: one folder may hold several environments' runs
+        std::snprintf(name, sizeof name, "%s_%s_episode%03d.png", a.env.c_str(), m.c_str(), ep);
         write_rgb(fs::path(a.pictures) / name, render_episode_picture(*env, pic), a.force);
       }
       mr.episodes.push_back(std::move(rec));
@@ -476,7 +476,7 @@ void add_compare_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--stamo-path", a->stamo_path, "StaMo's latent path planner (default: the planner's)")
       ->check(CLI::IsMember(path_planner_names()));
   c->add_option("--pictures", a->pictures,
-                "Folder: one PNG per episode and method (<method>_episodeNNN.png): the path taken over the "
+                "Folder: one PNG per episode and method (<env>_<method>_episodeNNN.png): the path taken over the "
                 "top-down view, each plan's end, start/goal/final frames, predicted cost against distance per call");
   c->add_option("--data", a->data, "Dataset: recompute the predictor's held-out errors and the NN picture");
   c->add_option("--nn-out", a->nn_out, "With --data: write the nearest-neighbour picture (PNG)");
