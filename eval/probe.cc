@@ -88,12 +88,22 @@ nlohmann::json ProbeReport::to_json() const {
   return j;
 }
 
+void ProbeOptions::validate() const {
+  const auto fail = [](const std::string& m) { return std::invalid_argument("ProbeOptions: " + m); };
+  if (horizons.empty()) throw fail("horizons must not be empty");
+  for (int k : horizons)
+    if (k < 1) throw fail("every horizon must be >= 1, got " + std::to_string(k));
+  if (!ridge && !mlp) throw fail("fit at least one head (ridge or mlp)");
+  if (val_every < 2) throw fail("val_every must be >= 2, got " + std::to_string(val_every));
+  if (max_train_tuples < 0) throw fail("max_train_tuples must be >= 0, got " + std::to_string(max_train_tuples));
+  if (ridge) ridge_options.validate();
+  if (mlp) mlp_options.validate();
+}
+
 ProbeReport run_probe(const std::vector<FeatureSet>& sets, const ProbeOptions& o,
                       const std::function<void(const std::string&)>& progress) {
   if (sets.empty()) throw std::invalid_argument("probe: no feature sets");
-  if (o.horizons.empty()) throw std::invalid_argument("probe: no horizons");
-  for (int k : o.horizons)
-    if (k < 1) throw std::invalid_argument("probe: horizon must be >= 1, got " + std::to_string(k));
+  o.validate();
   ProbeReport report;
   report.horizons = o.horizons;
   using clock = std::chrono::steady_clock;

@@ -540,12 +540,19 @@ void set_predictor_threads(int threads) {
   at::set_num_threads(threads);
 }
 
+void PredictorTrainOptions::validate() const {
+  const auto fail = [](const std::string& m) { return std::invalid_argument("PredictorTrainOptions: " + m); };
+  if (steps < 1) throw fail("steps must be >= 1, got " + std::to_string(steps));
+  if (batch < 1) throw fail("batch must be >= 1, got " + std::to_string(batch));
+  if (!(lr > 0) || !std::isfinite(lr)) throw fail("lr must be finite and > 0, got " + std::to_string(lr));
+  if (!(weight_decay >= 0) || !std::isfinite(weight_decay))
+    throw fail("weight_decay must be finite and >= 0, got " + std::to_string(weight_decay));
+  if (threads < 0) throw fail("threads must be >= 0, got " + std::to_string(threads));
+}
+
 double train_predictor(LatentDynamics& predictor, const std::vector<FeatureEpisode>& train,
                        const PredictorTrainOptions& options, const TrainProgress& progress) {
-  if (options.steps < 1 || options.batch < 1 || !(options.lr > 0))
-    throw std::invalid_argument("train_predictor: steps, batch and lr must be positive (steps " +
-                                std::to_string(options.steps) + ", batch " + std::to_string(options.batch) +
-                                ", lr " + std::to_string(options.lr) + ")");
+  options.validate();
   auto& im = *predictor.impl_;
   const auto& o = im.o;
   if (options.threads > 0) at::set_num_threads(options.threads);

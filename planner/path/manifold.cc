@@ -29,14 +29,19 @@ double kth_distance(Eigen::VectorXf& d2, int k) {
 
 }  // namespace
 
+void ManifoldOptions::validate() const {
+  const auto fail = [](const std::string& m) { return std::invalid_argument("ManifoldOptions: " + m); };
+  if (max_points < 0) throw fail("max_points must be >= 0, got " + std::to_string(max_points));
+  if (k < 1) throw fail("k must be >= 1, got " + std::to_string(k));
+  if (!(quantile > 0 && quantile <= 1)) throw fail("quantile must be in (0, 1], got " + std::to_string(quantile));
+  if (!(radius_scale > 0) || !std::isfinite(radius_scale))
+    throw fail("radius_scale must be finite and > 0, got " + std::to_string(radius_scale));
+}
+
 LatentManifold LatentManifold::build(const std::vector<LatentState>& latents,
                                      const ManifoldOptions& options, std::mt19937_64& rng,
                                      int chunk, double motion_length) {
-  if (options.k < 1) throw std::invalid_argument("LatentManifold: k must be >= 1, got " +
-                                                 std::to_string(options.k));
-  if (!(options.quantile > 0 && options.quantile <= 1))
-    throw std::invalid_argument("LatentManifold: quantile must be in (0, 1], got " +
-                                std::to_string(options.quantile));
+  options.validate();
   if (static_cast<int>(latents.size()) < options.k + 1)
     throw std::invalid_argument("LatentManifold: need at least k + 1 = " +
                                 std::to_string(options.k + 1) + " latents, got " +

@@ -41,6 +41,9 @@ struct PredictorTrainOptions {
   double weight_decay = 1e-4;
   uint64_t seed = 0;
   int threads = 1;         ///< torch intra-op threads (0: leave as is); 1 is fastest on a loaded machine
+  /// Throws std::invalid_argument naming the first value out of range (steps, batch >= 1; lr finite
+  /// and > 0; weight_decay finite and >= 0; threads >= 0).
+  void validate() const;
 };
 
 /// Dense features and actions of one episode, as training and evaluation use them.

@@ -21,6 +21,9 @@ struct ManifoldOptions {
   /// Multiplies the quantile. Above 1 because a point between data latents
   /// is farther from its k-th neighbour than a data latent is (leave-one-out).
   double radius_scale = 1.5;
+  /// Throws std::invalid_argument naming the first value out of range (max_points >= 0, k >= 1,
+  /// quantile in (0, 1], radius_scale finite and > 0).
+  void validate() const;
 };
 
 /// Most points one chord check tests: a chord that needs more at its resolution is reported invalid

@@ -32,6 +32,9 @@ struct ProbeOptions {
   int val_every = 10;
   int max_train_tuples = 0; ///< subsample the fit tuples (0: all)
   uint64_t seed = 0;
+  /// Throws std::invalid_argument naming the first value out of range (horizons non-empty, each
+  /// >= 1; at least one head; val_every >= 2; max_train_tuples >= 0; the heads' own options).
+  void validate() const;
 };
 
 /// One measured cell: held-out MSE per action element.

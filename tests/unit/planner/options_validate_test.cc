@@ -8,6 +8,8 @@
 #include <string>
 
 #include "stamo/planner/features.h"
+#include "stamo/planner/latent_dynamics.h"
+#include "stamo/planner/manifold.h"
 #include "stamo/planner/mlp_head.h"
 #include "stamo/planner/refiner.h"
 #include "stamo/planner/ridge.h"
@@ -115,6 +117,40 @@ TEST(FeatureOptions, DefaultsPassAndABadValueIsRefusedNamingTheField) {
   o = {};
   o.pixel_grid = 100000;
   EXPECT_TRUE(names(refusal(o), {"pixel_grid", "100000"}));
+}
+
+TEST(ManifoldOptions, DefaultsPassAndABadValueIsRefusedNamingTheField) {
+  EXPECT_EQ(refusal(ManifoldOptions{}), "");
+  ManifoldOptions o;
+  o.quantile = 1.5;
+  EXPECT_TRUE(names(refusal(o), {"ManifoldOptions", "quantile", "1.5"}));
+  o = {};
+  o.radius_scale = std::numeric_limits<double>::infinity();
+  EXPECT_TRUE(names(refusal(o), {"radius_scale", "inf"}));
+  o = {};
+  o.k = 0;
+  EXPECT_TRUE(names(refusal(o), {"k must be >= 1", "0"}));
+  // LatentManifold::build refuses them the same way, before touching the latents.
+  std::mt19937_64 rng(0);
+  try {
+    LatentManifold::build({}, o, rng);
+    ADD_FAILURE() << "k = 0 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_TRUE(names(e.what(), {"ManifoldOptions", "k must be >= 1"}));
+  }
+}
+
+TEST(PredictorTrainOptions, DefaultsPassAndABadValueIsRefusedNamingTheField) {
+  EXPECT_EQ(refusal(PredictorTrainOptions{}), "");
+  PredictorTrainOptions o;
+  o.lr = 0;
+  EXPECT_TRUE(names(refusal(o), {"PredictorTrainOptions", "lr", "0"}));
+  o = {};
+  o.batch = -3;
+  EXPECT_TRUE(names(refusal(o), {"batch", "-3"}));
+  o = {};
+  o.weight_decay = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(names(refusal(o), {"weight_decay", "nan"}));
 }
 
 }  // namespace

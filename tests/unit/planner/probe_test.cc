@@ -62,6 +62,24 @@ TEST(ProbeTest, TooShortEpisodesAreReportedNotCrashed) {
   EXPECT_THROW(run_probe(synthetic_sets(), o), std::invalid_argument);
 }
 
+TEST(ProbeOptions, DefaultsPassAndABadValueIsRefusedNamingTheField) {
+  ProbeOptions o;
+  EXPECT_NO_THROW(o.validate());
+  o.horizons = {1, 0};
+  try {
+    o.validate();
+    ADD_FAILURE() << "horizon 0 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("ProbeOptions: every horizon must be >= 1, got 0"), std::string::npos) << e.what();
+  }
+  o = {};
+  o.ridge = o.mlp = false;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o = {};
+  o.mlp_options.hidden = 0;  // the heads' own options are checked too
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+}
+
 TEST(FeaturesTest, PooledPixelsAndDensePoolingHaveTheDocumentedShape) {
   cv::Mat img(64, 64, CV_8UC3, cv::Scalar(255, 0, 0));
   img(cv::Rect(0, 0, 8, 8)).setTo(cv::Scalar(0, 255, 0));
