@@ -15,6 +15,7 @@
 #include <ctime>
 
 #include "stamo/planner/runner.h"
+#include "number_text.h"
 
 namespace stamo {
 namespace {
@@ -159,11 +160,7 @@ Report from_old_eval(const json& j) {
   return r;
 }
 
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
+using eval_text::fmt;
 
 std::string scalar_text(const json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
 

@@ -11,6 +11,7 @@
 #include "stamo/common/atomic_file.h"
 #include "stamo/eval/report.h"
 #include "stamo/eval/report_table.h"
+#include "number_text.h"
 
 namespace stamo {
 namespace {
@@ -21,13 +22,8 @@ constexpr const char* kOpen = "<!-- generated: stamo report ";
 constexpr const char* kClose = "-->";
 constexpr size_t kMaxArgs = 256;  ///< reports one directive may name
 
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
-
-std::string ms(double v) { return v >= 1000 ? fmt("%.1f s", v / 1000) : fmt("%.1f ms", v); }
+using eval_text::fmt;
+using eval_text::ms;
 
 /// The scalar settings of a method that tell runs apart, as "key=value" joined by ", " (sorted by key).
 std::string settings_text(const nlohmann::json& s) {

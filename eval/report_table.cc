@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "stamo/eval/report.h"
+#include "number_text.h"
 
 namespace stamo {
 namespace {
@@ -29,12 +30,7 @@ fs::path env_report(const fs::path& dir, const std::string& env) {
   return out;
 }
 
-std::string ms(double v) {
-  char b[32];
-  if (v >= 1000) std::snprintf(b, sizeof b, "%.1f s", v / 1000);
-  else std::snprintf(b, sizeof b, "%.1f ms", v);
-  return b;
-}
+using eval_text::ms;
 
 }  // namespace
 
