@@ -6,7 +6,7 @@
 #include "stamo/common/timing.h"
 #include "stamo/dinowm/dinowm_planner.h"
 #include "stamo/planner/planner.h"
-#include "stamo/planner/runner.h"
+#include "stamo/eval/runner.h"
 
 namespace stamo {
 

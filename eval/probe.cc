@@ -1,4 +1,4 @@
-#include "stamo/planner/probe.h"
+#include "stamo/eval/probe.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,7 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "stamo/planner/action_head.h"
+#include "stamo/models/action_head.h"
 
 namespace stamo {
 

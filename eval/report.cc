@@ -14,7 +14,7 @@
 #include <sys/utsname.h>
 #include <ctime>
 
-#include "stamo/planner/runner.h"
+#include "stamo/eval/runner.h"
 #include "number_text.h"
 
 namespace stamo {

@@ -1,4 +1,4 @@
-#include "stamo/planner/runner.h"
+#include "stamo/eval/runner.h"
 
 #include <algorithm>
 #include <chrono>

@@ -12,11 +12,11 @@
 #include <stdexcept>
 
 #include "stamo/latent/bundle.h"
-#include "stamo/planner/action_head.h"
-#include "stamo/planner/forward_model.h"
-#include "stamo/planner/manifold.h"
-#include "stamo/planner/transition_graph.h"
-#include "stamo/planner/tuples.h"
+#include "stamo/models/action_head.h"
+#include "stamo/models/forward_model.h"
+#include "stamo/path/manifold.h"
+#include "stamo/path/transition_graph.h"
+#include "stamo/models/tuples.h"
 #include "stamo/common/json_options.h"
 #include "stamo/common/timing.h"
 

@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "stamo/latent/encoder.h"
-#include "stamo/planner/plan.h"
+#include "stamo/models/plan.h"
 #include "stamo/planner/planner.h"
 #include "stamo/service/messages.h"
 #include "stamo/service/plan_client.h"

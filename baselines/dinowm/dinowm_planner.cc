@@ -1,5 +1,5 @@
 // The DINO-WM baseline: dense patch features of the bundle's encoder, its dense predictor, and the
-// neutral dynamics search (stamo/planner/dynamics_search.h).
+// neutral dynamics search (stamo/optimize/dynamics_search.h).
 #include "stamo/dinowm/dinowm_planner.h"
 
 #include <algorithm>

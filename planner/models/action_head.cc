@@ -1,4 +1,4 @@
-#include "stamo/planner/action_head.h"
+#include "stamo/models/action_head.h"
 
 #include <cmath>
 #include <fstream>
@@ -8,7 +8,7 @@
 #include <system_error>
 
 #include "stamo/common/atomic_file.h"
-#include "stamo/planner/mlp_head.h"
+#include "stamo/models/mlp_head.h"
 
 namespace stamo {
 

@@ -1,4 +1,4 @@
-#include "stamo/planner/features.h"
+#include "stamo/models/features.h"
 
 #include <algorithm>
 #include <cmath>

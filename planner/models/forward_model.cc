@@ -1,11 +1,11 @@
-#include "stamo/planner/forward_model.h"
+#include "stamo/models/forward_model.h"
 
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
 #include "stamo/common/atomic_file.h"
-#include "stamo/planner/action_head.h"
+#include "stamo/models/action_head.h"
 
 namespace stamo {
 namespace {

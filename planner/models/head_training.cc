@@ -1,4 +1,4 @@
-#include "stamo/planner/head_training.h"
+#include "stamo/models/head_training.h"
 
 #include <spdlog/spdlog.h>
 
@@ -11,11 +11,11 @@
 #include "stamo/latent/bundle.h"
 #include "stamo/latent/bundle_init.h"
 #include "stamo/latent/bundle_update.h"
-#include "stamo/planner/action_head.h"
-#include "stamo/planner/features.h"
-#include "stamo/planner/forward_model.h"
+#include "stamo/models/action_head.h"
+#include "stamo/models/features.h"
+#include "stamo/models/forward_model.h"
 #include "stamo/common/timing.h"
-#include "stamo/planner/mlp_head.h"
+#include "stamo/models/mlp_head.h"
 
 namespace stamo {
 namespace {

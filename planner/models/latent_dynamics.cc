@@ -1,5 +1,5 @@
 // LatentDynamics: the ViT dynamics model over N x d tokens (the DINO-WM predictor's architecture; libtorch).
-#include "stamo/planner/latent_dynamics.h"
+#include "stamo/models/latent_dynamics.h"
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>

@@ -1,5 +1,5 @@
 // The only torch translation unit of the heads: training. Inference is Eigen.
-#include "stamo/planner/mlp_head.h"
+#include "stamo/models/mlp_head.h"
 
 #include <spdlog/spdlog.h>
 #include <torch/torch.h>
@@ -15,7 +15,7 @@
 #include <stdexcept>
 
 #include "stamo/common/atomic_file.h"
-#include "stamo/planner/plan.h"
+#include "stamo/models/plan.h"
 #include "stamo/common/timing.h"
 
 namespace stamo {

@@ -1,4 +1,4 @@
-#include "stamo/planner/plan.h"
+#include "stamo/models/plan.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
-#include "stamo/planner/latent_path.h"
+#include "stamo/path/latent_path.h"
 
 namespace stamo {
 

@@ -1,4 +1,4 @@
-#include "stamo/planner/plan_warnings.h"
+#include "stamo/models/plan_warnings.h"
 
 #include <cmath>
 #include <cstdio>

@@ -1,4 +1,4 @@
-#include "stamo/planner/predictor_training.h"
+#include "stamo/models/predictor_training.h"
 
 #include <spdlog/spdlog.h>
 

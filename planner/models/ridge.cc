@@ -1,4 +1,4 @@
-#include "stamo/planner/ridge.h"
+#include "stamo/models/ridge.h"
 
 #include <Eigen/Eigenvalues>
 #include <cmath>

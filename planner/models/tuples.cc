@@ -1,4 +1,4 @@
-#include "stamo/planner/tuples.h"
+#include "stamo/models/tuples.h"
 
 #include <algorithm>
 #include <numeric>

@@ -1,5 +1,5 @@
 // Search for action chunks through learned latent dynamics: CEM or gradient descent (as DINO-WM).
-#include "stamo/planner/dynamics_search.h"
+#include "stamo/optimize/dynamics_search.h"
 
 #include <algorithm>
 #include <chrono>

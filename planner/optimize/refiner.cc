@@ -1,4 +1,4 @@
-#include "stamo/planner/refiner.h"
+#include "stamo/optimize/refiner.h"
 
 #include <algorithm>
 #include <chrono>
@@ -9,7 +9,7 @@
 #include <stdexcept>
 
 #include "stamo/common/json_options.h"
-#include "stamo/planner/plan.h"
+#include "stamo/models/plan.h"
 
 namespace stamo {
 

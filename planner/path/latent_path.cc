@@ -1,4 +1,4 @@
-#include "stamo/planner/latent_path.h"
+#include "stamo/path/latent_path.h"
 
 #include <ompl/base/PlannerTerminationCondition.h>
 #include <ompl/base/ProblemDefinition.h>
@@ -24,7 +24,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "stamo/planner/roadmap.h"
+#include "stamo/path/roadmap.h"
 
 namespace stamo {
 namespace ob = ompl::base;

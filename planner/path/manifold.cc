@@ -1,4 +1,4 @@
-#include "stamo/planner/manifold.h"
+#include "stamo/path/manifold.h"
 
 #include <nlohmann/json.hpp>
 

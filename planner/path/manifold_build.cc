@@ -1,4 +1,4 @@
-#include "stamo/planner/manifold_build.h"
+#include "stamo/path/manifold_build.h"
 
 #include "bundle_part.h"
 

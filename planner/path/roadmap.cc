@@ -1,4 +1,4 @@
-#include "stamo/planner/roadmap.h"
+#include "stamo/path/roadmap.h"
 
 #include <algorithm>
 #include <cmath>

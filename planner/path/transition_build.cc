@@ -1,4 +1,4 @@
-#include "stamo/planner/transition_build.h"
+#include "stamo/path/transition_build.h"
 
 #include "bundle_part.h"
 

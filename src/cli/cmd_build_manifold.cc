@@ -7,7 +7,7 @@
 
 #include "cli_util.h"
 #include "commands.h"
-#include "stamo/planner/manifold_build.h"
+#include "stamo/path/manifold_build.h"
 #include "stamo/planner/planner.h"
 
 namespace stamo::cli {

@@ -7,7 +7,7 @@
 
 #include "cli_util.h"
 #include "commands.h"
-#include "stamo/planner/transition_build.h"
+#include "stamo/path/transition_build.h"
 
 namespace stamo::cli {
 

@@ -26,11 +26,11 @@
 #include "stamo/dinowm/dinowm_defaults.h"
 #include "stamo/latent/bundle_init.h"
 #include "stamo/latent/bundle_update.h"
-#include "stamo/planner/head_training.h"
-#include "stamo/planner/manifold_build.h"
-#include "stamo/planner/transition_build.h"
+#include "stamo/models/head_training.h"
+#include "stamo/path/manifold_build.h"
+#include "stamo/path/transition_build.h"
 #include "stamo/planner/planner.h"
-#include "stamo/planner/predictor_training.h"
+#include "stamo/models/predictor_training.h"
 
 namespace stamo::cli {
 namespace {

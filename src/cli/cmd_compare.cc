@@ -1,7 +1,7 @@
 // `stamo compare`: StaMo (open loop, MPC) against the DINO-WM style baseline
 // (CEM open loop, CEM MPC) on identical start/goal pairs with the same
 // environment step budget. Every method runs in the one episode loop
-// (run_episode, stamo/planner/runner.h) through its EpisodePlanner adapter.
+// (run_episode, stamo/eval/runner.h) through its EpisodePlanner adapter.
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -35,7 +35,7 @@
 #include "stamo/eval/report.h"
 #include "stamo/eval/training_seeds.h"
 #include "stamo/planner/planner.h"
-#include "stamo/planner/runner.h"
+#include "stamo/eval/runner.h"
 #include "stamo/sim/environment.h"
 
 namespace stamo::cli {

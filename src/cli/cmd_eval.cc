@@ -17,9 +17,9 @@
 #include "stamo/eval/report.h"
 #include "stamo/eval/training_seeds.h"
 #include "stamo/latent/bundle.h"
-#include "stamo/planner/latent_path.h"
+#include "stamo/path/latent_path.h"
 #include "stamo/planner/planner.h"
-#include "stamo/planner/runner.h"
+#include "stamo/eval/runner.h"
 #include "stamo/sim/environment.h"
 
 namespace stamo::cli {

@@ -13,9 +13,9 @@
 #include "commands.h"
 #include "plan_viz.h"
 #include "stamo/latent/stamo_encoder.h"
-#include "stamo/planner/latent_path.h"
-#include "stamo/planner/manifold.h"
-#include "stamo/planner/plan_warnings.h"
+#include "stamo/path/latent_path.h"
+#include "stamo/path/manifold.h"
+#include "stamo/models/plan_warnings.h"
 #include "stamo/planner/planner.h"
 
 namespace stamo::cli {

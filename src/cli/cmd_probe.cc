@@ -15,8 +15,8 @@
 #include "commands.h"
 #include "stamo/data/dataset.h"
 #include "stamo/latent/bundle.h"
-#include "stamo/planner/features.h"
-#include "stamo/planner/probe.h"
+#include "stamo/models/features.h"
+#include "stamo/eval/probe.h"
 #include "stamo/common/timing.h"
 
 namespace stamo::cli {

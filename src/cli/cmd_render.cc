@@ -5,7 +5,7 @@
 
 #include "cli_util.h"
 #include "commands.h"
-#include "stamo/planner/runner.h"
+#include "stamo/eval/runner.h"
 #include "stamo/sim/environment.h"
 
 namespace stamo::cli {

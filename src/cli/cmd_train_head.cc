@@ -8,7 +8,7 @@
 #include "cli_util.h"
 #include "commands.h"
 #include "stamo/latent/bundle.h"
-#include "stamo/planner/head_training.h"
+#include "stamo/models/head_training.h"
 
 namespace stamo::cli {
 namespace {

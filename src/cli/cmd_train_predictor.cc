@@ -11,7 +11,7 @@
 #include "commands.h"
 #include "predictor_data.h"
 #include "stamo/latent/bundle.h"
-#include "stamo/planner/predictor_training.h"
+#include "stamo/models/predictor_training.h"
 
 namespace stamo::cli {
 

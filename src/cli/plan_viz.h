@@ -2,7 +2,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "stamo/planner/plan.h"
+#include "stamo/models/plan.h"
 #include "stamo/planner/planner.h"
 
 namespace stamo::cli {

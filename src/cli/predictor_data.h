@@ -7,7 +7,7 @@
 
 #include "stamo/data/dataset.h"
 #include "stamo/latent/encoder.h"
-#include "stamo/planner/latent_dynamics.h"
+#include "stamo/models/latent_dynamics.h"
 
 namespace stamo::cli {
 

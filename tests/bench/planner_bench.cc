@@ -18,12 +18,12 @@
 
 #include "bench_main.h"
 #include "stamo/latent/stamo_encoder.h"
-#include "stamo/planner/action_head.h"
-#include "stamo/planner/forward_model.h"
-#include "stamo/planner/latent_path.h"
-#include "stamo/planner/manifold.h"
+#include "stamo/models/action_head.h"
+#include "stamo/models/forward_model.h"
+#include "stamo/path/latent_path.h"
+#include "stamo/path/manifold.h"
 #include "stamo/planner/planner.h"
-#include "stamo/planner/refiner.h"
+#include "stamo/optimize/refiner.h"
 
 namespace stamo {
 namespace {

@@ -14,10 +14,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "stamo/planner/latent_path.h"
-#include "stamo/planner/manifold.h"
+#include "stamo/path/latent_path.h"
+#include "stamo/path/manifold.h"
 #include "stamo/planner/planner.h"
-#include "stamo/planner/runner.h"
+#include "stamo/eval/runner.h"
 #include "stamo/sim/environment.h"
 #include "test_temp_dir.h"
 

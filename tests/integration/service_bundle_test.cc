@@ -23,8 +23,8 @@
 
 #include "stamo/latent/bundle.h"
 #include "stamo/latent/stamo_encoder.h"
-#include "stamo/planner/action_head.h"
-#include "stamo/planner/tuples.h"
+#include "stamo/models/action_head.h"
+#include "stamo/models/tuples.h"
 #include "stamo/planner/planner.h"
 #include "stamo/service/plan_client.h"
 #include "stamo/service/service_status.h"

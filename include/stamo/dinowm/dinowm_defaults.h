@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "stamo/planner/dynamics_search.h"
+#include "stamo/optimize/dynamics_search.h"
 
 namespace stamo {
 

@@ -12,9 +12,9 @@
 #include "stamo/dinowm/dinowm_defaults.h"
 #include "stamo/latent/encoder.h"
 #include "stamo/planner/deadline.h"
-#include "stamo/planner/dynamics_search.h"
-#include "stamo/planner/latent_dynamics.h"
-#include "stamo/planner/plan.h"
+#include "stamo/optimize/dynamics_search.h"
+#include "stamo/models/latent_dynamics.h"
+#include "stamo/models/plan.h"
 
 namespace stamo {
 

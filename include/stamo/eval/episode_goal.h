@@ -3,7 +3,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 
-#include "stamo/planner/runner.h"
+#include "stamo/eval/runner.h"
 #include "stamo/sim/environment.h"
 
 namespace stamo {

@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "stamo/latent/latent_state.h"
-#include "stamo/planner/dynamics_search.h"
-#include "stamo/planner/plan.h"
+#include "stamo/optimize/dynamics_search.h"
+#include "stamo/models/plan.h"
 
 namespace stamo {
 

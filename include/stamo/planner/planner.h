@@ -13,10 +13,10 @@
 #include "stamo/latent/encoder.h"
 #include "stamo/latent/latent_state.h"
 #include "stamo/planner/deadline.h"
-#include "stamo/planner/dynamics_search.h"
-#include "stamo/planner/latent_path.h"
-#include "stamo/planner/plan.h"
-#include "stamo/planner/refiner.h"
+#include "stamo/optimize/dynamics_search.h"
+#include "stamo/path/latent_path.h"
+#include "stamo/models/plan.h"
+#include "stamo/optimize/refiner.h"
 
 namespace stamo {
 

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "stamo/latent/latent_state.h"
-#include "stamo/planner/plan.h"
+#include "stamo/models/plan.h"
 
 namespace stamo::service {
 

@@ -8,7 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "stamo/eval/episode_goal.h"
-#include "stamo/planner/runner.h"
+#include "stamo/eval/runner.h"
 #include "test_temp_dir.h"
 
 namespace stamo {

@@ -1,4 +1,4 @@
-#include "stamo/planner/action_head.h"
+#include "stamo/models/action_head.h"
 
 #include <gtest/gtest.h>
 
@@ -6,7 +6,7 @@
 #include <fstream>
 
 #include "stamo/common/atomic_file.h"
-#include "stamo/planner/mlp_head.h"
+#include "stamo/models/mlp_head.h"
 #include "synthetic.h"
 
 namespace stamo {

@@ -9,10 +9,10 @@
 
 #include "stamo/data/dataset.h"
 #include "stamo/latent/bundle.h"
-#include "stamo/planner/action_head.h"
-#include "stamo/planner/features.h"
+#include "stamo/models/action_head.h"
+#include "stamo/models/features.h"
 #include "stamo/planner/planner.h"
-#include "stamo/planner/probe.h"
+#include "stamo/eval/probe.h"
 
 namespace stamo {
 namespace {

@@ -22,12 +22,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "planner_fixtures.h"
-#include "stamo/planner/latent_path.h"
-#include "stamo/planner/plan.h"
+#include "stamo/path/latent_path.h"
+#include "stamo/models/plan.h"
 #include "stamo/planner/planner.h"
-#include "stamo/planner/refiner.h"
-#include "stamo/planner/runner.h"
-#include "stamo/planner/tuples.h"
+#include "stamo/optimize/refiner.h"
+#include "stamo/eval/runner.h"
+#include "stamo/models/tuples.h"
 #include "stamo/sim/environment.h"
 #include "stamo/common/timing.h"
 #include "synthetic.h"

@@ -13,7 +13,7 @@
 #endif
 
 #include "stamo/latent/encoder.h"
-#include "stamo/planner/latent_dynamics.h"
+#include "stamo/models/latent_dynamics.h"
 
 namespace stamo::testing {
 

@@ -1,4 +1,4 @@
-#include "stamo/planner/forward_model.h"
+#include "stamo/models/forward_model.h"
 
 #include <gtest/gtest.h>
 

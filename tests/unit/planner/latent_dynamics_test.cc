@@ -1,5 +1,5 @@
 // Tests of the DINO-WM style dynamics predictor on the synthetic disc world.
-#include "stamo/planner/latent_dynamics.h"
+#include "stamo/models/latent_dynamics.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "stamo/planner/latent_path.h"
+#include "stamo/path/latent_path.h"
 
 #include <gtest/gtest.h>
 
@@ -14,7 +14,7 @@
 #include <random>
 
 #include "planner_fixtures.h"
-#include "stamo/planner/dynamics_search.h"
+#include "stamo/optimize/dynamics_search.h"
 
 namespace stamo {
 namespace {

@@ -7,14 +7,14 @@
 #include <stdexcept>
 #include <string>
 
-#include "stamo/planner/features.h"
-#include "stamo/planner/latent_dynamics.h"
-#include "stamo/planner/manifold.h"
-#include "stamo/planner/mlp_head.h"
-#include "stamo/planner/refiner.h"
-#include "stamo/planner/ridge.h"
-#include "stamo/planner/roadmap.h"
-#include "stamo/planner/tuples.h"
+#include "stamo/models/features.h"
+#include "stamo/models/latent_dynamics.h"
+#include "stamo/path/manifold.h"
+#include "stamo/models/mlp_head.h"
+#include "stamo/optimize/refiner.h"
+#include "stamo/models/ridge.h"
+#include "stamo/path/roadmap.h"
+#include "stamo/models/tuples.h"
 
 namespace stamo {
 namespace {

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "stamo/latent/latent_state.h"
-#include "stamo/planner/manifold.h"
+#include "stamo/path/manifold.h"
 
 namespace stamo::testing {
 

@@ -7,7 +7,7 @@
 
 #include "dinowm_fixtures.h"
 #include "planner_world.h"
-#include "stamo/planner/latent_dynamics.h"
+#include "stamo/models/latent_dynamics.h"
 #include "stamo/planner/planner.h"
 
 namespace stamo {

@@ -8,7 +8,7 @@
 #include <thread>
 
 #include "planner_world.h"
-#include "stamo/planner/manifold.h"
+#include "stamo/path/manifold.h"
 
 namespace stamo {
 namespace {

@@ -9,7 +9,7 @@
 
 #include "planner_fixtures.h"
 #include "stamo/latent/encoder.h"
-#include "stamo/planner/action_head.h"
+#include "stamo/models/action_head.h"
 #include "stamo/sim/environment.h"
 
 namespace stamo::testing {

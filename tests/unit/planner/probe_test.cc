@@ -1,10 +1,10 @@
-#include "stamo/planner/probe.h"
+#include "stamo/eval/probe.h"
 
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
 
-#include "stamo/planner/features.h"
+#include "stamo/models/features.h"
 #include "synthetic.h"
 
 namespace stamo {

@@ -1,4 +1,4 @@
-#include "stamo/planner/refiner.h"
+#include "stamo/optimize/refiner.h"
 
 #include <gtest/gtest.h>
 
@@ -7,7 +7,7 @@
 #include <ctime>
 #include <nlohmann/json.hpp>
 
-#include "stamo/planner/action_head.h"
+#include "stamo/models/action_head.h"
 #include "synthetic.h"
 
 namespace stamo {

@@ -1,4 +1,4 @@
-#include "stamo/planner/ridge.h"
+#include "stamo/models/ridge.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "stamo/planner/roadmap.h"
+#include "stamo/path/roadmap.h"
 
 #include <gtest/gtest.h>
 
@@ -7,7 +7,7 @@
 #include <random>
 
 #include "planner_fixtures.h"
-#include "stamo/planner/latent_path.h"
+#include "stamo/path/latent_path.h"
 
 namespace stamo {
 namespace {

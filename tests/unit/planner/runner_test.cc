@@ -1,9 +1,9 @@
-#include "stamo/planner/runner.h"
+#include "stamo/eval/runner.h"
 
 #include <gtest/gtest.h>
 
 #include "planner_world.h"
-#include "stamo/planner/manifold.h"
+#include "stamo/path/manifold.h"
 #include "stamo/planner/planner.h"
 
 namespace stamo {

@@ -7,7 +7,7 @@
 #include <random>
 #include <vector>
 
-#include "stamo/planner/tuples.h"
+#include "stamo/models/tuples.h"
 
 namespace stamo::testing {
 

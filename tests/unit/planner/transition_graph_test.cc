@@ -1,4 +1,4 @@
-#include "stamo/planner/transition_graph.h"
+#include "stamo/path/transition_graph.h"
 
 #include <gtest/gtest.h>
 

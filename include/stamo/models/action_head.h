@@ -8,8 +8,8 @@
 #include <string>
 
 #include "stamo/latent/latent_state.h"
-#include "stamo/planner/ridge.h"
-#include "stamo/planner/tuples.h"
+#include "stamo/models/ridge.h"
+#include "stamo/models/tuples.h"
 
 namespace stamo {
 

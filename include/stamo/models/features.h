@@ -8,7 +8,7 @@
 
 #include "stamo/data/dataset.h"
 #include "stamo/latent/encoder.h"
-#include "stamo/planner/tuples.h"
+#include "stamo/models/tuples.h"
 
 namespace stamo {
 

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "stamo/planner/plan.h"
+#include "stamo/models/plan.h"
 
 namespace stamo {
 

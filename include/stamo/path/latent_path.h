@@ -8,9 +8,9 @@
 
 #include "stamo/latent/latent_state.h"
 #include "stamo/planner/deadline.h"
-#include "stamo/planner/manifold.h"
-#include "stamo/planner/plan.h"
-#include "stamo/planner/roadmap.h"
+#include "stamo/path/manifold.h"
+#include "stamo/models/plan.h"
+#include "stamo/path/roadmap.h"
 
 namespace stamo {
 

@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "stamo/planner/mlp_head.h"
-#include "stamo/planner/ridge.h"
-#include "stamo/planner/tuples.h"
+#include "stamo/models/mlp_head.h"
+#include "stamo/models/ridge.h"
+#include "stamo/models/tuples.h"
 
 namespace stamo {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "stamo/planner/plan.h"
+#include "stamo/models/plan.h"
 #include "stamo/sim/environment.h"
 
 namespace stamo {

@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "stamo/planner/deadline.h"
-#include "stamo/planner/latent_dynamics.h"
-#include "stamo/planner/plan.h"
+#include "stamo/models/latent_dynamics.h"
+#include "stamo/models/plan.h"
 
 namespace stamo {
 

@@ -9,7 +9,7 @@
 
 #include "stamo/latent/latent_state.h"
 #include "stamo/planner/deadline.h"
-#include "stamo/planner/forward_model.h"
+#include "stamo/models/forward_model.h"
 
 namespace stamo {
 

@@ -4,7 +4,7 @@
 #include <utility>
 #include <vector>
 
-#include "stamo/planner/manifold.h"
+#include "stamo/path/manifold.h"
 
 namespace stamo {
 

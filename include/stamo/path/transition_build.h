@@ -5,7 +5,7 @@
 #include <functional>
 #include <string>
 
-#include "stamo/planner/transition_graph.h"
+#include "stamo/path/transition_graph.h"
 
 namespace stamo {
 

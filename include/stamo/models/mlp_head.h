@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "stamo/planner/action_head.h"
-#include "stamo/planner/tuples.h"
+#include "stamo/models/action_head.h"
+#include "stamo/models/tuples.h"
 
 namespace stamo {
 

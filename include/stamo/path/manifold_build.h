@@ -6,7 +6,7 @@
 #include <functional>
 #include <string>
 
-#include "stamo/planner/manifold.h"
+#include "stamo/path/manifold.h"
 
 namespace stamo {
 
