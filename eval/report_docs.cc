@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 #include "stamo/common/atomic_file.h"
 #include "stamo/eval/report.h"
@@ -90,21 +91,36 @@ std::vector<fs::path> expand(const std::string& arg, const fs::path& root, const
   return out;
 }
 
+/// expand() of every argument in [first, last), in order.
+std::vector<fs::path> expand_all(std::vector<std::string>::const_iterator first, std::vector<std::string>::const_iterator last,
+                                 const fs::path& root, const std::string& where) {
+  std::vector<fs::path> files;
+  for (; first != last; ++first)
+    for (auto& f : expand(*first, root, where)) files.push_back(std::move(f));
+  return files;
+}
+
 /// The table a directive's words (after "stamo report ") stand for.
 std::string generate(const std::vector<std::string>& words, const fs::path& root, const std::string& where) {
-  if (words.empty()) throw std::invalid_argument(where + ": no generator named (table, runs, bench, fields, pairs)");
+  if (words.empty()) throw std::invalid_argument(where + ": no generator named (table, successes, ratios, runs, bench, fields, pairs, probe)");
   if (words.size() > kMaxArgs + 1) throw std::invalid_argument(where + ": more than " + std::to_string(kMaxArgs) + " arguments");
   if (words[0] == "table") {
     if (words.size() > 2) throw std::invalid_argument(where + ": 'table' takes at most one directory");
     const std::string dir = words.size() == 2 ? words[1] : "results/compare50";
     return compare_table(root / expand(dir, root, where).front());
   }
+  if (words[0] == "successes") {
+    if (words.size() > 2) throw std::invalid_argument(where + ": 'successes' takes at most one directory");
+    const std::string dir = words.size() == 2 ? words[1] : "results/compare50";
+    return success_table(root / expand(dir, root, where).front());
+  }
+  if (words[0] == "ratios") {
+    if (words.size() < 2) throw std::invalid_argument(where + ": 'ratios' needs at least one report");
+    return ratio_table(expand_all(words.begin() + 1, words.end(), root, where), root);
+  }
   if (words[0] == "runs") {
     if (words.size() < 2) throw std::invalid_argument(where + ": 'runs' needs at least one report");
-    std::vector<fs::path> files;
-    for (size_t i = 1; i < words.size(); ++i)
-      for (auto& f : expand(words[i], root, where)) files.push_back(std::move(f));
-    return runs_table(files, root);
+    return runs_table(expand_all(words.begin() + 1, words.end(), root, where), root);
   }
   if (words[0] == "bench") {
     if (words.size() < 2 || words.size() > 3) throw std::invalid_argument(where + ": 'bench' takes LOG [NAME_PART]");
@@ -115,10 +131,7 @@ std::string generate(const std::vector<std::string>& words, const fs::path& root
     const auto colon = std::find(words.begin(), words.end(), ":");
     if (colon == words.begin() + 1 || colon == words.end() || colon + 1 == words.end())
       throw std::invalid_argument(where + ": 'fields' takes FILE... : KEY... (dotted JSON keys)");
-    std::vector<fs::path> files;
-    for (auto w = words.begin() + 1; w != colon; ++w)
-      for (auto& f : expand(*w, root, where)) files.push_back(std::move(f));
-    return fields_table(files, std::vector<std::string>(colon + 1, words.end()), root);
+    return fields_table(expand_all(words.begin() + 1, colon, root, where), std::vector<std::string>(colon + 1, words.end()), root);
   }
   if (words[0] == "pairs") {
     if (words.size() < 3 || words.size() % 2 == 0)
@@ -133,7 +146,11 @@ std::string generate(const std::vector<std::string>& words, const fs::path& root
     }
     return pairs_table(sides, root);
   }
-  throw std::invalid_argument(where + ": unknown generator '" + words[0] + "' (table, runs, bench, fields, pairs)");
+  if (words[0] == "probe") {
+    if (words.size() < 2) throw std::invalid_argument(where + ": 'probe' needs at least one probe output (JSON)");
+    return probe_table(expand_all(words.begin() + 1, words.end(), root, where), root);
+  }
+  throw std::invalid_argument(where + ": unknown generator '" + words[0] + "' (table, successes, ratios, runs, bench, fields, pairs, probe)");
 }
 
 }  // namespace
@@ -144,9 +161,7 @@ std::string runs_table(const std::vector<fs::path>& reports, const fs::path& roo
          "settings | date |\n|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& f : reports) {
     const Report r = read_report((root / f).string());
-    const std::string date = r.header.contains("date") && r.header["date"].is_string()
-                                 ? r.header["date"].get<std::string>().substr(0, 10)
-                                 : "(not recorded)";
+    const std::string date = report_date_text(r);
     for (const auto& m : r.methods) {
       const MethodAggregate a = aggregate(m);
       out << "| `" << f.string() << "` | " << m.name << " | " << a.successes << "/" << a.episodes << " | "
@@ -204,6 +219,60 @@ std::string fields_table(const std::vector<fs::path>& files, const std::vector<s
       out << " " << cell << " |";
     }
     out << "\n";
+  }
+  return out.str();
+}
+
+std::string probe_table(const std::vector<fs::path>& files, const fs::path& root) {
+  std::ostringstream out;
+  std::vector<int> horizons;
+  for (const auto& f : files) {
+    const nlohmann::json j = nlohmann::json::parse(read_file_capped(root / f, 16u << 20, "probe output"), nullptr, false);
+    const auto bad = [&](const std::string& why) { return std::invalid_argument(f.string() + ": not a probe output (" + why + ")"); };
+    if (j.is_discarded()) throw bad("not JSON");
+    if (!j.is_object() || !j.contains("entries") || !j["entries"].is_array() || !j.contains("horizons") ||
+        !j["horizons"].is_array() || !j.contains("display_scale") || !j["display_scale"].is_number())
+      throw bad("needs entries, horizons and display_scale");
+    std::vector<int> hs;
+    for (const auto& h : j["horizons"]) {
+      if (!h.is_number_integer()) throw bad("a horizon is not an integer");
+      hs.push_back(h.get<int>());
+    }
+    if (horizons.empty()) {
+      horizons = hs;
+      out << "| file | env | features | head |";
+      for (int k : horizons) out << " k=" << k << " |";
+      out << " units |\n|---|---|---|---|";
+      for (size_t i = 0; i < horizons.size(); ++i) out << "---|";
+      out << "---|\n";
+    } else if (hs != horizons) {
+      throw std::invalid_argument(f.string() + ": its horizons differ from " + files.front().string() + "'s");
+    }
+    const double scale = j["display_scale"].get<double>();
+    const int e = static_cast<int>(std::lround(std::log10(scale > 0 ? scale : 1.0)));
+    const std::string units = (e == 0 ? "" : "1e" + std::to_string(-e) + " ") +
+                              (j.contains("action_units") && j["action_units"].is_string() ? j["action_units"].get<std::string>()
+                                                                                          : std::string("(action units)^2"));
+    const std::string env = j.contains("env") && j["env"].is_string() ? j["env"].get<std::string>() : "-";
+    std::vector<std::pair<std::string, std::string>> rows;
+    std::map<std::tuple<std::string, std::string, int>, double> cell;
+    for (const auto& c : j["entries"]) {
+      if (!c.is_object() || !c.contains("features") || !c["features"].is_string() || !c.contains("head") ||
+          !c["head"].is_string() || !c.contains("horizon") || !c["horizon"].is_number_integer() ||
+          !c.contains("test_mse") || !c["test_mse"].is_number())
+        throw bad("an entry needs features, head, horizon and test_mse");
+      const std::pair<std::string, std::string> key{c["features"].get<std::string>(), c["head"].get<std::string>()};
+      if (std::find(rows.begin(), rows.end(), key) == rows.end()) rows.push_back(key);
+      cell[{key.first, key.second, c["horizon"].get<int>()}] = c["test_mse"].get<double>();
+    }
+    for (const auto& [feat, head] : rows) {
+      out << "| `" << f.string() << "` | " << env << " | " << feat << " | " << head << " |";
+      for (int k : horizons) {
+        const auto it = cell.find({feat, head, k});
+        out << " " << (it == cell.end() ? std::string("-") : fmt("%.3f", it->second * scale)) << " |";
+      }
+      out << " " << units << " |\n";
+    }
   }
   return out.str();
 }

@@ -1,6 +1,8 @@
 #include "stamo/eval/report_table.h"
 
+#include <cctype>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <sstream>
 #include <stdexcept>
@@ -30,18 +32,29 @@ fs::path env_report(const fs::path& dir, const std::string& env) {
   return out;
 }
 
+using eval_text::fmt;
 using eval_text::ms;
 
-}  // namespace
+/// "met"/"missed" for StaMo MPC successes `stamo` against DINO-WM MPC's `dwm`, plus push_cube's doubling rule.
+std::string goal_text(const std::string& env, int stamo, int dwm) {
+  std::string goal = std::string(stamo >= dwm ? "met" : "missed") + " (" + std::to_string(stamo) + " vs " +
+                     std::to_string(dwm) + ")";
+  if (env == "push_cube")
+    goal += std::string("; double: ") + ((dwm == 0 && stamo > 0) || (dwm > 0 && stamo >= 2 * dwm) ? "met" : "not shown");
+  return goal;
+}
 
-std::string compare_table(const fs::path& dir) {
+std::string scalar(const nlohmann::json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
+
+/// One row per environment of the four-method comparison in `dir`: `header` (the Markdown header and
+/// its separator line), then for each env `row(env, file, report, methods, aggregates)`, or "not run".
+template <class Row>
+std::string env_table(const fs::path& dir, const char* header, Row row) {
   if (!fs::is_directory(dir)) throw std::invalid_argument(dir.string() + " is not a directory");
   static constexpr const char* kEnvs[] = {"reach", "point_maze", "wall", "push_cube"};
   static constexpr const char* kMethods[] = {"stamo-open", "stamo-mpc", "dinowm-open", "dinowm-mpc"};
   std::ostringstream out;
-  out << "| env (episodes) | StaMo open | StaMo MPC | DINO-WM open | DINO-WM MPC | goal: StaMo MPC >= DINO-WM MPC "
-         "| plan call p50: StaMo open / MPC, DINO-WM open / MPC | ratio open / MPC (goal >= 1000x) | report |\n"
-         "|---|---|---|---|---|---|---|---|---|\n";
+  out << header;
   for (const std::string env : kEnvs) {
     const fs::path f = env_report(dir, env);
     if (f.empty()) {
@@ -49,27 +62,96 @@ std::string compare_table(const fs::path& dir) {
       continue;
     }
     const Report r = read_report(f.string());
+    const MethodReport* m[4];
     MethodAggregate a[4];
     for (int i = 0; i < 4; ++i) {
-      const MethodReport* m = r.method(kMethods[i]);
-      if (!m) throw std::invalid_argument(f.string() + ": no method " + kMethods[i]);
-      a[i] = aggregate(*m);
+      m[i] = r.method(kMethods[i]);
+      if (!m[i]) throw std::invalid_argument(f.string() + ": no method " + kMethods[i]);
+      a[i] = aggregate(*m[i]);
     }
-    auto s = [&](int i) { return std::to_string(a[i].successes) + "/" + std::to_string(a[i].episodes); };
-    const int stamo = a[1].successes, dwm = a[3].successes;
-    std::string goal = std::string(stamo >= dwm ? "met" : "missed") + " (" + std::to_string(stamo) + " vs " +
-                       std::to_string(dwm) + ")";
-    if (env == "push_cube")
-      goal += std::string("; double: ") + ((dwm == 0 && stamo > 0) || (dwm > 0 && stamo >= 2 * dwm) ? "met" : "not shown");
-    const int episodes = r.header.value("episodes", a[0].episodes);
-    char ratios[64];
-    std::snprintf(ratios, sizeof ratios, "%.0fx / %.0fx", speed_ratio(r, "open"), speed_ratio(r, "mpc"));
-    out << "| " << env << " (" << episodes << ") | " << s(0) << " | **" << s(1) << "** | " << s(2) << " | " << s(3)
-        << " | " << goal << " | " << ms(a[0].call_ms_p50) << " / " << ms(a[1].call_ms_p50) << " / "
-        << ms(a[2].call_ms_p50) << " / " << ms(a[3].call_ms_p50) << " | " << ratios << " | `"
-        << f.filename().string() << "` |\n";
+    const auto s = [&](int i) { return std::to_string(a[i].successes) + "/" + std::to_string(a[i].episodes); };
+    out << "| " << env << " (" << r.header.value("episodes", a[0].episodes) << ") | " << s(0) << " | **" << s(1)
+        << "** | " << s(2) << " | " << s(3) << " | " << goal_text(env, a[1].successes, a[3].successes) << " | "
+        << row(r, m, a) << " | `" << f.filename().string() << "` |\n";
   }
   return out.str();
+}
+
+}  // namespace
+
+std::string report_date_text(const Report& r) {
+  return r.header.contains("date") && r.header["date"].is_string() ? r.header["date"].get<std::string>().substr(0, 10)
+                                                                    : "(not recorded)";
+}
+
+std::string dinowm_protocol_text(const nlohmann::json& s) {
+  if (!s.is_object()) return "-";
+  std::vector<std::string> parts;
+  if (s.contains("method") || s.contains("samples")) {
+    std::string cem = s.contains("method") ? scalar(s["method"]) : std::string("cem");
+    for (auto& c : cem) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    if (s.contains("samples")) cem += " " + scalar(s["samples"]) + (s.contains("topk") ? "/" + scalar(s["topk"]) : "");
+    if (s.contains("iterations")) cem += " x " + scalar(s["iterations"]) + " it";
+    parts.push_back(cem);
+  } else if (s.contains("iterations")) {
+    parts.push_back(scalar(s["iterations"]) + " it");
+  }
+  if (s.contains("horizon")) parts.push_back("H " + scalar(s["horizon"]));
+  if (s.contains("objective")) parts.push_back(scalar(s["objective"]));
+  if (parts.empty()) return "-";
+  std::string out;
+  for (const auto& p : parts) out += (out.empty() ? "" : ", ") + p;
+  return out;
+}
+
+std::string success_table(const fs::path& dir) {
+  return env_table(dir,
+                   "| env (episodes) | StaMo open | StaMo MPC | DINO-WM open | DINO-WM MPC | goal: StaMo MPC >= DINO-WM "
+                   "MPC | DINO-WM open loop | DINO-WM MPC | report |\n|---|---|---|---|---|---|---|---|---|\n",
+                   [](const Report&, const MethodReport* const* m, const MethodAggregate*) {
+                     return dinowm_protocol_text(m[2]->settings) + " | " + dinowm_protocol_text(m[3]->settings);
+                   });
+}
+
+std::string ratio_table(const std::vector<fs::path>& reports, const fs::path& root) {
+  std::ostringstream out;
+  out << "| report | env | mode | episodes | StaMo call p50 (calls) | DINO-WM call p50 (calls) | ratio (goal >= 1000x) "
+         "| DINO-WM protocol | date |\n|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& f : reports) {
+    const Report r = read_report((root / f).string());
+    const std::string date = report_date_text(r);
+    int rows = 0;
+    for (const char* mode : {"open", "mpc"}) {
+      const MethodReport* fast = r.method(std::string("stamo-") + mode);
+      const MethodReport* slow = r.method(std::string("dinowm-") + mode);
+      if (!fast || !slow) continue;
+      const MethodAggregate af = aggregate(*fast), as = aggregate(*slow);
+      size_t nf = 0, ns = 0;
+      for (const auto& e : fast->episodes) nf += e.call_ms.size();
+      for (const auto& e : slow->episodes) ns += e.call_ms.size();
+      const double ratio = speed_ratio(r, mode);
+      out << "| `" << f.string() << "` | " << r.header.value("env", std::string("-")) << " | " << mode << " | "
+          << af.episodes << " | " << ms(af.call_ms_p50) << " (" << nf << ") | " << ms(as.call_ms_p50) << " (" << ns
+          << ") | " << fmt("%.0fx", ratio) << " (" << (ratio >= 1000 ? "met" : "missed") << ") | "
+          << dinowm_protocol_text(slow->settings) << " | " << date << " |\n";
+      ++rows;
+    }
+    if (rows == 0) throw std::invalid_argument(f.string() + ": holds no stamo-<mode> and dinowm-<mode> pair");
+  }
+  return out.str();
+}
+
+std::string compare_table(const fs::path& dir) {
+  return env_table(dir,
+                   "| env (episodes) | StaMo open | StaMo MPC | DINO-WM open | DINO-WM MPC | goal: StaMo MPC >= DINO-WM "
+                   "MPC | plan call p50: StaMo open / MPC, DINO-WM open / MPC | ratio open / MPC (goal >= 1000x) | "
+                   "report |\n|---|---|---|---|---|---|---|---|---|\n",
+                   [](const Report& r, const MethodReport* const*, const MethodAggregate* a) {
+                     char ratios[64];
+                     std::snprintf(ratios, sizeof ratios, "%.0fx / %.0fx", speed_ratio(r, "open"), speed_ratio(r, "mpc"));
+                     return ms(a[0].call_ms_p50) + " / " + ms(a[1].call_ms_p50) + " / " + ms(a[2].call_ms_p50) + " / " +
+                            ms(a[3].call_ms_p50) + " | " + ratios;
+                   });
 }
 
 }  // namespace stamo

@@ -76,6 +76,22 @@ void add_report_command(CLI::App& app, GlobalOptions& g) {
   t->add_option("dir", *dir, "Directory of merged compare reports (default results/compare50)");
   t->callback([dir] { std::cout << compare_table(*dir); });
 
+  auto sdir = std::make_shared<std::string>("results/compare50");
+  auto* st = c->add_subcommand("successes",
+                               "Success only, with DINO-WM's protocol per mode, from DIR/<env>.json (for reports whose "
+                               "call times are not speed measurements)");
+  st->add_option("dir", *sdir, "Directory of merged or combined compare reports (default results/compare50)");
+  st->callback([sdir] { std::cout << success_table(*sdir); });
+
+  auto rat = std::make_shared<std::vector<std::string>>();
+  auto* ra = c->add_subcommand("ratios", "Plan-call p50 of StaMo and DINO-WM and their ratio, per report and mode, from "
+                                         "runs chosen as speed measurements");
+  ra->add_option("reports", *rat, "Report JSON files")->required()->check(CLI::ExistingFile);
+  ra->callback([rat] {
+    std::vector<std::filesystem::path> files(rat->begin(), rat->end());
+    std::cout << ratio_table(files);
+  });
+
   auto runs = std::make_shared<std::vector<std::string>>();
   auto* r = c->add_subcommand("runs", "A table of any reports: one row per method (success, steps, plans, call p50, "
                                       "final distance, settings, date)");
@@ -92,7 +108,7 @@ void add_report_command(CLI::App& app, GlobalOptions& g) {
   auto d = std::make_shared<DocsArgs>();
   auto* dc = c->add_subcommand(
       "docs", "Regenerate every table of Markdown files marked '<!-- generated: stamo report GEN ARGS -->' (GEN: "
-              "table or runs; paths relative to the current directory, the repository root)");
+              "table, successes, ratios, runs, bench, fields, pairs, probe; paths relative to the current directory, the repository root)");
   dc->add_option("files", d->files, "Markdown files (e.g. README.md docs/results.md)")->required()->check(CLI::ExistingFile);
   dc->add_flag("--check", d->check, "Change nothing; exit 1 naming every table that differs from its reports");
   dc->callback([d] {

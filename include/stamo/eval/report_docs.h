@@ -25,6 +25,13 @@ std::string bench_table(const std::string& log, const std::string& name_part = "
 std::string fields_table(const std::vector<std::filesystem::path>& files, const std::vector<std::string>& keys,
                          const std::filesystem::path& root = {});
 
+/// The linear-probing table of `stamo --json probe` outputs (read relative to `root`): one row per
+/// file and (features, head) row of its entries, in the entries' order, one column per horizon (the
+/// held-out MSE per action element x the file's display_scale, to 3 decimals) and the units. Throws
+/// std::invalid_argument naming a file that is not a probe output or whose horizons differ from the
+/// first file's.
+std::string probe_table(const std::vector<std::filesystem::path>& files, const std::filesystem::path& root = {});
+
 /// The two-sided exact sign test of paired successes: the chance of a split at least as uneven as
 /// `a_only` against `b_only` discordant pairs if either planner were as likely to be the one that
 /// succeeds (1 when there are none).
@@ -38,9 +45,10 @@ std::string pairs_table(const std::vector<std::pair<std::string, std::string>>& 
 
 /// A Markdown file's generated tables: every line `<!-- generated: stamo report GEN ARGS... -->`
 /// followed by a table (the lines that start with '|') whose content is the output of `stamo report
-/// GEN ARGS...`: `table [DIR]` (compare_table, default results/compare50), `runs REPORT...`
+/// GEN ARGS...`: `table [DIR]` (compare_table, default results/compare50), `successes [DIR]`
+/// (success_table), `ratios REPORT...` (ratio_table), `runs REPORT...`
 /// (runs_table), `bench LOG [NAME_PART]` (bench_table), `fields FILE... : KEY...` (fields_table) or
-/// `pairs REPORT:METHOD REPORT:METHOD...` (pairs_table).
+/// `pairs REPORT:METHOD REPORT:METHOD...` (pairs_table) or `probe FILE...` (probe_table).
 /// An argument with '*' in its file name stands for the matching files of its folder, sorted. Paths are relative to `root` and may not be absolute or contain "..".
 struct GeneratedTables {
   std::string text;                ///< the file with every generated table regenerated

@@ -89,6 +89,31 @@ TEST(ReportDocs, FieldsTableReadsDottedKeysAcrossFilesInAnyFolderMatchedByAStar)
   EXPECT_NE(g.text.find("| `models/wall/manifest.json` | wall | 6.15e-05 | - |"), std::string::npos) << g.text;
 }
 
+TEST(ReportDocs, ProbeTableScalesEachFilesEntriesAndRefusesOtherJsonOrOtherHorizons) {
+  const fs::path root = test_temp_dir("probe");
+  fs::create_directories(root / "results/probe");
+  const auto entry = [](const char* f, const char* h, int k, double mse) {
+    return json{{"features", f}, {"head", h}, {"horizon", k}, {"test_mse", mse}};
+  };
+  std::ofstream(root / "results/probe/reach.json")
+      << json{{"env", "reach"}, {"horizons", {1, 4}}, {"display_scale", 1e5}, {"action_units", "(action units)^2"},
+              {"entries", {entry("mean action", "-", 1, 3.662e-5), entry("mean action", "-", 4, 3.61e-5),
+                           entry("stamo", "linear", 1, 5.28e-6), entry("stamo", "linear", 4, 7.28e-6)}}}
+             .dump();
+  const std::string doc = "<!-- generated: stamo report probe results/probe/*.json -->\n| x |\n";
+  const GeneratedTables g = regenerate_tables(doc, "d.md", root);
+  EXPECT_NE(g.text.find("| file | env | features | head | k=1 | k=4 | units |"), std::string::npos) << g.text;
+  EXPECT_NE(g.text.find("| `results/probe/reach.json` | reach | stamo | linear | 0.528 | 0.728 | 1e-5 (action units)^2 |"),
+            std::string::npos)
+      << g.text;
+  // Another horizon set in a second file, or a JSON that is not a probe output, is refused.
+  std::ofstream(root / "results/probe/wall.json")
+      << json{{"env", "wall"}, {"horizons", {1}}, {"display_scale", 1e4}, {"entries", json::array()}}.dump();
+  EXPECT_THROW(regenerate_tables(doc, "d.md", root), std::invalid_argument);
+  std::ofstream(root / "results/probe/wall.json") << json{{"env", "wall"}}.dump();
+  EXPECT_THROW(regenerate_tables(doc, "d.md", root), std::invalid_argument);
+}
+
 TEST(ReportDocs, SignTestMatchesTheExactBinomialTail) {
   EXPECT_NEAR(sign_test_p(18, 2), 2.0 * (1 + 20 + 190) / 1048576.0, 1e-12);  // 0.0004
   EXPECT_NEAR(sign_test_p(6, 3), 0.508, 1e-3);

@@ -151,5 +151,40 @@ TEST(ReportTable, ARowPerEnvironmentFromItsFullReportOrTheLargestPrefix) {
   EXPECT_THROW(compare_table(d / "missing"), std::invalid_argument);
 }
 
+// Success only, with DINO-WM's protocol per mode read from its recorded settings.
+TEST(ReportTable, SuccessTableShowsEachModesDinoWmProtocolAndNoCallTimes) {
+  const fs::path d = test_temp_dir("successes");
+  json j = old_part(0, 4);
+  j["methods"]["stamo-open"] = j["methods"]["stamo-mpc"];
+  j["methods"]["dinowm-open"] = j["methods"]["dinowm-mpc"];
+  j["env"] = "reach";
+  j["dinowm_options"] = {{"method", "cem"}, {"samples", 300}, {"topk", 30}, {"iterations", 10}, {"horizon", "auto"},
+                         {"objective", "last"}};
+  std::ofstream(d / "reach.json") << j.dump();
+  const std::string t = success_table(d);
+  EXPECT_NE(t.find("| reach (4) | 2/4 | **2/4** | 2/4 | 2/4 | met (2 vs 2) | CEM 300/30 x 10 it, H auto, last | "
+                   "CEM 300/30 x 10 it, H auto, last | `reach.json` |"),
+            std::string::npos)
+      << t;
+  EXPECT_EQ(t.find(" s |"), std::string::npos) << t;  // no call time in it
+  EXPECT_NE(t.find("| wall | not run |"), std::string::npos) << t;
+  EXPECT_EQ(dinowm_protocol_text(json::object()), "-");
+}
+
+// Speed: one row per mode that has both planners, the ratio judged against 1000x.
+TEST(ReportTable, RatioTableJudgesEachModesCallRatioAgainst1000x) {
+  const fs::path d = test_temp_dir("ratios");
+  std::ofstream(d / "fast.json") << old_part(0, 4, 2, 3000).dump();  // 1500x
+  std::ofstream(d / "slow.json") << old_part(0, 4, 20, 3000).dump();  // 150x
+  const std::string t = ratio_table({"fast.json", "slow.json"}, d);
+  EXPECT_NE(t.find("| `fast.json` | wall | mpc | 4 | 2.0 ms (8) | 3.0 s (8) | 1500x (met) | CEM 300 |"), std::string::npos) << t;
+  EXPECT_NE(t.find("| `slow.json` | wall | mpc | 4 | 20.0 ms (8) | 3.0 s (8) | 150x (missed) |"), std::string::npos) << t;
+  EXPECT_EQ(t.find("| open |"), std::string::npos) << t;
+  json lone = old_part(0, 4);
+  lone["methods"].erase("dinowm-mpc");
+  std::ofstream(d / "lone.json") << lone.dump();
+  EXPECT_THROW(ratio_table({"lone.json"}, d), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace stamo
