@@ -79,6 +79,13 @@ std::string env_table(const fs::path& dir, const char* header, Row row) {
 
 }  // namespace
 
+bool ratio_from_one_run(const Report& r, const std::string& mode) {
+  const auto it = r.header.find("combined_from");
+  if (it == r.header.end() || !it->is_object()) return true;
+  const auto a = it->find("stamo-" + mode), b = it->find("dinowm-" + mode);
+  return a == it->end() || b == it->end() || *a == *b;
+}
+
 std::string report_date_text(const Report& r) {
   return r.header.contains("date") && r.header["date"].is_string() ? r.header["date"].get<std::string>().substr(0, 10)
                                                                     : "(not recorded)";
@@ -132,7 +139,8 @@ std::string ratio_table(const std::vector<fs::path>& reports, const fs::path& ro
       const double ratio = speed_ratio(r, mode);
       out << "| `" << f.string() << "` | " << r.header.value("env", std::string("-")) << " | " << mode << " | "
           << af.episodes << " | " << ms(af.call_ms_p50) << " (" << nf << ") | " << ms(as.call_ms_p50) << " (" << ns
-          << ") | " << fmt("%.0fx", ratio) << " (" << (ratio >= 1000 ? "met" : "missed") << ") | "
+          << ") | " << fmt("%.0fx", ratio) << " (" << (ratio >= 1000 ? "met" : "missed")
+          << (ratio_from_one_run(r, mode) ? "" : "; separate runs") << ") | "
           << dinowm_protocol_text(slow->settings) << " | " << date << " |\n";
       ++rows;
     }
@@ -147,10 +155,11 @@ std::string compare_table(const fs::path& dir) {
                    "MPC | plan call p50: StaMo open / MPC, DINO-WM open / MPC | ratio open / MPC (goal >= 1000x) | "
                    "report |\n|---|---|---|---|---|---|---|---|---|\n",
                    [](const Report& r, const MethodReport* const*, const MethodAggregate* a) {
-                     char ratios[64];
-                     std::snprintf(ratios, sizeof ratios, "%.0fx / %.0fx", speed_ratio(r, "open"), speed_ratio(r, "mpc"));
+                     const auto ratio = [&](const char* mode) {
+                       return fmt("%.0fx", speed_ratio(r, mode)) + (ratio_from_one_run(r, mode) ? "" : " (separate runs)");
+                     };
                      return ms(a[0].call_ms_p50) + " / " + ms(a[1].call_ms_p50) + " / " + ms(a[2].call_ms_p50) + " / " +
-                            ms(a[3].call_ms_p50) + " | " + ratios;
+                            ms(a[3].call_ms_p50) + " | " + ratio("open") + " / " + ratio("mpc");
                    });
 }
 

@@ -12,7 +12,8 @@ namespace stamo {
 /// DIR/<env>.json (every episode merged) or else the largest DIR/<env>.first<N>.json
 /// (the episodes done so far), one Markdown row: the four methods' successes,
 /// whether StaMo MPC's success is at least DINO-WM MPC's (push_cube: and at least
-/// double), the plan-call p50 of each method, the DINO-WM / StaMo call ratios and
+/// double), the plan-call p50 of each method, the DINO-WM / StaMo call ratios (each marked
+/// "separate runs" unless ratio_from_one_run) and
 /// the report's file name. Reads every schema read_report reads; throws
 /// std::invalid_argument naming the directory or the report that cannot be read.
 std::string compare_table(const std::filesystem::path& dir);
@@ -21,6 +22,11 @@ struct Report;
 
 /// The report's date (YYYY-MM-DD of its header's "date"), or "(not recorded)".
 std::string report_date_text(const Report& r);
+
+/// Whether stamo-<mode> and dinowm-<mode> of `r` were timed in one run: false only for a report
+/// combined from several runs (header "combined_from") whose two methods came from different ones,
+/// where the ratio of their call times mixes the loads of two runs.
+bool ratio_from_one_run(const Report& r, const std::string& mode);
 
 /// The DINO-WM protocol of a method's recorded settings, e.g. "CEM 300/30 x 10 it, H auto, last"
 /// (samples/top-k, iterations, horizon, objective; the keys a report lacks are left out; "-" when

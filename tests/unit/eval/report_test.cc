@@ -180,6 +180,14 @@ TEST(ReportTable, RatioTableJudgesEachModesCallRatioAgainst1000x) {
   EXPECT_NE(t.find("| `fast.json` | wall | mpc | 4 | 2.0 ms (8) | 3.0 s (8) | 1500x (met) | CEM 300 |"), std::string::npos) << t;
   EXPECT_NE(t.find("| `slow.json` | wall | mpc | 4 | 20.0 ms (8) | 3.0 s (8) | 150x (missed) |"), std::string::npos) << t;
   EXPECT_EQ(t.find("| open |"), std::string::npos) << t;
+  // A ratio of two methods from different runs of a combined report says so.
+  Report mixed = report_from_json(old_part(0, 4, 2, 3000), "fast.json");
+  mixed.header["combined_from"] = {{"stamo-mpc", "a.json"}, {"dinowm-mpc", "b.json"}};
+  EXPECT_FALSE(ratio_from_one_run(mixed, "mpc"));
+  std::ofstream(d / "mixed.json") << report_to_json(mixed).dump();
+  EXPECT_NE(ratio_table({"mixed.json"}, d).find("1500x (met; separate runs)"), std::string::npos);
+  mixed.header["combined_from"]["dinowm-mpc"] = "a.json";
+  EXPECT_TRUE(ratio_from_one_run(mixed, "mpc"));
   json lone = old_part(0, 4);
   lone["methods"].erase("dinowm-mpc");
   std::ofstream(d / "lone.json") << lone.dump();
