@@ -231,6 +231,13 @@ double speed_ratio(const Report& r, const std::string& mode) {
   return f > 0 ? aggregate(*slow).call_ms_p50 / f : 0;
 }
 
+bool ratio_from_one_run(const Report& r, const std::string& mode) {
+  const auto it = r.header.find("combined_from");
+  if (it == r.header.end() || !it->is_object()) return true;
+  const auto a = it->find("stamo-" + mode), b = it->find("dinowm-" + mode);
+  return a == it->end() || b == it->end() || *a == *b;
+}
+
 json report_to_json(const Report& r) {
   json j;
   j["schema"] = kReportSchema;
@@ -456,8 +463,11 @@ std::string report_markdown(const Report& r) {
   }
   const double ro = speed_ratio(r, "open"), rm = speed_ratio(r, "mpc");
   if (ro > 0 || rm > 0) {
-    auto x = [](double v) { return v > 0 ? fmt("%.0fx", v) : std::string("n/a (not run)"); };
-    md << "\nDINO-WM plan call / StaMo plan call (p50): open " << x(ro) << ", MPC " << x(rm) << "\n";
+    auto x = [&](double v, const char* mode) {
+      if (!(v > 0)) return std::string("n/a (not run)");
+      return fmt("%.0fx", v) + (ratio_from_one_run(r, mode) ? "" : " (separate runs: not one measurement)");
+    };
+    md << "\nDINO-WM plan call / StaMo plan call (p50): open " << x(ro, "open") << ", MPC " << x(rm, "mpc") << "\n";
   }
   if (h.contains("dinowm") && h["dinowm"].is_object()) {
     // Where DINO-WM's main options came from (the bundle, a flag or the built-in default).

@@ -79,13 +79,6 @@ std::string env_table(const fs::path& dir, const char* header, Row row) {
 
 }  // namespace
 
-bool ratio_from_one_run(const Report& r, const std::string& mode) {
-  const auto it = r.header.find("combined_from");
-  if (it == r.header.end() || !it->is_object()) return true;
-  const auto a = it->find("stamo-" + mode), b = it->find("dinowm-" + mode);
-  return a == it->end() || b == it->end() || *a == *b;
-}
-
 std::string report_date_text(const Report& r) {
   return r.header.contains("date") && r.header["date"].is_string() ? r.header["date"].get<std::string>().substr(0, 10)
                                                                     : "(not recorded)";

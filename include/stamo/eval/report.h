@@ -111,6 +111,12 @@ Report combine_reports(const std::vector<Report>& reports, const std::vector<std
 /// either method is missing or StaMo's p50 is 0).
 double speed_ratio(const Report& r, const std::string& mode);
 
+/// Whether stamo-<mode> and dinowm-<mode> of `r` were timed in one run: false only for a report
+/// combined from several runs (header "combined_from") whose two methods came from different ones,
+/// where the ratio of their call times mixes the loads of two runs.
+bool ratio_from_one_run(const Report& r, const std::string& mode);
+
+
 /// The machine a report was measured on: {"cpu": model name from /proc/cpuinfo
 /// (or "unknown"), "cores": hardware threads, "os": uname system and release}.
 nlohmann::json machine_record();

@@ -23,11 +23,6 @@ struct Report;
 /// The report's date (YYYY-MM-DD of its header's "date"), or "(not recorded)".
 std::string report_date_text(const Report& r);
 
-/// Whether stamo-<mode> and dinowm-<mode> of `r` were timed in one run: false only for a report
-/// combined from several runs (header "combined_from") whose two methods came from different ones,
-/// where the ratio of their call times mixes the loads of two runs.
-bool ratio_from_one_run(const Report& r, const std::string& mode);
-
 /// The DINO-WM protocol of a method's recorded settings, e.g. "CEM 300/30 x 10 it, H auto, last"
 /// (samples/top-k, iterations, horizon, objective; the keys a report lacks are left out; "-" when
 /// it records none of them).
