@@ -51,10 +51,7 @@ SeedSpacing parse_seed_spacing(std::string_view name) {
 }
 
 void to_json(nlohmann::json& j, SeedSpacing v) { j = std::string(to_string(v)); }
-void from_json(const nlohmann::json& j, SeedSpacing& v) {
-  if (!j.is_string()) throw std::invalid_argument("search seed spacing must be a string, not " + j.dump());
-  v = parse_seed_spacing(j.get<std::string>());
-}
+void from_json(const nlohmann::json& j, SeedSpacing& v) { v = parse_seed_spacing(json_name(j, "search seed spacing")); }
 
 DynamicsSearchOptions default_latent_search_options() {
   DynamicsSearchOptions o;

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "stamo/common/json_options.h"
 #include "stamo/path/latent_path.h"
 
 namespace stamo {
@@ -64,20 +65,12 @@ SearchSeed parse_search_seed(std::string_view name) {
   throw std::invalid_argument("unknown search seed '" + printable(std::string(name)) + "' (line, graph)");
 }
 
-namespace {
-/// The name a JSON value holds, or std::invalid_argument for any other JSON type.
-std::string json_name(const nlohmann::json& j) {
-  if (!j.is_string()) throw std::invalid_argument("expected a name (a JSON string), not " + j.dump());
-  return j.get<std::string>();
-}
-}  // namespace
-
 void to_json(nlohmann::json& j, PathPlanner v) { j = std::string(to_string(v)); }
-void from_json(const nlohmann::json& j, PathPlanner& v) { v = parse_path_planner(json_name(j)); }
+void from_json(const nlohmann::json& j, PathPlanner& v) { v = parse_path_planner(json_name(j, "path planner")); }
 void to_json(nlohmann::json& j, PlanSearch v) { j = std::string(to_string(v)); }
-void from_json(const nlohmann::json& j, PlanSearch& v) { v = parse_plan_search(json_name(j)); }
+void from_json(const nlohmann::json& j, PlanSearch& v) { v = parse_plan_search(json_name(j, "search")); }
 void to_json(nlohmann::json& j, SearchSeed v) { j = std::string(to_string(v)); }
-void from_json(const nlohmann::json& j, SearchSeed& v) { v = parse_search_seed(json_name(j)); }
+void from_json(const nlohmann::json& j, SearchSeed& v) { v = parse_search_seed(json_name(j, "search seed")); }
 
 const char* to_string(PlanStatus status) {
   switch (status) {

@@ -41,26 +41,11 @@ DynamicsObjective parse_dynamics_objective(std::string_view name) {
   throw std::invalid_argument("unknown dynamics search objective '" + printable(std::string(name)) + "' (last, all)");
 }
 
-namespace {
-/// `v` from its JSON name `a` or `b`; anything else throws validate()'s message for `key`.
-template <class E, class Parse>
-void from_json_name(const nlohmann::json& j, E& v, Parse parse, const char* key, const char* a, const char* b) {
-  if (j == a || j == b) {
-    v = parse(j.get<std::string>());
-    return;
-  }
-  throw std::invalid_argument(std::string(key) + " must be \"" + a + "\" or \"" + b + "\", got " +
-                              (j.is_string() ? "\"" + printable(j.get<std::string>()) + "\"" : j.dump()));
-}
-}  // namespace
-
 void to_json(nlohmann::json& j, DynamicsMethod v) { j = std::string(to_string(v)); }
-void from_json(const nlohmann::json& j, DynamicsMethod& v) {
-  from_json_name(j, v, parse_dynamics_method, "method", "cem", "gd");
-}
+void from_json(const nlohmann::json& j, DynamicsMethod& v) { v = parse_dynamics_method(json_name(j, "method")); }
 void to_json(nlohmann::json& j, DynamicsObjective v) { j = std::string(to_string(v)); }
 void from_json(const nlohmann::json& j, DynamicsObjective& v) {
-  from_json_name(j, v, parse_dynamics_objective, "objective", "last", "all");
+  v = parse_dynamics_objective(json_name(j, "objective"));
 }
 
 void DynamicsSearchOptions::validate() const {

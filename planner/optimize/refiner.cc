@@ -30,8 +30,7 @@ RefinerAlgorithm parse_refiner_algorithm(std::string_view name) {
 
 void to_json(nlohmann::json& j, RefinerAlgorithm v) { j = std::string(to_string(v)); }
 void from_json(const nlohmann::json& j, RefinerAlgorithm& v) {
-  if (!j.is_string()) throw std::invalid_argument("refiner: algorithm must be a string, not " + j.dump());
-  v = parse_refiner_algorithm(j.get<std::string>());
+  v = parse_refiner_algorithm(json_name(j, "refiner: algorithm"));
 }
 
 void RefinerOptions::validate() const {

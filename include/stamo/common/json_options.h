@@ -5,10 +5,27 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <vector>
 
 namespace stamo {
+
+/// `v` for a message: its JSON text, cut to 40 characters ("..." at the end) so that a hostile
+/// value cannot make the message long.
+inline std::string json_shown(const nlohmann::json& v) {
+  std::string s = v.dump();
+  return s.size() > 40 ? s.substr(0, 37) + "..." : s;
+}
+
+/// The name a JSON value holds, for an enum's from_json (which passes it to the enum's parse_*
+/// function): `j` itself if it is a string; any other JSON type throws std::invalid_argument
+/// "<what> must be a name (a JSON string), not <j>" (`what` names the field, e.g. "path planner").
+inline std::string json_name(const nlohmann::json& j, std::string_view what) {
+  if (!j.is_string())
+    throw std::invalid_argument(std::string(what) + " must be a name (a JSON string), not " + json_shown(j));
+  return j.get<std::string>();
+}
 
 /// The fields of one JSON option object, read by name. Each read marks its key
 /// as known; a field of the wrong type throws std::invalid_argument
@@ -27,7 +44,7 @@ class JsonFields {
     const auto it = j_.find(key);
     if (it == j_.end()) return *this;
     if (!holds<T>(*it))
-      throw std::invalid_argument(what_ + ": '" + key + "' must be " + type_name<T>() + ", not " + shown(*it));
+      throw std::invalid_argument(what_ + ": '" + key + "' must be " + type_name<T>() + ", not " + json_shown(*it));
     if constexpr (std::is_enum_v<T>) {
       try {
         dst = it->template get<T>();
@@ -59,10 +76,6 @@ class JsonFields {
   }
 
  private:
-  static std::string shown(const nlohmann::json& v) {
-    std::string s = v.dump();
-    return s.size() > 40 ? s.substr(0, 37) + "..." : s;
-  }
   template <class T>
   static bool holds(const nlohmann::json& v) {
     if constexpr (std::is_same_v<T, bool>) return v.is_boolean();

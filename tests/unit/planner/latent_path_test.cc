@@ -15,6 +15,8 @@
 
 #include "planner_fixtures.h"
 #include "stamo/optimize/dynamics_search.h"
+#include "stamo/optimize/refiner.h"
+#include "stamo/planner/planner.h"
 
 namespace stamo {
 namespace {
@@ -405,11 +407,34 @@ TEST(PlanEnums, JsonSpellsThemByNameAndReadsOnlyTheNames) {
     from_json(nlohmann::json::parse(R"({"method": "adam"})"), o);
     ADD_FAILURE() << "method 'adam' read";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("method must be \"cem\" or \"gd\", got \"adam\""), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("DynamicsSearchOptions: unknown dynamics search method 'adam' (cem, gd)"),
+              std::string::npos)
+        << e.what();
   }
   from_json(nlohmann::json::parse(R"({"method": "gd", "objective": "all"})"), o);
   EXPECT_EQ(o.method, DynamicsMethod::kGd);
   EXPECT_EQ(o.objective, DynamicsObjective::kAll);
+}
+
+TEST(PlanEnums, EveryEnumReaderRefusesANonStringNamingTheFieldAndTheValue) {
+  const auto message = [](auto read) {
+    try {
+      read();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  const nlohmann::json three = 3;
+  for (const auto& [m, field] :
+       {std::pair{message([&] { (void)three.get<PathPlanner>(); }), "path planner"},
+        std::pair{message([&] { (void)three.get<PlanSearch>(); }), "search"},
+        std::pair{message([&] { (void)three.get<SearchSeed>(); }), "search seed"},
+        std::pair{message([&] { (void)three.get<SeedSpacing>(); }), "search seed spacing"},
+        std::pair{message([&] { (void)three.get<RefinerAlgorithm>(); }), "refiner: algorithm"},
+        std::pair{message([&] { (void)three.get<DynamicsMethod>(); }), "method"},
+        std::pair{message([&] { (void)three.get<DynamicsObjective>(); }), "objective"}})
+    EXPECT_EQ(m, std::string(field) + " must be a name (a JSON string), not 3");
 }
 
 TEST(PathOptions, ValidateNamesTheFirstBadField) {
