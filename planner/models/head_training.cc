@@ -127,7 +127,7 @@ HeadTrainingReport train_bundle_heads(const fs::path& dir, const fs::path& data,
                val.rows(), tst.rows(), spec.input_dim, spec.chunk, spec.action_dim);
   auto lin = fit_and_measure([&] { return LinearHead::fit(fit, val, spec); }, tst, adim, r.linear);
   spdlog::info("train-head: fitting the MLP head (2 x {} {}, Adam, early stopping; up to {} epochs / {:.0f} s)",
-               mo.hidden, mo.activation, mo.max_epochs, mo.max_seconds);
+               mo.hidden, to_string(mo.activation), mo.max_epochs, mo.max_seconds);
   auto mlp = fit_and_measure([&] { return MlpHead::fit(fit, val, spec, mo); }, tst, adim, r.mlp);
 
   ForwardModelSpec fspec;

@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "stamo/common/atomic_file.h"
+#include "stamo/common/json_options.h"
 #include "stamo/models/plan.h"
 #include "stamo/common/timing.h"
 
@@ -57,18 +58,36 @@ void check_tuples(const Tuples& t, const HeadSpec& spec, const char* what) {
 
 }  // namespace
 
-MlpHead::MlpHead(HeadSpec spec, std::string activation, Eigen::VectorXf in_mean,
+std::string_view to_string(MlpActivation activation) {
+  return activation == MlpActivation::kRelu ? "relu" : "gelu";
+}
+
+MlpActivation parse_mlp_activation(std::string_view name) {
+  if (name == "gelu") return MlpActivation::kGelu;
+  if (name == "relu") return MlpActivation::kRelu;
+  throw std::invalid_argument("unknown activation '" + printable(std::string(name)) + "' (gelu, relu)");
+}
+
+void to_json(nlohmann::json& j, MlpActivation v) { j = std::string(to_string(v)); }
+void from_json(const nlohmann::json& j, MlpActivation& v) { v = parse_mlp_activation(json_name(j, "activation")); }
+
+namespace {
+bool known(MlpActivation a) { return a == MlpActivation::kGelu || a == MlpActivation::kRelu; }
+}  // namespace
+
+MlpHead::MlpHead(HeadSpec spec, MlpActivation activation, Eigen::VectorXf in_mean,
                  Eigen::VectorXf in_std, Eigen::VectorXf out_mean, Eigen::VectorXf out_std,
                  std::vector<Layer> layers)
     : spec_(std::move(spec)),
-      activation_(std::move(activation)),
+      activation_(activation),
       in_mean_(std::move(in_mean)),
       in_std_(std::move(in_std)),
       out_mean_(std::move(out_mean)),
       out_std_(std::move(out_std)),
       layers_(std::move(layers)) {
-  if (activation_ != "gelu" && activation_ != "relu")
-    throw std::invalid_argument("mlp head: unknown activation '" + activation_ + "' (gelu, relu)");
+  if (!known(activation_))
+    throw std::invalid_argument("mlp head: activation must be gelu or relu, got " +
+                                std::to_string(static_cast<int>(activation_)));
   const int out = spec_.chunk * spec_.action_dim;
   bool ok = !layers_.empty() && in_mean_.size() == spec_.input_dim &&
             in_std_.size() == spec_.input_dim && out_mean_.size() == out && out_std_.size() == out;
@@ -87,8 +106,8 @@ void MlpOptions::validate() const {
   const auto fail = [](const std::string& m) { return std::invalid_argument("MlpOptions: " + m); };
   if (hidden < 1 || hidden > 65536) throw fail("hidden must be in [1, 65536], got " + std::to_string(hidden));
   if (layers < 1 || layers > 64) throw fail("layers must be in [1, 64], got " + std::to_string(layers));
-  if (activation != "gelu" && activation != "relu")
-    throw fail("activation must be \"gelu\" or \"relu\", got \"" + printable(activation) + "\"");
+  if (!known(activation))
+    throw fail("activation must be gelu or relu, got " + std::to_string(static_cast<int>(activation)));
   if (!(learning_rate > 0) || !std::isfinite(learning_rate))
     throw fail("learning_rate must be finite and > 0, got " + std::to_string(learning_rate));
   if (!(weight_decay >= 0) || !std::isfinite(weight_decay))
@@ -130,7 +149,7 @@ std::unique_ptr<MlpHead> MlpHead::fit(const Tuples& fit, const Tuples& val, Head
   int64_t width = spec.input_dim;
   for (int l = 0; l < o.layers; ++l) {
     net->push_back(torch::nn::Linear(width, o.hidden));
-    if (o.activation == "gelu")
+    if (o.activation == MlpActivation::kGelu)
       net->push_back(torch::nn::GELU());
     else
       net->push_back(torch::nn::ReLU());
@@ -214,7 +233,7 @@ Eigen::MatrixXd MlpHead::predict_rows(const Eigen::MatrixXd& inputs) const {
   for (size_t l = 0; l < layers_.size(); ++l) {
     Eigen::MatrixXf y = (layers_[l].w * h).colwise() + layers_[l].b;
     if (l + 1 < layers_.size()) {
-      if (activation_ == "relu") {
+      if (activation_ == MlpActivation::kRelu) {
         y = y.cwiseMax(0.0f);
       } else {
         y = y.unaryExpr([](float v) { return 0.5f * v * (1.0f + std::erf(v * 0.70710678118654752f)); });
@@ -231,7 +250,7 @@ void MlpHead::save(const std::filesystem::path& path) const {
   j["format"] = "stamo-head";
   j["kind"] = "mlp";
   j["spec"] = to_json(spec_);
-  j["activation"] = activation_;
+  j["activation"] = activation_;  // its name
   j["validation_mse"] = val_mse_;
   j["epochs"] = epochs_;
   nlohmann::json shapes = nlohmann::json::array();
@@ -270,10 +289,12 @@ std::unique_ptr<MlpHead> MlpHead::load(const std::filesystem::path& path) {
   if (len > bytes.size() - pos) throw fail("truncated header");
   nlohmann::json j;
   HeadSpec spec;
+  MlpActivation activation = MlpActivation::kGelu;  // heads written before the field
   std::vector<std::pair<int, int>> shapes;
   try {
     j = nlohmann::json::parse(bytes.substr(pos, len));
     spec = head_spec_from_json(j.at("spec"));
+    if (j.contains("activation")) activation = j.at("activation").get<MlpActivation>();
     for (const auto& s : j.at("layers")) shapes.emplace_back(s.at(0).get<int>(), s.at(1).get<int>());
   } catch (const std::exception& e) {
     throw fail(e.what());
@@ -301,7 +322,7 @@ std::unique_ptr<MlpHead> MlpHead::load(const std::filesystem::path& path) {
   }
   if (pos != bytes.size()) throw fail("trailing bytes");
   try {
-    auto head = std::make_unique<MlpHead>(spec, j.value("activation", std::string("gelu")), in_mean,
+    auto head = std::make_unique<MlpHead>(spec, activation, in_mean,
                                           in_std, out_mean, out_std, std::move(layers));
     head->val_mse_ = j.value("validation_mse", 0.0);
     head->epochs_ = j.value("epochs", 0);

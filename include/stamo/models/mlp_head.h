@@ -4,7 +4,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "stamo/models/action_head.h"
@@ -12,11 +14,25 @@
 
 namespace stamo {
 
+/// The activation of the MLP head's hidden layers. Its name is the spelling of the head file.
+enum class MlpActivation {
+  kGelu,  ///< "gelu": the exact GELU (erf)
+  kRelu,  ///< "relu"
+};
+/// "gelu", "relu".
+std::string_view to_string(MlpActivation activation);
+/// Inverse of to_string; throws std::invalid_argument "unknown activation 'x' (gelu, relu)" (x printable()).
+MlpActivation parse_mlp_activation(std::string_view name);
+/// JSON spelling: the name; reading parses it (std::invalid_argument as parse_mlp_activation, or for a
+/// non-string).
+void to_json(nlohmann::json& j, MlpActivation v);
+void from_json(const nlohmann::json& j, MlpActivation& v);
+
 /// Training options of the MLP head (libtorch, Adam, early stopping).
 struct MlpOptions {
   int hidden = 256;                  ///< width of each hidden layer
   int layers = 2;                    ///< hidden layers
-  std::string activation = "gelu";   ///< "gelu" (exact, erf) or "relu"
+  MlpActivation activation = MlpActivation::kGelu;  ///< of the hidden layers
   double learning_rate = 1e-3;
   double weight_decay = 1e-5;
   int batch = 256;
@@ -26,7 +42,7 @@ struct MlpOptions {
   int threads = 2;                   ///< at::set_num_threads during training
   uint64_t seed = 0;                 ///< weights init and batch order
   /// Throws std::invalid_argument naming the first bad field and its value (hidden in [1, 65536],
-  /// layers in [1, 64], activation "gelu" or "relu", learning_rate finite and > 0, weight_decay finite
+  /// layers in [1, 64], activation kGelu or kRelu, learning_rate finite and > 0, weight_decay finite
   /// and >= 0, batch, max_epochs and patience >= 1, max_seconds finite and >= 0, threads >= 0).
   void validate() const;
 };
@@ -45,7 +61,9 @@ class MlpHead : public ActionHead {
     Eigen::VectorXf b;
   };
 
-  MlpHead(HeadSpec spec, std::string activation, Eigen::VectorXf in_mean, Eigen::VectorXf in_std,
+  /// Throws std::invalid_argument for an activation other than kGelu / kRelu or layer shapes that do
+  /// not fit `spec`.
+  MlpHead(HeadSpec spec, MlpActivation activation, Eigen::VectorXf in_mean, Eigen::VectorXf in_std,
           Eigen::VectorXf out_mean, Eigen::VectorXf out_std, std::vector<Layer> layers);
 
   /// Trains on `fit`, early-stopping on `val` (keeps the best epoch's
@@ -66,7 +84,7 @@ class MlpHead : public ActionHead {
 
  private:
   HeadSpec spec_;
-  std::string activation_;
+  MlpActivation activation_;
   Eigen::VectorXf in_mean_, in_std_, out_mean_, out_std_;
   std::vector<Layer> layers_;
   double val_mse_ = 0;

@@ -87,8 +87,16 @@ TEST(TupleOptions, DefaultsPassAndABadValueIsRefusedNamingTheFieldAlsoByMakeTupl
 TEST(MlpOptions, DefaultsPassAndABadValueIsRefusedNamingTheField) {
   EXPECT_EQ(refusal(MlpOptions{}), "");
   MlpOptions o;
-  o.activation = "tanh";
-  EXPECT_TRUE(names(refusal(o), {"MlpOptions", "activation", "tanh"}));
+  o.activation = static_cast<MlpActivation>(7);  // names are refused where they are read: parse_mlp_activation
+  EXPECT_TRUE(names(refusal(o), {"MlpOptions", "activation", "7"}));
+  std::string parsed;
+  try {
+    (void)parse_mlp_activation("tanh");
+  } catch (const std::invalid_argument& e) {
+    parsed = e.what();
+  }
+  EXPECT_TRUE(names(parsed, {"activation", "'tanh'", "gelu, relu"}));
+  EXPECT_EQ(parse_mlp_activation(to_string(MlpActivation::kRelu)), MlpActivation::kRelu);
   o = {};
   o.learning_rate = 0;
   EXPECT_TRUE(names(refusal(o), {"learning_rate", "0"}));
