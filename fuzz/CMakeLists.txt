@@ -36,7 +36,7 @@ stamo_fuzzer(fuzz_image
 # TorchScript encoder sidecar JSON (latent/torchscript_sidecar.cc, torch-free).
 stamo_fuzzer(fuzz_sidecar
   SOURCES fuzz_sidecar.cc ${PROJECT_SOURCE_DIR}/latent/torchscript_sidecar.cc
-  LIBS stamo_headers nlohmann_json::nlohmann_json)
+  LIBS stamo_headers stamo_common nlohmann_json::nlohmann_json)
 
 # HDF5 datasets read with stamo::data::Dataset: fuzz_hdf5 builds a valid but hostile file from
 # the input with the HDF5 API (what the reader must survive); fuzz_hdf5_bytes takes the file's

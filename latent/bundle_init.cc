@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "stamo/common/atomic_file.h"
+#include "stamo/common/text.h"
 #include "stamo/data/dataset.h"
 #include "stamo/latent/bundle_update.h"
 #include "stamo/latent/stamo_encoder.h"
@@ -25,9 +26,26 @@ double as_decimal(float v) {
 
 }  // namespace
 
+std::string_view to_string(BundleEncoderKind kind) {
+  switch (kind) {
+    case BundleEncoderKind::kAuto: return "auto";
+    case BundleEncoderKind::kTorchScript: return "torchscript";
+    case BundleEncoderKind::kStamoBuiltin: return "stamo-builtin";
+  }
+  return "unknown";
+}
+
+BundleEncoderKind parse_bundle_encoder_kind(std::string_view name) {
+  for (const BundleEncoderKind k : {BundleEncoderKind::kAuto, BundleEncoderKind::kTorchScript, BundleEncoderKind::kStamoBuiltin})
+    if (to_string(k) == name) return k;
+  throw std::invalid_argument("unknown encoder kind '" + escape_for_message(name, 64) +
+                              "' (auto, torchscript, stamo-builtin)");
+}
+
 void BundleInitOptions::validate() const {
-  if (kind != "auto" && kind != "torchscript" && kind != "stamo-builtin")
-    throw std::invalid_argument("--kind: '" + kind + "' is not one of auto, torchscript, stamo-builtin");
+  if (kind != BundleEncoderKind::kAuto && kind != BundleEncoderKind::kTorchScript && kind != BundleEncoderKind::kStamoBuiltin)
+    throw std::invalid_argument("--kind must be auto, torchscript or stamo-builtin, got " +
+                                std::to_string(static_cast<int>(kind)));
   if (chunk < 1 || chunk > 64) throw std::invalid_argument("--chunk must be in [1, 64], got " + std::to_string(chunk));
 }
 
@@ -82,7 +100,8 @@ BundleInitResult init_bundle(const fs::path& dir, const BundleTarget& target, co
   }
   if (!fs::exists(dir / o.encoder)) throw std::invalid_argument("encoder '" + (dir / o.encoder).string() + "' does not exist");
   const std::string sidecar = o.sidecar.empty() ? o.encoder + ".json" : o.sidecar;
-  const bool torchscript = o.kind == "torchscript" || (o.kind == "auto" && fs::exists(dir / sidecar));
+  const bool torchscript =
+      o.kind == BundleEncoderKind::kTorchScript || (o.kind == BundleEncoderKind::kAuto && fs::exists(dir / sidecar));
   if (torchscript && !fs::exists(dir / sidecar))
     throw std::invalid_argument("TorchScript sidecar '" + (dir / sidecar).string() + "' does not exist");
   if (fs::exists(dir / kManifestFileName) && !o.force)

@@ -14,11 +14,28 @@
 
 #include "stamo/common/atomic_file.h"
 #include "stamo/common/hash.h"
+#include "stamo/common/json_options.h"
+#include "stamo/common/text.h"
 #include "stamo_net.h"
 
 namespace stamo {
 
 namespace F = torch::nn::functional;
+
+std::string_view to_string(StamoCompressor compressor) {
+  return compressor == StamoCompressor::kLinear ? "linear" : "attention";
+}
+
+StamoCompressor parse_stamo_compressor(std::string_view name) {
+  if (name == "attention") return StamoCompressor::kAttention;
+  if (name == "linear") return StamoCompressor::kLinear;
+  throw std::invalid_argument("unknown compressor '" + escape_for_message(name, 64) + "' (attention, linear)");
+}
+
+void to_json(nlohmann::json& j, StamoCompressor v) { j = std::string(to_string(v)); }
+void from_json(const nlohmann::json& j, StamoCompressor& v) {
+  v = parse_stamo_compressor(json_name(j, "compressor"));
+}
 
 // ---------------------------------------------------------------- modules
 
@@ -66,7 +83,7 @@ torch::Tensor positional_basis(int grid) {
 
 CompressorImpl::CompressorImpl(const StamoEncoderOptions& o) : opt(o) {
   const int f = o.feature_dim, n = o.grid * o.grid;
-  if (o.compressor == "attention") {
+  if (o.compressor == StamoCompressor::kAttention) {
     attention = true;
     if (f % o.heads != 0)
       throw std::invalid_argument("stamo encoder: feature_dim " + std::to_string(f) +
@@ -81,12 +98,12 @@ CompressorImpl::CompressorImpl(const StamoEncoderOptions& o) : opt(o) {
     wo = register_module("wo", torch::nn::Linear(f, f));
     m1 = register_module("m1", torch::nn::Linear(f, 2 * f));
     m2 = register_module("m2", torch::nn::Linear(2 * f, o.dim));
-  } else if (o.compressor == "linear") {
+  } else if (o.compressor == StamoCompressor::kLinear) {
     attention = false;
     lin = register_module("lin", torch::nn::Linear(n * f, o.tokens * o.dim));
   } else {
-    throw std::invalid_argument("stamo encoder: unknown compressor '" + o.compressor +
-                                "' (known: attention, linear)");
+    throw std::invalid_argument("stamo encoder: compressor must be attention or linear, got " +
+                                std::to_string(static_cast<int>(o.compressor)));
   }
   latent_norm = register_module(
       "latent_norm", torch::nn::BatchNorm1d(torch::nn::BatchNorm1dOptions(o.tokens * o.dim).affine(false)));
@@ -183,7 +200,7 @@ StamoEncoderOptions options_from_json(const std::string& text) {
   o.feature_dim = j.at("feature_dim");
   o.grid = j.at("grid");
   o.heads = j.at("heads");
-  o.compressor = j.at("compressor");
+  o.compressor = j.at("compressor").get<StamoCompressor>();
   o.decoder_grid = j.at("decoder_grid");
   o.decoder_channels = j.at("decoder_channels");
   o.decoder_canvas = j.value("decoder_canvas", false);

@@ -63,7 +63,7 @@ std::vector<float> TorchScriptEncoder::preprocess(const cv::Mat& rgb) const {
     cv::resize(rgb, img, cv::Size(sc.width, sc.height), 0, 0,
                shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
   }
-  const bool bgr = sc.channel_order == "bgr";
+  const bool bgr = sc.channel_order == ChannelOrder::kBgr;
   const size_t plane = static_cast<size_t>(sc.width) * sc.height;
   std::vector<float> out(3 * plane);
   for (int y = 0; y < sc.height; ++y) {
@@ -183,7 +183,7 @@ EncoderInfo TorchScriptEncoder::info() const {
   i.width = sc.width;
   i.height = sc.height;
   std::ostringstream p;
-  p << sc.channel_order << " * " << sc.scale << ", mean [" << sc.mean[0] << ", " << sc.mean[1]
+  p << to_string(sc.channel_order) << " * " << sc.scale << ", mean [" << sc.mean[0] << ", " << sc.mean[1]
     << ", " << sc.mean[2] << "], std [" << sc.std[0] << ", " << sc.std[1] << ", " << sc.std[2]
     << "], resized to " << sc.width << "x" << sc.height;
   i.preprocessing = p.str();

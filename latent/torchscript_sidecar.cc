@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "stamo/common/json_integer.h"
+#include "stamo/common/text.h"
 #include "stamo/latent/torchscript_encoder.h"
 
 namespace stamo {
@@ -78,10 +79,18 @@ std::array<float, 3> get3(const json& j, const char* k, std::array<float, 3> fal
 
 }  // namespace
 
+std::string_view to_string(ChannelOrder order) { return order == ChannelOrder::kBgr ? "bgr" : "rgb"; }
+
+ChannelOrder parse_channel_order(std::string_view name) {
+  if (name == "rgb") return ChannelOrder::kRgb;
+  if (name == "bgr") return ChannelOrder::kBgr;
+  throw std::invalid_argument("unknown channel order '" + escape_for_message(name, 64) + "' (rgb, bgr)");
+}
+
 std::string TorchScriptSidecar::to_json() const {
   json j = {{"width", width},
             {"height", height},
-            {"channel_order", channel_order},
+            {"channel_order", std::string(stamo::to_string(channel_order))},
             {"scale", scale},
             {"mean", mean},
             {"std", std},
@@ -107,9 +116,13 @@ TorchScriptSidecar TorchScriptSidecar::from_json(const std::string& text, const 
   if (s.width <= 0 || s.height <= 0)
     fail(origin, "input size " + std::to_string(s.width) + "x" + std::to_string(s.height) +
                      " is not positive");
-  if (j.contains("channel_order")) s.channel_order = get<std::string>(j, "channel_order", origin);
-  if (s.channel_order != "rgb" && s.channel_order != "bgr")
-    fail(origin, "channel_order '" + s.channel_order + "' is not 'rgb' or 'bgr'");
+  if (j.contains("channel_order")) {
+    try {
+      s.channel_order = parse_channel_order(get<std::string>(j, "channel_order", origin));
+    } catch (const std::invalid_argument& e) {
+      fail(origin, std::string("channel_order: ") + e.what());
+    }
+  }
   if (j.contains("scale")) s.scale = to_float(get<double>(j, "scale", origin), "scale", origin);
   s.mean = get3(j, "mean", s.mean, origin);
   s.std = get3(j, "std", s.std, origin);

@@ -18,7 +18,7 @@ namespace stamo::cli {
 
 namespace {
 struct InitArgs {
-  std::string model, env, data;
+  std::string model, env, data, kind{to_string(BundleEncoderKind::kAuto)};
   BundleInitOptions options;
 };
 }  // namespace
@@ -59,7 +59,7 @@ void add_init_bundle_command(CLI::App& app, GlobalOptions& g) {
       ->capture_default_str();
   c->add_option("--sidecar", a->options.sidecar,
                 "TorchScript sidecar file name inside the bundle directory (default: <encoder>.json)");
-  c->add_option("--kind", a->options.kind,
+  c->add_option("--kind", a->kind,
                 "Encoder kind: auto (torchscript when the sidecar exists, else stamo-builtin), torchscript, "
                 "stamo-builtin")
       ->check(CLI::IsMember({"auto", "torchscript", "stamo-builtin"}))
@@ -70,6 +70,7 @@ void add_init_bundle_command(CLI::App& app, GlobalOptions& g) {
               "Replace an existing manifest.json (drops its parts and deletes the files they listed)");
   c->callback([a, &g] {
     if (a->env.empty() == a->data.empty()) throw UsageError("give --env NAME (a built-in environment) or --data FILE");
+    a->options.kind = parse_bundle_encoder_kind(a->kind);  // the flag's check allows only names that parse
     const BundleTarget target = a->env.empty() ? bundle_target_of_dataset(a->data) : bundle_target_of_env(a->env);
     const BundleInitResult r = init_bundle(a->model, target, a->options);
     const Manifest& m = r.manifest;

@@ -20,7 +20,8 @@ namespace {
 
 struct TrainArgs {
   std::vector<std::string> data;
-  std::string out, obs_key, compressor = "attention", background = "dataset";
+  std::string out, obs_key, background = "dataset";
+  std::string compressor{to_string(StamoEncoderOptions{}.compressor)};
   int tokens = 2, dim = 32, steps = 7000, batch = 32, threads = 2, checkpoint_every = 500;
   int max_episodes = 0, decoder_grid = 32;
   uint64_t seed = 0;
@@ -54,8 +55,12 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
   if (!(a.lr > 0)) throw UsageError("--lr must be > 0");
   if (a.decoder_grid < 4 || a.decoder_grid > 128)
     throw UsageError("--decoder-grid must be in [4, 128] (got " + std::to_string(a.decoder_grid) + ")");
-  if (a.compressor != "attention" && a.compressor != "linear")
-    throw UsageError("--compressor must be attention or linear (got '" + a.compressor + "')");
+  StamoCompressor compressor{};
+  try {
+    compressor = parse_stamo_compressor(a.compressor);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--compressor: ") + e.what());
+  }
   const std::filesystem::path out(a.out);
   // A folder with a manifest is a bundle: its encoder is replaced in one all-or-nothing change
   // (docs/bundle-format.md), the parts trained for the old encoder are dropped from it.
@@ -78,7 +83,7 @@ void run(const TrainArgs& a, const GlobalOptions& g) {
   EncoderTrainingOptions o;
   o.model.tokens = a.tokens;
   o.model.dim = a.dim;
-  o.model.compressor = a.compressor;
+  o.model.compressor = compressor;
   o.model.decoder_grid = a.decoder_grid;
   o.model.decoder_canvas = a.decoder_canvas;
   o.steps = a.steps;

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "stamo/data/dataset.h"
@@ -19,11 +20,24 @@ struct BundleTarget {
   ActionSpec action;   ///< dimension, bounds, meaning
 };
 
+/// Which encoder init_bundle loads from the folder. Its name is the spelling of
+/// `stamo init-bundle --kind` (and, but for "auto", of the manifest's encoder kind).
+enum class BundleEncoderKind {
+  kAuto,          ///< "auto": torchscript when the sidecar exists, else stamo-builtin
+  kTorchScript,   ///< "torchscript": a TorchScript export with its JSON sidecar
+  kStamoBuiltin,  ///< "stamo-builtin": the built-in encoder
+};
+/// "auto", "torchscript", "stamo-builtin".
+std::string_view to_string(BundleEncoderKind kind);
+/// Inverse of to_string; throws std::invalid_argument "unknown encoder kind 'x' (auto, torchscript,
+/// stamo-builtin)" (x escaped, cut).
+BundleEncoderKind parse_bundle_encoder_kind(std::string_view name);
+
 /// How init_bundle finds the encoder in the bundle folder.
 struct BundleInitOptions {
   std::string encoder = "encoder.pt";  ///< encoder file name inside the folder
   std::string sidecar;                 ///< TorchScript sidecar file name ("": <encoder>.json)
-  std::string kind = "auto";           ///< "auto" (torchscript when the sidecar exists), "torchscript", "stamo-builtin"
+  BundleEncoderKind kind = BundleEncoderKind::kAuto;  ///< which encoder to load
   int chunk = 4;                       ///< k: actions per latent motion, 1..64
   bool force = false;                  ///< replace an existing manifest (its parts are dropped)
 

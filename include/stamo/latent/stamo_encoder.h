@@ -3,14 +3,32 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json_fwd.hpp>
 #include <opencv2/core.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "stamo/latent/encoder.h"
 #include "stamo/latent/latent_state.h"
 
 namespace stamo {
+
+/// How the built-in encoder compresses its patch features to the latent. Its name is the spelling
+/// of `stamo train-encoder --compressor` and of the options stored in encoder.pt.
+enum class StamoCompressor {
+  kAttention,  ///< "attention": `tokens` learned queries cross-attending the patches (positional values)
+  kLinear,     ///< "linear": one linear map of all patch features
+};
+/// "attention", "linear".
+std::string_view to_string(StamoCompressor compressor);
+/// Inverse of to_string; throws std::invalid_argument "unknown compressor 'x' (attention, linear)"
+/// (x escaped, cut).
+StamoCompressor parse_stamo_compressor(std::string_view name);
+/// JSON spelling: the name; reading parses it (std::invalid_argument as parse_stamo_compressor, or
+/// for a non-string).
+void to_json(nlohmann::json& j, StamoCompressor v);
+void from_json(const nlohmann::json& j, StamoCompressor& v);
 
 /// Shape of the built-in StaMo encoder (kind "stamo-builtin"): a conv backbone
 /// giving a grid x grid map of `feature_dim` patch features, a compressor to
@@ -23,7 +41,7 @@ struct StamoEncoderOptions {
   int feature_dim = 64;         ///< d of the dense patch features
   int grid = 8;                 ///< patch grid side: N = grid * grid patch tokens
   int heads = 4;                ///< attention heads of the compressor
-  std::string compressor = "attention";  ///< "attention" (queries + positional values) or "linear"
+  StamoCompressor compressor = StamoCompressor::kAttention;  ///< patch features -> latent
   int decoder_grid = 32;        ///< the latent is tiled over decoder_grid x decoder_grid
   int decoder_channels = 32;    ///< channels of the decoder's 3x3 convolutions
   /// The decoder adds a learned full-resolution image (initialised to the

@@ -4,11 +4,24 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "stamo/latent/encoder.h"
 
 namespace stamo {
+
+/// The order of the colour channels a TorchScript encoder expects. Its name is the spelling of
+/// the sidecar's "channel_order".
+enum class ChannelOrder {
+  kRgb,  ///< "rgb"
+  kBgr,  ///< "bgr"
+};
+/// "rgb", "bgr".
+std::string_view to_string(ChannelOrder order);
+/// Inverse of to_string; throws std::invalid_argument "unknown channel order 'x' (rgb, bgr)" (x
+/// escaped, cut).
+ChannelOrder parse_channel_order(std::string_view name);
 
 /// The JSON sidecar of a TorchScript encoder (`<model>.pt.json` by default):
 ///
@@ -26,7 +39,7 @@ namespace stamo {
 struct TorchScriptSidecar {
   int width = 224;
   int height = 224;
-  std::string channel_order = "rgb";  ///< "rgb" or "bgr"
+  ChannelOrder channel_order = ChannelOrder::kRgb;
   float scale = 1.0f / 255.0f;
   std::array<float, 3> mean{0.f, 0.f, 0.f};
   std::array<float, 3> std{1.f, 1.f, 1.f};

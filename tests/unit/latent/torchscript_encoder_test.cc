@@ -73,7 +73,7 @@ std::string error_of(F&& f) {
 TEST(TorchScriptEncoder, EncodesWithTheSidecarNormalisationAndChannelOrder) {
   const fs::path dir = scratch("normalisation");
   TorchScriptSidecar sc = mean_sidecar(16, 2, 4);
-  sc.channel_order = "bgr";
+  sc.channel_order = ChannelOrder::kBgr;
   sc.mean = {0.1f, 0.2f, 0.3f};
   sc.std = {0.5f, 0.25f, 2.0f};
   const auto enc = TorchScriptEncoder::load(make_mean_fixture(dir, sc));
@@ -259,14 +259,15 @@ TEST(TorchScriptEncoder, DenseFeaturesWithoutADenseMethodThrow) {
 
 TEST(TorchScriptSidecar, RoundTripsThroughJson) {
   TorchScriptSidecar sc = mean_sidecar(224, 2, 1024);
-  sc.channel_order = "bgr";
+  sc.channel_order = ChannelOrder::kBgr;
   sc.mean = {0.4f, 0.5f, 0.6f};
   sc.std = {0.2f, 0.3f, 0.4f};
   sc.dense_tokens = 256;
   sc.dense_dim = 384;
+  EXPECT_EQ(nlohmann::json::parse(sc.to_json())["channel_order"], "bgr") << "the sidecar spells it by name";
   const TorchScriptSidecar r = TorchScriptSidecar::from_json(sc.to_json(), "test");
   EXPECT_EQ(r.width, 224);
-  EXPECT_EQ(r.channel_order, "bgr");
+  EXPECT_EQ(r.channel_order, ChannelOrder::kBgr);
   EXPECT_EQ(r.mean, sc.mean);
   EXPECT_EQ(r.std, sc.std);
   EXPECT_FLOAT_EQ(r.scale, sc.scale);
@@ -279,6 +280,19 @@ TEST(TorchScriptSidecar, RoundTripsThroughJson) {
 
 // Hostile sidecars (found by fuzz_sidecar): numbers beyond a double or beyond int in a size or a
 // shape are refused naming the key, never converted out of range.
+TEST(TorchScriptSidecar, AnUnknownChannelOrderIsRefusedNamingTheKeyAndTheValue) {
+  nlohmann::json j = nlohmann::json::parse(mean_sidecar(8, 2, 4).to_json());
+  j["channel_order"] = "yuv\n";
+  std::string msg;
+  try {
+    TorchScriptSidecar::from_json(j.dump(), "enc.pt.json");
+  } catch (const std::runtime_error& e) {
+    msg = e.what();
+  }
+  EXPECT_EQ(msg, "enc.pt.json: channel_order: unknown channel order 'yuv\\n' (rgb, bgr)");
+  EXPECT_EQ(parse_channel_order(to_string(ChannelOrder::kBgr)), ChannelOrder::kBgr);
+}
+
 TEST(TorchScriptSidecar, OutOfRangeNumbersAreRefusedNamingTheKey) {
   const std::string good = mean_sidecar(224, 2, 1024).to_json();
   auto with = [&](const std::string& key, const std::string& value) {
