@@ -24,7 +24,7 @@ void StamoEpisodePlanner::begin_episode(const cv::Mat& goal_image, uint64_t epis
   goal_ = goal_image;
   episode_plan_ = options_.plan;
   if (options_.seed_per_episode) episode_plan_.seed = episode_seed;
-  fallback_ = options_.straight_fallback && run.mode == "mpc";
+  fallback_ = options_.straight_fallback && run.mode == RunMode::kMpc;
 }
 
 PlanResult StamoEpisodePlanner::plan(const cv::Mat& current_image) {
@@ -69,7 +69,7 @@ void DinoWmEpisodePlanner::begin_episode(const cv::Mat& goal_image, uint64_t epi
   warm_.resize(0, 0);
   have_warm_ = false;
   last_cost_ = std::numeric_limits<double>::quiet_NaN();
-  open_ = run.mode == "open";
+  open_ = run.mode == RunMode::kOpen;
   replan_every_ = run.replan_every;
 }
 

@@ -4,13 +4,34 @@
 #include <chrono>
 #include <stdexcept>
 
+#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "stamo/common/json_options.h"
 #include "stamo/eval/episode_goal.h"
 #include "stamo/eval/episode_planner.h"
 #include "stamo/planner/planner.h"
 
 namespace stamo {
+
+std::string_view to_string(RunMode mode) { return mode == RunMode::kOpen ? "open" : "mpc"; }
+
+RunMode parse_run_mode(std::string_view name) {
+  if (name == "open") return RunMode::kOpen;
+  if (name == "mpc") return RunMode::kMpc;
+  throw std::invalid_argument("unknown mode '" + printable(std::string(name)) + "' (open, mpc)");
+}
+
+void to_json(nlohmann::json& j, RunMode v) { j = std::string(to_string(v)); }
+void from_json(const nlohmann::json& j, RunMode& v) { v = parse_run_mode(json_name(j, "mode")); }
+
+std::string_view to_string(GoalKind kind) { return kind == GoalKind::kRandom ? "random" : "dset"; }
+
+GoalKind parse_goal_kind(std::string_view name) {
+  if (name == "dset") return GoalKind::kDset;
+  if (name == "random") return GoalKind::kRandom;
+  throw std::invalid_argument("unknown goals '" + printable(std::string(name)) + "' (dset, random)");
+}
 
 cv::Mat render_state(sim::Environment& env, const Eigen::VectorXd& state, const sim::RenderOptions& render) {
   const Eigen::VectorXd now = env.state();
@@ -29,8 +50,8 @@ double goal_distance(const sim::Environment& env, const Eigen::VectorXd& goal_st
 
 RunResult run_episode(EpisodePlanner& planner, sim::Environment& env, const cv::Mat& goal_image,
                       uint64_t episode_seed, const RunOptions& o, const sim::RenderOptions& render) {
-  if (o.mode != "open" && o.mode != "mpc")
-    throw std::invalid_argument("run_episode: mode must be 'open' or 'mpc', got '" + o.mode + "'");
+  if (o.mode != RunMode::kOpen && o.mode != RunMode::kMpc)
+    throw std::invalid_argument("run_episode: mode must be open or mpc, got " + std::to_string(static_cast<int>(o.mode)));
   if (o.replan_every < 1)
     throw std::invalid_argument("run_episode: replan_every must be >= 1, got " +
                                 std::to_string(o.replan_every));
@@ -63,7 +84,7 @@ RunResult run_episode(EpisodePlanner& planner, sim::Environment& env, const cv::
     }
     if (plan.mode != PathMode::kStraight) ++r.ompl_plans;
     const int rows = static_cast<int>(plan.actions.rows());
-    const int execute = o.mode == "open" ? rows : std::min(rows, o.replan_every * std::max(1, plan.chunk));
+    const int execute = o.mode == RunMode::kOpen ? rows : std::min(rows, o.replan_every * std::max(1, plan.chunk));
     if (execute == 0) return finish("plan has no actions");
     for (int t = 0; t < execute && r.steps < budget; ++t) {
       const sim::StepResult s = env.step(plan.actions.row(t).transpose());
@@ -72,7 +93,7 @@ RunResult run_episode(EpisodePlanner& planner, sim::Environment& env, const cv::
     }
     spdlog::debug("runner: plan {}: {} steps executed, goal distance {:.4f}", r.plans, r.steps,
                   goal_distance(env, goal));
-    if (o.mode == "open") return finish("open-loop plan executed without reaching the goal");
+    if (o.mode == RunMode::kOpen) return finish("open-loop plan executed without reaching the goal");
   }
   return finish("step budget of " + std::to_string(budget) + " used up");
 }
@@ -89,7 +110,7 @@ namespace {
 EpisodeGoal episode_goal(sim::Environment& env, uint64_t seed, const GoalOptions& g, int max_steps) {
   EpisodeGoal out;
   env.reset(seed);
-  if (g.kind == "random") {
+  if (g.kind == GoalKind::kRandom) {
     std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 17);
     out.state = env.sample_goal(rng);
     env.set_goal(out.state);
@@ -105,8 +126,9 @@ EpisodeGoal episode_goal(sim::Environment& env, uint64_t seed, const GoalOptions
     }
     return out;
   }
-  if (g.kind != "dset")
-    throw std::invalid_argument("make_episode_goal: goals must be 'dset' or 'random', got '" + g.kind + "'");
+  if (g.kind != GoalKind::kDset)
+    throw std::invalid_argument("make_episode_goal: goals must be dset or random, got " +
+                                std::to_string(static_cast<int>(g.kind)));
   const Eigen::VectorXd start = env.state();
   const int steps = g.segment_steps > 0 ? g.segment_steps : std::max(1, env.max_episode_steps() / 2);
   auto expert = sim::make_policy(env, "expert", g.expert_noise, seed + 1000003ull);

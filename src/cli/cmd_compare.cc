@@ -59,7 +59,7 @@ struct CompareArgs {
   std::string json_out;
   bool force = false;  // replace existing output files
   std::string methods = "stamo-open,stamo-mpc,dinowm-open,dinowm-mpc";
-  std::string goals = "dset";
+  std::string goals{to_string(GoalOptions{}.kind)};
   int budget = 0;         // 0: the environment's max_episode_steps
   int replan_every = 1;   // chunks executed between MPC plans (both planners)
   // DINO-WM's search: a flag given explicitly overrides the bundle's "dinowm" section, which overrides
@@ -224,7 +224,12 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
     from_json(dflags, check);
     check.validate();  // std::invalid_argument -> exit 2, naming the value
   }
-  if (a.goals != "dset" && a.goals != "random") throw UsageError("--goals must be dset or random, got '" + a.goals + "'");
+  GoalOptions goals;
+  try {
+    goals.kind = parse_goal_kind(a.goals);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--goals: ") + e.what());
+  }
   require_file(fs::path(model) / kManifestFileName, "bundle manifest");
   if (!a.pictures.empty()) {
     std::error_code ec;
@@ -281,8 +286,6 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
     spdlog::debug("compare: warm-up (untimed) {:.0f} ms", ms_since(t0));
   }
 
-  GoalOptions goals;
-  goals.kind = a.goals;
   std::unique_ptr<StamoEpisodePlanner> stamo_ep;
   if (stamo) {
     StamoEpisodeOptions so;
@@ -334,7 +337,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
     MethodReport mr;
     mr.name = m;
     mr.settings = planner_of(m).settings();
-    mr.settings["mode"] = m.find("open") != std::string::npos ? "open" : "mpc";
+    mr.settings["mode"] = m.find("open") != std::string::npos ? RunMode::kOpen : RunMode::kMpc;
     report.methods.push_back(std::move(mr));
   }
   ProgressBar bar("compare " + a.env, static_cast<long>(a.episodes) * static_cast<long>(methods.size()));
@@ -349,7 +352,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
       if (need_dwm) goal = make_episode_goal_measured(*env, seed, goals, budget);
       else goal.state = make_episode_goal(*env, seed, goals);
       const cv::Mat goal_img = render_state(*env, goal.state, ro);
-      run.mode = mr.settings["mode"].get<std::string>();
+      run.mode = mr.settings["mode"].get<RunMode>();
       int horizon = 0;
       if (m == "dinowm-open" && open_auto) dwm_open->set_horizon(auto_horizon(goal.expert_steps, frameskip, budget));
       if (m.rfind("dinowm", 0) == 0) horizon = (m == "dinowm-open" ? *dwm_open : *dwm_mpc).options().horizon;
@@ -377,7 +380,7 @@ void run(const CompareArgs& a, const GlobalOptions& g) {
         if (horizon > 0)
           pic.notes.push_back("plan: H " + std::to_string(horizon) + " x k " + std::to_string(frameskip) + " = " +
                               std::to_string(horizon * frameskip) + " steps" +
-                              (run.mode == "mpc" ? ", " + std::to_string(run.replan_every * frameskip) +
+                              (run.mode == RunMode::kMpc ? ", " + std::to_string(run.replan_every * frameskip) +
                                                        " executed per call"
                                                  : ", executed once"));
         if (!r.success) pic.notes.push_back("ended: " + r.message.substr(0, 56));

@@ -27,7 +27,8 @@ namespace stamo::cli {
 namespace {
 
 struct EvalArgs {
-  std::string env, model, mode = "mpc", goals = "dset", path = std::string(to_string(kDefaultPathPlanner)), head, out, search, search_seed;
+  std::string env, model, path = std::string(to_string(kDefaultPathPlanner)), head, out, search, search_seed;
+  std::string mode{to_string(RunOptions{}.mode)}, goals{to_string(GoalOptions{}.kind)};
   int episodes = 100;
   uint64_t seed = 100;  // the evaluation seed of the README's figures; 1 collected the shipped datasets
   bool no_refine = false;
@@ -148,7 +149,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
     if (m && !m->image.camera.empty()) render.camera = m->image.camera;
 
     RunOptions ro;
-    ro.mode = a->mode;
+    ro.mode = parse_run_mode(a->mode);  // the flags' checks allow only names that parse
     ro.replan_every = a->replan_every;
     ro.max_steps = a->max_steps;
     ro.plan.refine = !a->no_refine;
@@ -159,7 +160,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
     ro.plan.max_waypoints = a->max_waypoints;
     ro.plan.seed = a->seed;
     GoalOptions go;
-    go.kind = a->goals;
+    go.kind = parse_goal_kind(a->goals);
     go.segment_steps = a->segment_steps;
 
     StamoEpisodePlanner stamo(*planner, StamoEpisodeOptions{ro.plan, ro.straight_fallback, false});
@@ -181,7 +182,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
     MethodReport& method = report.methods.emplace_back();
     method.name = "stamo-" + a->mode;
     method.settings = stamo.settings();
-    method.settings["mode"] = a->mode;
+    method.settings["mode"] = ro.mode;
     int successes = 0;
     ProgressBar bar("eval " + a->env, a->episodes);
     const auto t0 = std::chrono::steady_clock::now();

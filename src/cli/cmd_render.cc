@@ -13,7 +13,8 @@ namespace stamo::cli {
 namespace {
 
 struct RenderArgs {
-  std::string env, out, goal_out, goals = "dset", camera = "top";
+  std::string env, out, goal_out, camera = "top";
+  std::string goals{to_string(GoalOptions{}.kind)};
   uint64_t seed = 1;
   int size = 64;
   int segment_steps = 0;
@@ -48,7 +49,7 @@ void add_render_command(CLI::App& app, GlobalOptions& g) {
     r.width = r.height = a->size;
     r.camera = a->camera;
     GoalOptions go;
-    go.kind = a->goals;
+    go.kind = parse_goal_kind(a->goals);  // the flag's check allows only names that parse
     go.segment_steps = a->segment_steps;
     const Eigen::VectorXd goal = make_episode_goal(*env, a->seed, go);
     write_rgb(a->out, env->render(r), a->force);

@@ -92,7 +92,7 @@ TEST(PlanWall, OppositeSidesStraightLineInvalidOmplPathValidAndExecutionSucceeds
     EXPECT_TRUE(planner->manifold()->valid(r.waypoints[i].flat())) << "waypoint " << i;
 
   RunOptions o;
-  o.mode = "mpc";
+  o.mode = RunMode::kMpc;
   const RunResult run = run_episode(*planner, *env, goal_img, o, render);
   EXPECT_TRUE(run.success) << run.message << ", final distance " << run.final_distance;
   EXPECT_GT(run.ompl_plans, 0);
@@ -166,9 +166,9 @@ TEST(PlanReach, ClosedLoopSucceedsInAtLeast90PercentOf50SeededEpisodes) {
   auto env = sim::make_environment("reach");
   const auto render = render_for(*planner);
   RunOptions o;
-  o.mode = "mpc";
+  o.mode = RunMode::kMpc;
   GoalOptions g;
-  g.kind = "dset";
+  g.kind = GoalKind::kDset;
   int ok = 0;
   for (int i = 0; i < 50; ++i) {
     const uint64_t seed = 7 * 1000003ull + static_cast<uint64_t>(i);
@@ -185,9 +185,9 @@ int push_cube_seed7_successes(const Planner& planner, const PlanOptions& plan) {
   auto env = sim::make_environment("push_cube");
   const auto render = render_for(planner);
   GoalOptions g;
-  g.kind = "dset";
+  g.kind = GoalKind::kDset;
   RunOptions o;
-  o.mode = "mpc";
+  o.mode = RunMode::kMpc;
   o.plan = plan;
   int ok = 0;
   for (int i = 0; i < 12; ++i) {
@@ -306,7 +306,7 @@ std::pair<cv::Mat, cv::Mat> episode_images(const Planner& planner, const std::st
   auto env = sim::make_environment(env_name);
   const auto render = render_for(planner);
   GoalOptions g;
-  g.kind = "dset";
+  g.kind = GoalKind::kDset;
   const Eigen::VectorXd goal = make_episode_goal(*env, seed, g);
   return {env->render(render).clone(), render_state(*env, goal, render)};
 }

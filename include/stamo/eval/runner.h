@@ -3,8 +3,10 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <opencv2/core.hpp>
+#include <nlohmann/json_fwd.hpp>
 #include <random>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "stamo/models/plan.h"
@@ -15,9 +17,23 @@ namespace stamo {
 class Planner;
 class EpisodePlanner;
 
+/// How an episode executes plans. Its name is the spelling of `--mode` and of reports' "mode".
+enum class RunMode {
+  kOpen,  ///< "open": plan once, execute the whole plan
+  kMpc,   ///< "mpc": closed loop, replan after every replan_every chunks
+};
+/// "open", "mpc".
+std::string_view to_string(RunMode mode);
+/// Inverse of to_string; throws std::invalid_argument "unknown mode 'x' (open, mpc)" (x printable()).
+RunMode parse_run_mode(std::string_view name);
+/// JSON spelling: the name; reading parses it (std::invalid_argument as parse_run_mode, or for a
+/// non-string).
+void to_json(nlohmann::json& j, RunMode v);
+void from_json(const nlohmann::json& j, RunMode& v);
+
 /// How plans are executed in an environment.
 struct RunOptions {
-  std::string mode = "mpc";  ///< "open" (plan once, execute it) or "mpc" (closed loop)
+  RunMode mode = RunMode::kMpc;
   int replan_every = 1;      ///< mpc: chunks executed between two plans (>= 1)
   int max_steps = 0;         ///< step budget (0: the environment's max_episode_steps())
   /// The Planner overload of run_episode: options of every planning call
@@ -71,17 +87,28 @@ RunResult run_episode(EpisodePlanner& planner, sim::Environment& env, const cv::
 RunResult run_episode(const Planner& planner, sim::Environment& env, const cv::Mat& goal_image,
                       const RunOptions& options, const sim::RenderOptions& render = {});
 
+/// Where an episode's goal comes from. Its name is the spelling of `--goals` and of reports' "goals".
+enum class GoalKind {
+  kDset,    ///< "dset": the state an expert segment from the start ends in (DINO-WM's dset goals)
+  kRandom,  ///< "random": the environment's own goal sampler
+};
+/// "dset", "random".
+std::string_view to_string(GoalKind kind);
+/// Inverse of to_string; throws std::invalid_argument "unknown goals 'x' (dset, random)" (x printable()).
+GoalKind parse_goal_kind(std::string_view name);
+
 /// How `stamo eval` picks the goal of an episode.
 struct GoalOptions {
-  std::string kind = "dset";  ///< "dset" (end of an expert segment from the start) or "random"
+  GoalKind kind = GoalKind::kDset;
   int segment_steps = 0;      ///< dset: expert steps from the start (0: max_episode_steps / 2)
   double expert_noise = 0.0;  ///< dset: action noise of the expert
 };
 
-/// Resets `env` with `seed` and sets its goal as `goals` says: "dset" rolls
+/// Resets `env` with `seed` and sets its goal as `goals` says: kDset rolls
 /// the expert policy from the start for segment_steps and takes the state it
 /// ends in (DINO-WM's dset goals), then puts the env back at the start;
-/// "random" draws the environment's own sampler. Returns the goal state.
+/// kRandom draws the environment's own sampler. Returns the goal state. Throws
+/// std::invalid_argument for a kind other than kDset / kRandom.
 Eigen::VectorXd make_episode_goal(sim::Environment& env, uint64_t seed, const GoalOptions& goals);
 
 }  // namespace stamo

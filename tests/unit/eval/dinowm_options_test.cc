@@ -87,7 +87,7 @@ TEST(DinoWmOptions, AMeasuredGoalIsTheSameGoalAndCountsTheExpertSteps) {
   auto env = sim::make_environment("wall");
   for (const std::string kind : {"dset", "random"}) {
     GoalOptions g;
-    g.kind = kind;
+    g.kind = parse_goal_kind(kind);
     const Eigen::VectorXd plain = make_episode_goal(*env, 7, g);
     const Eigen::VectorXd start = env->state();
     const EpisodeGoal measured = make_episode_goal_measured(*env, 7, g, 100);

@@ -46,7 +46,7 @@ TEST(EpisodePicture, TheTraceRecordsEveryCallAndThePictureIsAValidPngWithThePath
   ConstantPlanner inner(Eigen::Vector2d(0.02, 0.0), 20);
   TracingEpisodePlanner traced(inner, *env);
   RunOptions run;
-  run.mode = "mpc";
+  run.mode = RunMode::kMpc;
   run.max_steps = 12;
   const RunResult r = run_episode(traced, *env, goal_img, 3, run, ro);
   ASSERT_EQ(traced.calls().size(), 3u);  // 12 steps, 4 per call

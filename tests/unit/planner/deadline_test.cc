@@ -174,7 +174,7 @@ Scene episode_scene(const Planner& planner, const std::string& env_name, uint64_
   auto env = sim::make_environment(env_name);
   const auto render = render_for(planner);
   GoalOptions g;
-  g.kind = "dset";
+  g.kind = GoalKind::kDset;
   const Eigen::VectorXd goal = make_episode_goal(*env, seed, g);
   return {env->render(render).clone(), render_state(*env, goal, render)};
 }

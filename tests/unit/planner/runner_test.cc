@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include "planner_world.h"
 #include "stamo/path/manifold.h"
 #include "stamo/planner/planner.h"
@@ -34,7 +36,7 @@ TEST(Runner, ClosedLoopWithOmplCrossesTheWallAndStraightLineDoesNot) {
   env.set_goal(Eigen::Vector2d(0.8, 0.3));
   const cv::Mat goal = draw_world(0.8, 0.3);
   RunOptions o;
-  o.mode = "mpc";
+  o.mode = RunMode::kMpc;
   o.replan_every = 2;
   o.plan.max_waypoints = 64;
   o.plan.refine = false;
@@ -56,7 +58,7 @@ TEST(Runner, OpenLoopPlansOnceAndExecutesThePlan) {
   env.reset(0);
   env.set_goal(Eigen::Vector2d(0.3, 0.7));
   RunOptions o;
-  o.mode = "open";
+  o.mode = RunMode::kOpen;
   const RunResult r = run_episode(*planner, env, draw_world(0.3, 0.7), o);
   EXPECT_EQ(r.plans, 1);
   EXPECT_TRUE(r.success) << r.message << " final distance " << r.final_distance;
@@ -67,8 +69,26 @@ TEST(Runner, BadModeThrows) {
   PointWorld env;
   env.reset(0);
   RunOptions o;
-  o.mode = "closed";
+  o.mode = static_cast<RunMode>(7);
   EXPECT_THROW(run_episode(*planner, env, draw_world(0.3, 0.7), o), std::invalid_argument);
+}
+
+TEST(Runner, ModeAndGoalNamesParseOnlyTheirNames) {
+  const auto message = [](auto parse, const char* name) {
+    try {
+      (void)parse(name);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(message(parse_run_mode, "closed"), "unknown mode 'closed' (open, mpc)");
+  EXPECT_EQ(message(parse_goal_kind, "uniform"), "unknown goals 'uniform' (dset, random)");
+  for (const RunMode m : {RunMode::kOpen, RunMode::kMpc}) EXPECT_EQ(parse_run_mode(to_string(m)), m);
+  for (const GoalKind k : {GoalKind::kDset, GoalKind::kRandom}) EXPECT_EQ(parse_goal_kind(to_string(k)), k);
+  EXPECT_EQ(nlohmann::json(RunMode::kOpen), "open") << "reports spell the mode by name";
+  EXPECT_EQ(nlohmann::json("mpc").get<RunMode>(), RunMode::kMpc);
+  EXPECT_THROW((void)nlohmann::json(1).get<RunMode>(), std::invalid_argument);
 }
 
 }  // namespace
