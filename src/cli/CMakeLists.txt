@@ -18,6 +18,7 @@ set(STAMO_CLI_SOURCES
   cmd_train_predictor.cc
   cmd_compare.cc
   cmd_plan.cc
+  plan_flags.cc
   plan_viz.cc
   cmd_eval.cc
   cmd_build_manifold.cc

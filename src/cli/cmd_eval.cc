@@ -13,6 +13,7 @@
 
 #include "cli_util.h"
 #include "commands.h"
+#include "plan_flags.h"
 #include "stamo/eval/episode_planner.h"
 #include "stamo/eval/report.h"
 #include "stamo/eval/training_seeds.h"
@@ -27,11 +28,11 @@ namespace stamo::cli {
 namespace {
 
 struct EvalArgs {
-  std::string env, model, path = std::string(to_string(kDefaultPathPlanner)), head, out, search, search_seed;
+  std::string env, model, out;
   std::string mode{to_string(RunOptions{}.mode)}, goals{to_string(GoalOptions{}.kind)};
+  PlanFlags plan;
   int episodes = 100;
   uint64_t seed = 100;  // the evaluation seed of the README's figures; 1 collected the shipped datasets
-  bool no_refine = false;
   int replan_every = 1;
   int max_steps = 0;
   int segment_steps = 0;
@@ -92,18 +93,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
       ->check(CLI::IsMember({"open", "mpc"}));
   c->add_option("--goals", a->goals, "dset (end of an expert segment) or random (env sampler)")
       ->check(CLI::IsMember({"dset", "random"}));
-  c->add_option("--path", a->path, "Latent path planner: roadmap (default), rrtconnect, prm, bitstar or none")
-      ->check(CLI::IsMember(path_planner_names()));
-  c->add_option("--head", a->head, "Action head: linear or mlp (default: the bundle's)")
-      ->check(CLI::IsMember({"linear", "mlp"}));
-  c->add_flag("--no-refine", a->no_refine, "Skip the NLopt refinement");
-  c->add_option("--search", a->search,
-                "After the head: none, or cem through the bundle's latent dynamics (default: the bundle's)")
-      ->check(CLI::IsMember({"none", "cem"}));
-  c->add_option("--search-seed", a->search_seed,
-                "cem: start from the head's actions along the latent line or along the bundle's transition graph "
-                "(default: the bundle's)")
-      ->check(CLI::IsMember({"line", "graph"}));
+  add_plan_flags(c, a->plan);
   c->add_option("--replan-every", a->replan_every, "mpc: chunks executed between plans")
       ->check(CLI::PositiveNumber);
   c->add_option("--max-steps", a->max_steps, "Step budget per episode (0: the environment's)");
@@ -135,7 +125,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
     const Manifest* m = planner->manifest();
     if (m && !m->env.empty() && m->env != a->env)
       throw UsageError("model " + a->model + " was trained on '" + m->env + "', not '" + a->env + "'");
-    if (a->search == "cem" && !planner->latent_predictor())
+    if (a->plan.search == "cem" && !planner->latent_predictor())
       throw UsageError("--search cem needs learned latent dynamics, and model " + a->model +
                        " has no latent_predictor part (run `stamo train-predictor --model " + a->model +
                        " --data FILE --features latent`)");
@@ -152,11 +142,7 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
     ro.mode = parse_run_mode(a->mode);  // the flags' checks allow only names that parse
     ro.replan_every = a->replan_every;
     ro.max_steps = a->max_steps;
-    ro.plan.refine = !a->no_refine;
-    ro.plan.head = a->head;
-    ro.plan.path_planner = parse_path_planner(a->path);
-    if (!a->search.empty()) ro.plan.search = parse_plan_search(a->search);
-    if (!a->search_seed.empty()) ro.plan.search_seed = parse_search_seed(a->search_seed);
+    apply_plan_flags(a->plan, ro.plan);
     ro.plan.max_waypoints = a->max_waypoints;
     ro.plan.seed = a->seed;
     GoalOptions go;
@@ -214,8 +200,8 @@ void add_eval_command(CLI::App& app, GlobalOptions& g) {
       std::printf("| env | mode | goals | path | head | refine | search | episodes | success | mean steps | detour plans | mean plan ms |\n");
       std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
       std::printf("| %s | %s | %s | %s | %s | %s | %s | %d | %.1f%% (%d/%d) | %.1f | %d/%d | %.2f |\n",
-                  a->env.c_str(), a->mode.c_str(), a->goals.c_str(), a->path.c_str(),
-                  method.settings["head"].get<std::string>().c_str(), a->no_refine ? "no" : "yes",
+                  a->env.c_str(), a->mode.c_str(), a->goals.c_str(), a->plan.path.c_str(),
+                  method.settings["head"].get<std::string>().c_str(), a->plan.no_refine ? "no" : "yes",
                   method.settings["search"].get<std::string>().c_str(), a->episodes, 100.0 * s.success_rate,
                   s.successes, s.episodes, s.steps_mean, s.ompl_plans, s.plans, s.call_ms_mean);
     }

@@ -11,6 +11,7 @@
 
 #include "cli_util.h"
 #include "commands.h"
+#include "plan_flags.h"
 #include "plan_viz.h"
 #include "stamo/latent/stamo_encoder.h"
 #include "stamo/path/latent_path.h"
@@ -23,8 +24,8 @@ namespace stamo::cli {
 namespace {
 
 struct PlanArgs {
-  std::string model, start, goal, viz, head, path{to_string(kDefaultPathPlanner)}, search, search_seed;
-  bool no_refine = false;
+  std::string model, start, goal, viz;
+  PlanFlags plan;
   bool force = false;
   int max_waypoints = 32;
   double deadline_ms = 0;
@@ -95,18 +96,7 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
   c->add_option("--model", a->model, "Model bundle directory")->required();
   c->add_option("--start", a->start, "Start image (PNG/JPEG)")->required();
   c->add_option("--goal", a->goal, "Goal image (PNG/JPEG)")->required();
-  c->add_flag("--no-refine", a->no_refine, "Skip the NLopt refinement");
-  c->add_option("--head", a->head, "Action head: linear or mlp (default: the bundle's)")
-      ->check(CLI::IsMember({"linear", "mlp"}));
-  c->add_option("--path", a->path, "Latent path planner: roadmap (default), rrtconnect, prm, bitstar or none")
-      ->check(CLI::IsMember(path_planner_names()));
-  c->add_option("--search", a->search,
-                "After the head: none, or cem through the bundle's latent dynamics (default: the bundle's)")
-      ->check(CLI::IsMember({"none", "cem"}));
-  c->add_option("--search-seed", a->search_seed,
-                "cem: start from the head's actions along the latent line or along the bundle's transition graph "
-                "(default: the bundle's)")
-      ->check(CLI::IsMember({"line", "graph"}));
+  add_plan_flags(c, a->plan);
   c->add_option("--max-waypoints", a->max_waypoints, "Upper bound on the number of segments")
       ->check(CLI::PositiveNumber);
   c->add_option("--deadline-ms", a->deadline_ms, "Planning deadline in ms (0: none)");
@@ -138,11 +128,7 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
       }
     }
     PlanOptions o;
-    o.refine = !a->no_refine;
-    o.head = a->head;
-    o.path_planner = parse_path_planner(a->path);  // the flags' checks allow only names that parse
-    if (!a->search.empty()) o.search = parse_plan_search(a->search);
-    if (!a->search_seed.empty()) o.search_seed = parse_search_seed(a->search_seed);
+    apply_plan_flags(a->plan, o);
     o.max_waypoints = a->max_waypoints;
     o.deadline_ms = a->deadline_ms;
     o.max_path_checks = a->max_path_checks;
@@ -152,7 +138,7 @@ void add_plan_command(CLI::App& app, GlobalOptions& g) {
     if (!a->viz.empty() && r) write_rgb(a->viz, render_plan_picture(*planner, start, goal, r), a->force);
     if (g.json) {
       nlohmann::json j = plan_json(r, *planner);
-      j["head"] = a->head.empty() ? planner->default_head() : a->head;
+      j["head"] = o.head.empty() ? planner->default_head() : o.head;
       j["refine"] = o.refine;
       j["path_planner"] = std::string(to_string(o.path_planner));
       j["search"] = std::string(to_string(o.search.value_or(planner->default_search())));
