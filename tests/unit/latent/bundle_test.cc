@@ -7,6 +7,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "stamo/latent/bundle_init.h"
 #include "stamo/latent/stamo_encoder.h"
 #include "stamo/latent/torchscript_encoder.h"
 #include "torchscript_fixture.h"
@@ -270,6 +271,24 @@ TEST(Bundle, CheckPartRefusesAPartTrainedForAnotherEncoderNamingBothHashes) {
   EXPECT_THROW(check_part(m, "forward"), std::runtime_error);
   m.parts["head"].encoder_hash.clear();  // no recorded encoder: accepted
   EXPECT_NO_THROW(check_part(m, "head"));
+}
+
+TEST(BundleInit, EncoderKindNamesParseOnlyTheirNames) {
+  std::string msg;
+  try {
+    (void)parse_bundle_encoder_kind("onnx\x01");
+  } catch (const std::invalid_argument& e) {
+    msg = e.what();
+  }
+  EXPECT_EQ(msg, "unknown encoder kind 'onnx\\x01' (auto, torchscript, stamo-builtin)");
+  for (const BundleEncoderKind k :
+       {BundleEncoderKind::kAuto, BundleEncoderKind::kTorchScript, BundleEncoderKind::kStamoBuiltin})
+    EXPECT_EQ(parse_bundle_encoder_kind(to_string(k)), k);
+  EXPECT_EQ(to_string(BundleEncoderKind::kTorchScript), "torchscript") << "the manifest's spelling of the kind";
+  EXPECT_EQ(BundleInitOptions{}.kind, BundleEncoderKind::kAuto);
+  BundleInitOptions o;
+  o.kind = static_cast<BundleEncoderKind>(7);
+  EXPECT_THROW(o.validate(), std::invalid_argument);
 }
 
 TEST(Bundle, LoadEncoderLoadsATorchScriptBundleThatEncodes) {

@@ -49,7 +49,7 @@ TEST(StamoEncoder, OutputShapesMatchOptions) {
 
 TEST(StamoEncoder, LinearCompressorHasTheSameShapes) {
   StamoEncoderOptions o;
-  o.compressor = "linear";
+  o.compressor = StamoCompressor::kLinear;
   StamoEncoder enc(o, 1);
   const LatentState z = enc.encode(testing::disc_frame(64, 20, 20, 40, 40));
   EXPECT_EQ(z.tokens(), 2);
@@ -107,8 +107,20 @@ TEST(StamoEncoder, BadImagesAreRefusedWithClearErrors) {
   EXPECT_THROW(enc.decode(LatentState(3, 32)), std::invalid_argument);
   EXPECT_THROW(StamoEncoder(StamoEncoderOptions{.tokens = 0}), std::invalid_argument);
   StamoEncoderOptions bad;
-  bad.compressor = "mystery";
+  bad.compressor = static_cast<StamoCompressor>(7);
   EXPECT_THROW(StamoEncoder(bad, 0), std::invalid_argument);
+}
+
+TEST(StamoEncoder, CompressorNamesParseOnlyTheirNames) {
+  std::string msg;
+  try {
+    (void)parse_stamo_compressor("mystery");
+  } catch (const std::invalid_argument& e) {
+    msg = e.what();
+  }
+  EXPECT_EQ(msg, "unknown compressor 'mystery' (attention, linear)");
+  for (const StamoCompressor c : {StamoCompressor::kAttention, StamoCompressor::kLinear})
+    EXPECT_EQ(parse_stamo_compressor(to_string(c)), c);
 }
 
 TEST(StamoEncoder, SaveLoadRoundTripKeepsLatentsAndHash) {
