@@ -158,8 +158,9 @@ TEST(DinoWmPlanner, OptionsOutOfRangeThrowNamingTheValue) {
       from_json(nlohmann::json{{key, value}}, read);
       ADD_FAILURE() << "no exception for " << key << " " << value;
     } catch (const std::invalid_argument& e) {
-      EXPECT_NE(std::string(e.what()).find(std::string(key) + " must be"), std::string::npos) << e.what();
-      EXPECT_NE(std::string(e.what()).find(value), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("unknown dynamics search " + std::string(key) + " '" + value + "'"),
+                std::string::npos)
+          << e.what();
     }
   }
   o = small_cem();
