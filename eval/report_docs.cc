@@ -116,7 +116,12 @@ std::string generate(const std::vector<std::string>& words, const fs::path& root
   }
   if (words[0] == "ratios") {
     if (words.size() < 2) throw std::invalid_argument(where + ": 'ratios' needs at least one report");
-    return ratio_table(expand_all(words.begin() + 1, words.end(), root, where), root);
+    std::vector<std::pair<fs::path, std::string>> runs;
+    for (size_t i = 1; i < words.size(); ++i) {
+      const auto [file, mode] = report_and_mode(words[i]);
+      for (auto& f : expand(file.string(), root, where)) runs.emplace_back(std::move(f), mode);
+    }
+    return ratio_table(runs, root);
   }
   if (words[0] == "runs") {
     if (words.size() < 2) throw std::invalid_argument(where + ": 'runs' needs at least one report");

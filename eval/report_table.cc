@@ -113,15 +113,25 @@ std::string success_table(const fs::path& dir) {
                    });
 }
 
-std::string ratio_table(const std::vector<fs::path>& reports, const fs::path& root) {
+std::pair<fs::path, std::string> report_and_mode(const std::string& arg) {
+  for (const char* mode : {"open", "mpc"}) {
+    const std::string suffix = std::string(":") + mode;
+    if (arg.size() > suffix.size() && arg.compare(arg.size() - suffix.size(), suffix.size(), suffix) == 0)
+      return {arg.substr(0, arg.size() - suffix.size()), mode};
+  }
+  return {arg, ""};
+}
+
+std::string ratio_table(const std::vector<std::pair<fs::path, std::string>>& reports, const fs::path& root) {
   std::ostringstream out;
   out << "| report | env | mode | episodes | StaMo call p50 (calls) | DINO-WM call p50 (calls) | ratio (goal >= 1000x) "
          "| DINO-WM protocol | date |\n|---|---|---|---|---|---|---|---|---|\n";
-  for (const auto& f : reports) {
+  for (const auto& [f, only] : reports) {
     const Report r = read_report((root / f).string());
     const std::string date = report_date_text(r);
     int rows = 0;
     for (const char* mode : {"open", "mpc"}) {
+      if (!only.empty() && only != mode) continue;
       const MethodReport* fast = r.method(std::string("stamo-") + mode);
       const MethodReport* slow = r.method(std::string("dinowm-") + mode);
       if (!fast || !slow) continue;
@@ -137,7 +147,9 @@ std::string ratio_table(const std::vector<fs::path>& reports, const fs::path& ro
           << dinowm_protocol_text(slow->settings) << " | " << date << " |\n";
       ++rows;
     }
-    if (rows == 0) throw std::invalid_argument(f.string() + ": holds no stamo-<mode> and dinowm-<mode> pair");
+    if (rows == 0)
+      throw std::invalid_argument(f.string() + ": holds no stamo-" + (only.empty() ? "<mode>" : only) + " and dinowm-" +
+                                  (only.empty() ? "<mode>" : only) + " pair");
   }
   return out.str();
 }

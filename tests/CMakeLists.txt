@@ -55,3 +55,8 @@ add_test(NAME Docs.GeneratedTablesMatchTheReportsInResults
          COMMAND $<TARGET_FILE:stamo> report docs README.md docs/results.md --check
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(Docs.GeneratedTablesMatchTheReportsInResults PROPERTIES LABELS "unit;docs" TIMEOUT 120)
+# docs/cli.md is every command's --help as the program prints it (regenerate with scripts/cli-reference.py).
+add_test(NAME Docs.CliReferenceIsEveryCommandsHelpAsTheProgramPrintsIt
+         COMMAND python3 ${PROJECT_SOURCE_DIR}/scripts/cli-reference.py $<TARGET_FILE:stamo> --check
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(Docs.CliReferenceIsEveryCommandsHelpAsTheProgramPrintsIt PROPERTIES LABELS "unit;docs" TIMEOUT 120)

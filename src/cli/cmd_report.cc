@@ -86,10 +86,11 @@ void add_report_command(CLI::App& app, GlobalOptions& g) {
   auto rat = std::make_shared<std::vector<std::string>>();
   auto* ra = c->add_subcommand("ratios", "Plan-call p50 of StaMo and DINO-WM and their ratio, per report and mode, from "
                                          "runs chosen as speed measurements");
-  ra->add_option("reports", *rat, "Report JSON files")->required()->check(CLI::ExistingFile);
+  ra->add_option("reports", *rat, "Report JSON files, each optionally FILE:open or FILE:mpc for one mode")->required();
   ra->callback([rat] {
-    std::vector<std::filesystem::path> files(rat->begin(), rat->end());
-    std::cout << ratio_table(files);
+    std::vector<std::pair<std::filesystem::path, std::string>> runs;
+    for (const auto& a : *rat) runs.push_back(report_and_mode(a));
+    std::cout << ratio_table(runs);
   });
 
   auto runs = std::make_shared<std::vector<std::string>>();

@@ -46,7 +46,7 @@ std::string pairs_table(const std::vector<std::pair<std::string, std::string>>& 
 /// A Markdown file's generated tables: every line `<!-- generated: stamo report GEN ARGS... -->`
 /// followed by a table (the lines that start with '|') whose content is the output of `stamo report
 /// GEN ARGS...`: `table [DIR]` (compare_table, default results/compare50), `successes [DIR]`
-/// (success_table), `ratios REPORT...` (ratio_table), `runs REPORT...`
+/// (success_table), `ratios REPORT[:MODE]...` (ratio_table), `runs REPORT...`
 /// (runs_table), `bench LOG [NAME_PART]` (bench_table), `fields FILE... : KEY...` (fields_table) or
 /// `pairs REPORT:METHOD REPORT:METHOD...` (pairs_table) or `probe FILE...` (probe_table).
 /// An argument with '*' in its file name stands for the matching files of its folder, sorted. Paths are relative to `root` and may not be absolute or contain "..".

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <nlohmann/json_fwd.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace stamo {
@@ -35,11 +36,16 @@ std::string dinowm_protocol_text(const nlohmann::json& settings);
 /// report's file name. Throws std::invalid_argument as compare_table does.
 std::string success_table(const std::filesystem::path& dir);
 
-/// Speed from runs chosen as speed measurements: one row per (report, mode) where the report holds
-/// both stamo-<mode> and dinowm-<mode>: env, mode, episodes, each method's plan-call p50 and number
-/// of calls, the ratio DINO-WM / StaMo against the goal of 1000x, DINO-WM's protocol and the date.
-/// Files are read relative to `root` and shown as given; throws std::invalid_argument naming a
-/// report that cannot be read or holds no such pair.
-std::string ratio_table(const std::vector<std::filesystem::path>& reports, const std::filesystem::path& root = {});
+/// Speed from runs chosen as speed measurements: for each (report, mode) of `reports` (mode "open",
+/// "mpc", or "" for every mode the report holds) where the report holds both stamo-<mode> and
+/// dinowm-<mode>, one row: env, mode, episodes, each method's plan-call p50 and number of calls, the
+/// ratio DINO-WM / StaMo against the goal of 1000x (marked "separate runs" unless
+/// ratio_from_one_run), DINO-WM's protocol and the date. Files are read relative to `root` and shown
+/// as given; throws std::invalid_argument naming a report that cannot be read or holds no such pair.
+std::string ratio_table(const std::vector<std::pair<std::filesystem::path, std::string>>& reports,
+                        const std::filesystem::path& root = {});
+
+/// "FILE" or "FILE:open" / "FILE:mpc" split into the file and the mode ("" for every mode).
+std::pair<std::filesystem::path, std::string> report_and_mode(const std::string& arg);
 
 }  // namespace stamo

@@ -176,7 +176,7 @@ TEST(ReportTable, RatioTableJudgesEachModesCallRatioAgainst1000x) {
   const fs::path d = test_temp_dir("ratios");
   std::ofstream(d / "fast.json") << old_part(0, 4, 2, 3000).dump();  // 1500x
   std::ofstream(d / "slow.json") << old_part(0, 4, 20, 3000).dump();  // 150x
-  const std::string t = ratio_table({"fast.json", "slow.json"}, d);
+  const std::string t = ratio_table({{"fast.json", ""}, report_and_mode("slow.json:mpc")}, d);
   EXPECT_NE(t.find("| `fast.json` | wall | mpc | 4 | 2.0 ms (8) | 3.0 s (8) | 1500x (met) | CEM 300 |"), std::string::npos) << t;
   EXPECT_NE(t.find("| `slow.json` | wall | mpc | 4 | 20.0 ms (8) | 3.0 s (8) | 150x (missed) |"), std::string::npos) << t;
   EXPECT_EQ(t.find("| open |"), std::string::npos) << t;
@@ -185,13 +185,16 @@ TEST(ReportTable, RatioTableJudgesEachModesCallRatioAgainst1000x) {
   mixed.header["combined_from"] = {{"stamo-mpc", "a.json"}, {"dinowm-mpc", "b.json"}};
   EXPECT_FALSE(ratio_from_one_run(mixed, "mpc"));
   std::ofstream(d / "mixed.json") << report_to_json(mixed).dump();
-  EXPECT_NE(ratio_table({"mixed.json"}, d).find("1500x (met; separate runs)"), std::string::npos);
+  EXPECT_NE(ratio_table({{"mixed.json", ""}}, d).find("1500x (met; separate runs)"), std::string::npos);
   mixed.header["combined_from"]["dinowm-mpc"] = "a.json";
   EXPECT_TRUE(ratio_from_one_run(mixed, "mpc"));
   json lone = old_part(0, 4);
   lone["methods"].erase("dinowm-mpc");
   std::ofstream(d / "lone.json") << lone.dump();
-  EXPECT_THROW(ratio_table({"lone.json"}, d), std::invalid_argument);
+  EXPECT_THROW(ratio_table({{"lone.json", ""}}, d), std::invalid_argument);
+  EXPECT_THROW(ratio_table({report_and_mode("fast.json:open")}, d), std::invalid_argument);  // no open pair
+  EXPECT_EQ(report_and_mode("a/b.json:mpc"), (std::pair<fs::path, std::string>{"a/b.json", "mpc"}));
+  EXPECT_EQ(report_and_mode("a/b.json"), (std::pair<fs::path, std::string>{"a/b.json", ""}));
 }
 
 }  // namespace
