@@ -76,8 +76,15 @@ void check_output(const fs::path& path, bool force, std::string_view flag) {
   if (!force && exists_no_follow(path)) throw OutputExistsError(path, flag);
 }
 
+void AtomicWriteOptions::validate() const {
+  if (force_flag.empty() || force_flag.size() > 64)
+    throw std::invalid_argument("AtomicWriteOptions: force_flag must be 1 to 64 bytes, got " +
+                                std::to_string(force_flag.size()));
+}
+
 AtomicFile::AtomicFile(fs::path destination, AtomicWriteOptions options)
     : dest_(std::move(destination)), opt_(std::move(options)) {
+  opt_.validate();
   if (dest_.empty() || !dest_.has_filename())
     throw std::invalid_argument("output path " + quoted(dest_) + " names no file");
   check_output(dest_, opt_.force, opt_.force_flag);

@@ -7,6 +7,11 @@
 
 namespace stamo {
 
+void DinoWmResolvedOptions::validate() const {
+  options.validate();
+  if (!source.is_object()) throw std::invalid_argument("DinoWmResolvedOptions: source must be a JSON object");
+}
+
 DinoWmResolvedOptions resolve_dinowm_options(const DinoWmBundleDefaults& bundle, const nlohmann::json& flags) {
   DinoWmResolvedOptions r;
   r.options = bundle.search;
@@ -17,6 +22,7 @@ DinoWmResolvedOptions resolve_dinowm_options(const DinoWmBundleDefaults& bundle,
     const bool from_bundle = std::find(bundle.keys.begin(), bundle.keys.end(), k) != bundle.keys.end();
     r.source[k] = flags.contains(k) ? "flag" : from_bundle ? "bundle" : "default";
   }
+  r.validate();
   return r;
 }
 

@@ -18,7 +18,11 @@ nlohmann::json search_settings(const DynamicsSearchOptions& o) {
 }
 
 StamoEpisodePlanner::StamoEpisodePlanner(const Planner& planner, StamoEpisodeOptions options)
-    : planner_(planner), options_(std::move(options)), episode_plan_(options_.plan) {}
+    : planner_(planner), options_(std::move(options)), episode_plan_(options_.plan) {
+  options_.validate();
+}
+
+void StamoEpisodeOptions::validate() const { plan.validate(); }
 
 void StamoEpisodePlanner::begin_episode(const cv::Mat& goal_image, uint64_t episode_seed, const RunOptions& run) {
   goal_ = goal_image;

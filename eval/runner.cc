@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -48,13 +49,28 @@ double goal_distance(const sim::Environment& env, const Eigen::VectorXd& goal_st
   return std::sqrt(d2);
 }
 
+void RunOptions::validate() const {
+  if (mode != RunMode::kOpen && mode != RunMode::kMpc)
+    throw std::invalid_argument("run_episode: mode must be open or mpc, got " + std::to_string(static_cast<int>(mode)));
+  if (replan_every < 1)
+    throw std::invalid_argument("run_episode: replan_every must be >= 1, got " + std::to_string(replan_every));
+  if (max_steps < 0) throw std::invalid_argument("run_episode: max_steps must be >= 0, got " + std::to_string(max_steps));
+  plan.validate();
+}
+
+void GoalOptions::validate() const {
+  if (kind != GoalKind::kDset && kind != GoalKind::kRandom)
+    throw std::invalid_argument("make_episode_goal: goals must be dset or random, got " +
+                                std::to_string(static_cast<int>(kind)));
+  if (segment_steps < 0)
+    throw std::invalid_argument("make_episode_goal: segment_steps must be >= 0, got " + std::to_string(segment_steps));
+  if (!(expert_noise >= 0) || !std::isfinite(expert_noise))
+    throw std::invalid_argument("make_episode_goal: expert_noise must be finite and >= 0, got " + std::to_string(expert_noise));
+}
+
 RunResult run_episode(EpisodePlanner& planner, sim::Environment& env, const cv::Mat& goal_image,
                       uint64_t episode_seed, const RunOptions& o, const sim::RenderOptions& render) {
-  if (o.mode != RunMode::kOpen && o.mode != RunMode::kMpc)
-    throw std::invalid_argument("run_episode: mode must be open or mpc, got " + std::to_string(static_cast<int>(o.mode)));
-  if (o.replan_every < 1)
-    throw std::invalid_argument("run_episode: replan_every must be >= 1, got " +
-                                std::to_string(o.replan_every));
+  o.validate();
   RunResult r;
   const int budget = o.max_steps > 0 ? o.max_steps : env.max_episode_steps();
   const Eigen::VectorXd goal = env.goal();
@@ -108,6 +124,7 @@ namespace {
 
 /// The goal of make_episode_goal; with `max_steps` > 0 also the expert steps to it (see EpisodeGoal).
 EpisodeGoal episode_goal(sim::Environment& env, uint64_t seed, const GoalOptions& g, int max_steps) {
+  g.validate();
   EpisodeGoal out;
   env.reset(seed);
   if (g.kind == GoalKind::kRandom) {
@@ -126,9 +143,6 @@ EpisodeGoal episode_goal(sim::Environment& env, uint64_t seed, const GoalOptions
     }
     return out;
   }
-  if (g.kind != GoalKind::kDset)
-    throw std::invalid_argument("make_episode_goal: goals must be dset or random, got " +
-                                std::to_string(static_cast<int>(g.kind)));
   const Eigen::VectorXd start = env.state();
   const int steps = g.segment_steps > 0 ? g.segment_steps : std::max(1, env.max_episode_steps() / 2);
   auto expert = sim::make_policy(env, "expert", g.expert_noise, seed + 1000003ull);

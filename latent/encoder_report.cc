@@ -9,6 +9,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "stamo/common/text.h"
 #include "stamo/latent/image_metrics.h"
 #include "stamo/common/timing.h"
 
@@ -144,15 +145,28 @@ Readout ridge_readout(const MatrixXd& x_train, const MatrixXd& y_train, const st
   return out;
 }
 
+void EncoderReportOptions::validate() const {
+  if (max_train_episodes < 1)
+    throw std::invalid_argument("encoder-report: max_train_episodes must be >= 1, got " + std::to_string(max_train_episodes));
+  if (max_valid_episodes < 1)
+    throw std::invalid_argument("encoder-report: max_valid_episodes must be >= 1, got " + std::to_string(max_valid_episodes));
+  if (horizons.empty()) throw std::invalid_argument("encoder-report: horizons must not be empty");
+  for (int k : horizons)
+    if (k < 1) throw std::invalid_argument("encoder-report: every horizon must be >= 1, got " + std::to_string(k));
+  if (!(fg_threshold >= 0 && fg_threshold <= 1))
+    throw std::invalid_argument("encoder-report: fg_threshold must be in [0, 1], got " + std::to_string(fg_threshold));
+  if (background != "dataset" && background != "episode")
+    throw std::invalid_argument("encoder-report: background must be 'dataset' or 'episode', got '" +
+                                escape_for_message(background, 64) + "'");
+}
+
 EncoderReport encoder_report(const StamoEncoder& encoder, const data::Dataset& dataset,
                              const EncoderReportOptions& o, const std::function<void(const std::string&)>& progress) {
   const auto t0 = std::chrono::steady_clock::now();
   auto say = [&](const std::string& s) {
     if (progress) progress(s);
   };
-  if (o.background != "dataset" && o.background != "episode")
-    throw std::invalid_argument("encoder-report: background must be 'dataset' or 'episode', got '" + o.background +
-                                "'");
+  o.validate();
   EncoderReport rep;
   rep.background = o.background;
   rep.dataset = dataset.path().string();

@@ -38,14 +38,29 @@ void set_backbone_frozen(StamoNet& net, bool frozen) {
 
 }  // namespace
 
+void EncoderTrainingOptions::validate() const {
+  auto bad = [](const std::string& what, auto v) {
+    throw std::invalid_argument("train_stamo_encoder: " + what + " " + std::to_string(v));
+  };
+  if (steps < 1) bad("steps", steps);
+  if (batch < 1) bad("batch", batch);
+  if (!(lr > 0) || !std::isfinite(lr)) bad("lr", lr);
+  if (!(warmup_fraction >= 0 && warmup_fraction <= 1)) bad("warmup_fraction (must be in [0, 1])", warmup_fraction);
+  if (threads < 1) bad("threads", threads);
+  if (!(fg_weight >= 0) || !std::isfinite(fg_weight)) bad("fg_weight (must be >= 0)", fg_weight);
+  if (!(fg_threshold >= 0 && fg_threshold <= 1)) bad("fg_threshold (must be in [0, 1])", fg_threshold);
+  if (!(freeze_backbone_at >= 0 && freeze_backbone_at <= 1)) bad("freeze_backbone_at (must be in [0, 1])", freeze_backbone_at);
+  if (checkpoint_every < 0) bad("checkpoint_every (must be >= 0)", checkpoint_every);
+  if (background_frames < 1) bad("background_frames", background_frames);
+  model.validate();
+}
+
 TrainingResult train_stamo_encoder(const std::vector<cv::Mat>& frames, const EncoderTrainingOptions& o,
                                    const std::filesystem::path& checkpoint, bool resume,
                                    const std::function<void(const TrainingProgress&)>& progress,
                                    const std::vector<int>& groups) {
   if (frames.empty()) throw std::invalid_argument("train_stamo_encoder: no frames");
-  if (o.steps < 1) throw std::invalid_argument("train_stamo_encoder: steps " + std::to_string(o.steps));
-  if (o.batch < 1) throw std::invalid_argument("train_stamo_encoder: batch " + std::to_string(o.batch));
-  if (!(o.lr > 0)) throw std::invalid_argument("train_stamo_encoder: lr " + std::to_string(o.lr));
+  o.validate();
   const auto t0 = std::chrono::steady_clock::now();
   at::set_num_threads(std::max(1, o.threads));
   const int s = o.model.image_size;

@@ -207,21 +207,23 @@ StamoEncoderOptions options_from_json(const std::string& text) {
   return o;
 }
 
-namespace {
-
-void validate_options(const StamoEncoderOptions& o) {
+void StamoEncoderOptions::validate() const {
   auto bad = [](const std::string& what, int v) {
     throw std::invalid_argument("stamo encoder: invalid " + what + " " + std::to_string(v));
   };
-  if (o.tokens < 1 || o.tokens > 64) bad("tokens", o.tokens);
-  if (o.dim < 1 || o.dim > 4096) bad("dim", o.dim);
-  if (o.image_size < 8 || o.image_size % 8 != 0) bad("image_size (must be a multiple of 8)", o.image_size);
-  if (o.grid != o.image_size / 8) bad("grid (must be image_size / 8)", o.grid);
-  if (o.feature_dim < 1) bad("feature_dim", o.feature_dim);
-  if (o.heads < 1) bad("heads", o.heads);
-  if (o.decoder_grid < 1) bad("decoder_grid", o.decoder_grid);
-  if (o.decoder_channels < 1) bad("decoder_channels", o.decoder_channels);
+  if (tokens < 1 || tokens > 64) bad("tokens", tokens);
+  if (dim < 1 || dim > 4096) bad("dim", dim);
+  if (image_size < 8 || image_size % 8 != 0) bad("image_size (must be a multiple of 8)", image_size);
+  if (grid != image_size / 8) bad("grid (must be image_size / 8)", grid);
+  if (feature_dim < 1) bad("feature_dim", feature_dim);
+  if (heads < 1) bad("heads", heads);
+  if (decoder_grid < 1) bad("decoder_grid", decoder_grid);
+  if (decoder_channels < 1) bad("decoder_channels", decoder_channels);
+  if (compressor != StamoCompressor::kAttention && compressor != StamoCompressor::kLinear)
+    bad("compressor (must be attention or linear)", static_cast<int>(compressor));
 }
+
+namespace {
 
 std::filesystem::path encoder_file(const std::filesystem::path& dir_or_file) {
   if (std::filesystem::is_directory(dir_or_file)) return dir_or_file / kStamoEncoderFile;
@@ -268,7 +270,7 @@ std::vector<cv::Mat> tensor_to_images(const torch::Tensor& x) {
 // ---------------------------------------------------------------- StamoEncoder
 
 StamoEncoder::StamoEncoder(const StamoEncoderOptions& options, uint64_t seed) : impl_(std::make_unique<Impl>()) {
-  validate_options(options);
+  options.validate();
   impl_->opt = options;
   torch::manual_seed(seed);  // torch initialisers draw from its default generator
   impl_->net = StamoNet(options);

@@ -108,6 +108,10 @@ std::string printable(const std::string& s, int max_chars) {
   return out;
 }
 
+void PlanOptions::validate() const {
+  if (const std::string why = validate_plan_options(*this); !why.empty()) throw std::invalid_argument("PlanOptions: " + why);
+}
+
 std::string validate_plan_options(const PlanOptions& o) {
   if (o.min_waypoints < 1 || o.max_waypoints < o.min_waypoints || o.max_waypoints > kMaxSegments)
     return "bad waypoint bounds min " + std::to_string(o.min_waypoints) + " max " +

@@ -2,11 +2,22 @@
 
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
+#include <string>
 
 namespace stamo {
 
+void PlanWarningOptions::validate() const {
+  if (!(low_confidence >= 0 && low_confidence <= 1))
+    throw std::invalid_argument("PlanWarningOptions: low_confidence must be in [0, 1], got " + std::to_string(low_confidence));
+  if (!(saturated_fraction >= 0 && saturated_fraction <= 1))
+    throw std::invalid_argument("PlanWarningOptions: saturated_fraction must be in [0, 1], got " +
+                                std::to_string(saturated_fraction));
+}
+
 std::vector<std::string> plan_warnings(const PlanResult& plan, const Eigen::VectorXd& low,
                                        const Eigen::VectorXd& high, const PlanWarningOptions& options) {
+  options.validate();
   std::vector<std::string> out;
   if (!plan) return out;
   char buf[256];

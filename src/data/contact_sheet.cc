@@ -29,12 +29,16 @@ void put_text(cv::Mat& img, const std::string& text, cv::Point origin, double sc
 
 }  // namespace
 
+void ContactSheetOptions::validate() const {
+  if (episodes <= 0 || frames <= 0 || cell <= 0 || cell > 1024 || separator < 0 || separator > 64)
+    throw std::invalid_argument("contact_sheet: episodes " + std::to_string(episodes) + ", frames " +
+                                std::to_string(frames) + ", cell " + std::to_string(cell) +
+                                " must be positive (cell <= 1024, separator " + std::to_string(separator) +
+                                " in [0, 64])");
+}
+
 cv::Mat contact_sheet(const Dataset& dataset, const ContactSheetOptions& o) {
-  if (o.episodes <= 0 || o.frames <= 0 || o.cell <= 0 || o.separator < 0)
-    throw std::invalid_argument("contact_sheet: episodes " + std::to_string(o.episodes) +
-                                ", frames " + std::to_string(o.frames) + ", cell " +
-                                std::to_string(o.cell) + " must be positive (separator " +
-                                std::to_string(o.separator) + " >= 0)");
+  o.validate();
   const std::vector<int> rows = spread(dataset.num_episodes(), o.episodes);
   const int ncols = o.frames;
   const int label_w = o.labels ? 64 : 0;

@@ -249,7 +249,20 @@ struct PlanClient::Impl {
   }
 };
 
+void ClientOptions::validate() const {
+  const auto ms = [](std::chrono::milliseconds d) { return std::to_string(d.count()) + " ms"; };
+  if (domain < -1 || domain > 230) throw std::invalid_argument("PlanClient: domain must be -1 or in [0, 230], got " + std::to_string(domain));
+  if (timeout.count() <= 0) throw std::invalid_argument("PlanClient: timeout must be > 0, got " + ms(timeout));
+  if (first_resend.count() <= 0 || max_resend < first_resend)
+    throw std::invalid_argument("PlanClient: re-send intervals must satisfy 0 < first_resend <= max_resend, got " +
+                                ms(first_resend) + " and " + ms(max_resend));
+  if (failover_margin.count() < 0)
+    throw std::invalid_argument("PlanClient: failover_margin must be >= 0, got " + ms(failover_margin));
+  security.validate();
+}
+
 PlanClient::PlanClient(ClientOptions options) : impl_(std::make_unique<Impl>()) {
+  options.validate();
   Impl& c = *impl_;
   c.opt = options;
   c.guid = options.guid ? options.guid : random_guid();

@@ -771,26 +771,32 @@ struct PlanServer::Impl {
   }
 };
 
-PlanServer::PlanServer(BackendRegistry registry, ServerOptions options) : impl_(std::make_unique<Impl>()) {
-  Impl& s = *impl_;
-  if (registry.empty()) throw std::invalid_argument("PlanServer: no models to serve");
-  if (options.workers < 0) throw std::invalid_argument("PlanServer: workers must be >= 0, got " + std::to_string(options.workers));
-  if (options.queue_capacity < 0) {
-    throw std::invalid_argument("PlanServer: queue capacity must be >= 0, got " + std::to_string(options.queue_capacity));
+void ServerOptions::validate() const {
+  if (domain < -1 || domain > 230) throw std::invalid_argument("PlanServer: domain must be -1 or in [0, 230], got " + std::to_string(domain));
+  if (workers < 0) throw std::invalid_argument("PlanServer: workers must be >= 0, got " + std::to_string(workers));
+  if (queue_capacity < 0) {
+    throw std::invalid_argument("PlanServer: queue capacity must be >= 0, got " + std::to_string(queue_capacity));
   }
-  options.limits.validate();
-  if (options.max_clients < 1) throw std::invalid_argument("PlanServer: max_clients must be >= 1, got " + std::to_string(options.max_clients));
-  if (options.reply_queue_capacity < 1) {
-    throw std::invalid_argument("PlanServer: reply_queue_capacity must be >= 1, got " +
-                                std::to_string(options.reply_queue_capacity));
+  limits.validate();
+  if (max_clients < 1) throw std::invalid_argument("PlanServer: max_clients must be >= 1, got " + std::to_string(max_clients));
+  if (reply_queue_capacity < 1) {
+    throw std::invalid_argument("PlanServer: reply_queue_capacity must be >= 1, got " + std::to_string(reply_queue_capacity));
   }
-  const size_t min_sample = options.limits.max_request_bytes + (64u << 10);
-  if (options.max_sample_bytes == 0) options.max_sample_bytes = 2 * options.limits.max_request_bytes + (1u << 20);
-  if (options.max_sample_bytes < min_sample || options.max_sample_bytes > (size_t{1} << 31) - 1) {
-    throw std::invalid_argument("PlanServer: max_sample_bytes " + std::to_string(options.max_sample_bytes) +
+  if (dedup_capacity < 0) throw std::invalid_argument("PlanServer: dedup_capacity must be >= 0, got " + std::to_string(dedup_capacity));
+  const size_t min_sample = limits.max_request_bytes + (64u << 10);
+  if (max_sample_bytes != 0 && (max_sample_bytes < min_sample || max_sample_bytes > (size_t{1} << 31) - 1)) {
+    throw std::invalid_argument("PlanServer: max_sample_bytes " + std::to_string(max_sample_bytes) +
                                 " is not within max_request_bytes + 64 KiB (" + std::to_string(min_sample) +
                                 ") .. 2147483647");
   }
+  security.validate();
+}
+
+PlanServer::PlanServer(BackendRegistry registry, ServerOptions options) : impl_(std::make_unique<Impl>()) {
+  Impl& s = *impl_;
+  if (registry.empty()) throw std::invalid_argument("PlanServer: no models to serve");
+  options.validate();
+  if (options.max_sample_bytes == 0) options.max_sample_bytes = 2 * options.limits.max_request_bytes + (1u << 20);
   if (options.workers == 0) options.workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   if (options.dedup_capacity < 1) options.dedup_capacity = 1;
   s.registry = std::move(registry);

@@ -100,7 +100,21 @@ std::string absolute(const std::string& p) { return fs::absolute(fs::path(p)).le
 
 }  // namespace
 
+void SecurityOptions::validate() const {
+  for (const auto& [name, v] : {std::pair<const char*, const std::string*>{"dir", &dir}, {"ca_file", &ca_file},
+                                {"governance_file", &governance_file}, {"auth_library", &auth_library},
+                                {"access_library", &access_library}, {"crypto_library", &crypto_library}}) {
+    if (v->size() > 4096) throw std::invalid_argument(std::string("DDS security: ") + name + " is longer than 4096 bytes");
+    for (unsigned char ch : *v)
+      if (ch < 0x20 || ch == 0x7f)
+        throw std::invalid_argument(std::string("DDS security: ") + name + " holds a control character");
+  }
+  if (enabled() && (auth_library.empty() || access_library.empty() || crypto_library.empty()))
+    throw std::invalid_argument("DDS security: a plugin library name is empty");
+}
+
 SecurityFiles resolve_security_files(const SecurityOptions& o) {
+  o.validate();
   if (!o.enabled()) throw std::invalid_argument("DDS security: no identity directory given");
   const fs::path dir = absolute(o.dir);
   std::error_code ec;

@@ -14,12 +14,22 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+}  // namespace
+
+void TestBackendOptions::validate() const {
+  if (name.empty()) throw std::invalid_argument("test backend: empty name");
+  if (tokens < 1 || dim < 1 || action_dim < 1 || chunk < 1 || width < 1 || height < 1 || width > 4096 || height > 4096)
+    throw std::invalid_argument("test backend '" + name + "': sizes must be positive (width and height at most 4096)");
+  if (!(delay_ms >= 0 && delay_ms <= 3.6e6))
+    throw std::invalid_argument("test backend '" + name + "': delay_ms must be in [0, 3.6e6], got " + std::to_string(delay_ms));
+}
+
+namespace {
+
 class TestBackend final : public PlanBackend {
  public:
   explicit TestBackend(const TestBackendOptions& o) : o_(o) {
-    if (o.tokens < 1 || o.dim < 1 || o.action_dim < 1 || o.chunk < 1 || o.width < 1 || o.height < 1) {
-      throw std::invalid_argument("test backend '" + o.name + "': sizes must be positive");
-    }
+    o.validate();
     desc_.name = o.name;
     desc_.environment = "synthetic";
     desc_.width = o.width;

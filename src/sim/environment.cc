@@ -78,7 +78,21 @@ std::vector<std::string> environment_names() {
   return names;
 }
 
+void EnvOptions::validate() const {
+  if (max_episode_steps < 0)
+    throw std::invalid_argument("max_episode_steps must be >= 0, got " + std::to_string(max_episode_steps));
+}
+
+void RenderOptions::validate() const {
+  if (width < 1 || height < 1 || width > 4096 || height > 4096)
+    throw std::invalid_argument("render size " + std::to_string(width) + "x" + std::to_string(height) +
+                                " is out of range [1, 4096]");
+  if (supersample < 1 || supersample > 4)
+    throw std::invalid_argument("render supersample must be in [1, 4], got " + std::to_string(supersample));
+}
+
 std::unique_ptr<Environment> make_environment(const std::string& name, const EnvOptions& options) {
+  options.validate();
   for (const auto& [n, factory] : registry())
     if (n == name) return factory(options);
   throw std::invalid_argument("unknown environment '" + name + "' (known: " + joined_names() + ")");

@@ -60,8 +60,7 @@ struct MujocoEnv::Variation {
 
 MujocoEnv::MujocoEnv(TaskSpec spec, const EnvOptions& options)
     : spec_(std::move(spec)), options_(options), model_(load_builtin_model(spec_.name)), data_(nullptr) {
-  if (options.max_episode_steps < 0)
-    throw std::invalid_argument("max_episode_steps must be >= 0, got " + std::to_string(options.max_episode_steps));
+  options.validate();
   max_steps_ = options.max_episode_steps > 0 ? options.max_episode_steps : spec_.max_episode_steps;
   data_.reset(mj_makeData(model_.get()));
   const mjModel* m = model_.get();
@@ -163,11 +162,7 @@ cv::Mat MujocoEnv::render(const RenderOptions& options) {
     throw std::invalid_argument("environment '" + spec_.name + "' has no camera '" + options.camera +
                                 "' (cameras: " + known + ")");
   }
-  if (options.width < 1 || options.height < 1 || options.width > 4096 || options.height > 4096)
-    throw std::invalid_argument("render size " + std::to_string(options.width) + "x" +
-                                std::to_string(options.height) + " is out of range [1, 4096]");
-  if (options.supersample < 1 || options.supersample > 4)
-    throw std::invalid_argument("render supersample must be in [1, 4], got " + std::to_string(options.supersample));
+  options.validate();
   if (!renderer_) renderer_ = std::make_unique<Renderer>(model_.get());
   const int ss = options.supersample;
   cv::Mat image = renderer_->render(data_.get(), cam, options.width * ss, options.height * ss, [this](mjvScene& scene) {

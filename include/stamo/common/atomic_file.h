@@ -26,6 +26,9 @@ struct AtomicWriteOptions {
   std::string force_flag = "--force";
   /// Create the destination's folder (and its parents) if missing.
   bool create_parent = true;
+  /// Throws std::invalid_argument when force_flag is empty or longer than 64 bytes (it is echoed
+  /// in refusals).
+  void validate() const;
 };
 
 /// Throws OutputExistsError naming `path` and `flag` if anything (a file, a folder, a

@@ -13,6 +13,9 @@ struct ContactSheetOptions {
   int cell = 96;        ///< side of one frame after INTER_NEAREST upscaling [px]
   int separator = 2;    ///< gap between cells [px]
   bool labels = true;   ///< episode index at the left of each row, step above each column
+  /// Throws std::invalid_argument naming the values: episodes, frames and cell >= 1 (cell at most
+  /// 1024), separator in [0, 64].
+  void validate() const;
 };
 
 /// Renders a contact sheet of `dataset` as an RGB CV_8UC3 image. Throws

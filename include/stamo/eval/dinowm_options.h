@@ -13,6 +13,8 @@ struct DinoWmResolvedOptions {
   DynamicsSearchOptions options;
   /// {key: "flag" | "bundle" | "default"} for every key of search_settings(options).
   nlohmann::json source = nlohmann::json::object();
+  /// Throws std::invalid_argument as options.validate() does, or when `source` is not an object.
+  void validate() const;
 };
 
 /// DynamicsSearchOptions{}, then the bundle's keys over them, then the keys of `flags` (a JSON

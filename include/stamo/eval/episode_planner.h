@@ -58,6 +58,8 @@ struct StamoEpisodeOptions {
   /// PlanOptions::seed of every call is the episode's seed (`stamo compare`), instead
   /// of plan.seed for every episode (`stamo eval`).
   bool seed_per_episode = false;
+  /// Throws std::invalid_argument as plan.validate() does.
+  void validate() const;
 };
 
 /// The StaMo planner in episodes: Planner::plan from the current image to the goal.

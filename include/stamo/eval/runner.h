@@ -45,6 +45,9 @@ struct RunOptions {
   bool straight_fallback = true;
   /// Keep the image observed at every planning call, and the last one, in RunResult::frames.
   bool keep_frames = false;
+  /// Throws std::invalid_argument naming the value: mode open or mpc, replan_every >= 1,
+  /// max_steps >= 0, plan.validate().
+  void validate() const;
 };
 
 /// Outcome of one episode.
@@ -102,6 +105,9 @@ struct GoalOptions {
   GoalKind kind = GoalKind::kDset;
   int segment_steps = 0;      ///< dset: expert steps from the start (0: max_episode_steps / 2)
   double expert_noise = 0.0;  ///< dset: action noise of the expert
+  /// Throws std::invalid_argument naming the value: kind dset or random, segment_steps >= 0,
+  /// expert_noise finite and >= 0.
+  void validate() const;
 };
 
 /// Resets `env` with `seed` and sets its goal as `goals` says: kDset rolls

@@ -23,6 +23,9 @@ struct EncoderReportOptions {
   /// frames: under visual variation the table colour changes per episode).
   std::string background = "dataset";
   uint64_t seed = 0;              ///< background sampling and the ridge lambda split
+  /// Throws std::invalid_argument naming the value: max_train_episodes and max_valid_episodes >= 1,
+  /// horizons non-empty and each >= 1, fg_threshold in [0, 1], background "dataset" or "episode".
+  void validate() const;
 };
 
 /// Ridge R^2 on held-out episodes, one entry per state coordinate.

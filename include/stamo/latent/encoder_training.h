@@ -27,6 +27,10 @@ struct EncoderTrainingOptions {
   double freeze_backbone_at = 0.6; ///< the backbone is frozen from this fraction of steps on (1 = never)
   int checkpoint_every = 500;      ///< steps between checkpoints (0 = none)
   int background_frames = 1000;    ///< frames used for the median background
+  /// Throws std::invalid_argument naming the value: steps, batch, threads >= 1; lr > 0 and finite;
+  /// warmup_fraction, fg_threshold and freeze_backbone_at in [0, 1]; fg_weight >= 0;
+  /// checkpoint_every >= 0; background_frames >= 1; and model.validate().
+  void validate() const;
 };
 
 /// Reported after every step.

@@ -48,6 +48,10 @@ struct StamoEncoderOptions {
   /// training frames' median background) to its upsampled grid output, so the
   /// static scene (walls, table edges) need not pass through the coarse grid.
   bool decoder_canvas = false;
+  /// Throws std::invalid_argument naming the value: tokens in [1, 64], dim in [1, 4096], image_size a
+  /// multiple of 8 (>= 8) with grid = image_size / 8, feature_dim, heads, decoder_grid and
+  /// decoder_channels >= 1, compressor attention or linear.
+  void validate() const;
 };
 
 /// The built-in encoder. Images of another size than image_size x image_size

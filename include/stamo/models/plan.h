@@ -129,6 +129,9 @@ struct PlanOptions {
   /// the call ends kNoPath with a message naming max_path_checks. 0 (the default): no cap; the
   /// service always sets its own (ServiceLimits::max_path_checks). Negative: kInvalidInput.
   long long max_path_checks = 0;
+  /// Throws std::invalid_argument with validate_plan_options' message when that refuses these
+  /// options (Planner::plan itself answers kInvalidInput instead: an expected outcome, not a throw).
+  void validate() const;
 };
 
 /// Why `options` are refused (one line naming the value and the limit, strings cut to

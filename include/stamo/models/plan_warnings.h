@@ -15,6 +15,8 @@ struct PlanWarningOptions {
   /// Warn when at least this fraction of the plan's steps hold some action coordinate at a bound:
   /// the head asked for more than the bounds allow, so the plan moves less than the motion needs.
   double saturated_fraction = 0.25;
+  /// Throws std::invalid_argument naming the value: low_confidence and saturated_fraction in [0, 1].
+  void validate() const;
 };
 
 /// One-line warnings about an OK plan (none for a failed one): low confidence; actions held at their

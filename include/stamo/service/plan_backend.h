@@ -69,6 +69,9 @@ struct TestBackendOptions {
   /// Non-empty: plan() throws std::runtime_error with this message (tests of
   /// the service's handling of a failing backend).
   std::string throw_message = "";
+  /// Throws std::invalid_argument naming the backend: a non-empty name, every size >= 1 (width and
+  /// height at most 4096), delay_ms in [0, 3.6e6].
+  void validate() const;
 };
 
 /// A deterministic backend for testing the service without a trained model:

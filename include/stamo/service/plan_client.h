@@ -32,6 +32,9 @@ struct ClientOptions {
   std::chrono::milliseconds failover_margin{250};
   /// DDS Security identity (docs/security.md); default: off.
   SecurityOptions security;
+  /// Throws std::invalid_argument naming the value: domain -1 or in [0, 230]; timeout, first_resend
+  /// and max_resend > 0 with first_resend <= max_resend; failover_margin >= 0; security.validate().
+  void validate() const;
 };
 
 /// Client of the DDS planning service, one or several replicas in a domain

@@ -45,6 +45,11 @@ struct ServerOptions {
   bool read_default_partition = true;
   bool log_requests = true;     ///< one spdlog line per request with its timings
   SecurityOptions security;     ///< DDS Security identity (docs/security.md); default: off
+  /// Throws std::invalid_argument naming the value: domain >= -1 (DDS allows 0..230), workers,
+  /// queue_capacity >= 0, limits.validate(), max_clients and reply_queue_capacity >= 1,
+  /// dedup_capacity >= 0, max_sample_bytes 0 (the default from the limits) or within
+  /// max_request_bytes + 64 KiB .. 2^31 - 1, security.validate().
+  void validate() const;
 };
 
 /// Counters since start (thread-safe snapshot).

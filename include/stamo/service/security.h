@@ -29,6 +29,10 @@ struct SecurityOptions {
 
   /// True if a directory is given (security on).
   bool enabled() const { return !dir.empty(); }
+  /// Throws std::invalid_argument when a field holds a control character or is longer than 4096
+  /// bytes, or when security is enabled and a plugin library name is empty (the files themselves
+  /// are checked by resolve_security_files).
+  void validate() const;
 };
 
 /// The credential files of one identity, as absolute paths.

@@ -32,6 +32,8 @@ struct VisualVariation {
 struct EnvOptions {
   VisualVariation variation;
   int max_episode_steps = 0;  ///< 0: the environment's default
+  /// Throws std::invalid_argument naming the value: max_episode_steps must be >= 0.
+  void validate() const;
 };
 
 /// What a rendered frame looks like. Images are RGB (not BGR), CV_8UC3.
@@ -42,6 +44,9 @@ struct RenderOptions {
   /// Anti-aliasing: the scene is drawn at supersample x the size and area-averaged
   /// down (1 = off, at most 4). Cheaper than GL multisampling on llvmpipe.
   int supersample = 2;
+  /// Throws std::invalid_argument naming the value: width and height in [1, 4096], supersample in
+  /// [1, 4] (the camera is checked by the environment that renders).
+  void validate() const;
 };
 
 /// Result of one Environment::step.

@@ -193,3 +193,13 @@ TEST(FaultPointDeathTest, AbortsOnlyAtTheNamedPoint) {
   fault_point("x.y");  // not in the list
   ::unsetenv(kFaultEnvVar);
 }
+
+TEST(AtomicWriteOptions, ValidateRefusesAnEmptyOrOverlongForceFlag) {
+  EXPECT_NO_THROW(AtomicWriteOptions{}.validate());
+  AtomicWriteOptions o;
+  o.force_flag = "";
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  EXPECT_THROW(AtomicFile("x.txt", o), std::invalid_argument);
+  o.force_flag = std::string(65, 'f');
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+}

@@ -472,3 +472,11 @@ TEST(ContactSheet, HasOneRowPerEpisodeAndOneColumnPerFrame) {
   EXPECT_EQ(px, last.at<cv::Vec3b>(5, 7));
   EXPECT_THROW(stamo::data::contact_sheet(ds, {.episodes = 0}), std::invalid_argument);
 }
+
+TEST(ContactSheetOptions, ValidateRefusesEmptyOrHugeSheets) {
+  using stamo::data::ContactSheetOptions;
+  EXPECT_NO_THROW(ContactSheetOptions{}.validate());
+  for (ContactSheetOptions bad : {ContactSheetOptions{.episodes = 0}, ContactSheetOptions{.frames = -1},
+                                  ContactSheetOptions{.cell = 2000}, ContactSheetOptions{.separator = 65}})
+    EXPECT_THROW(bad.validate(), std::invalid_argument) << bad.episodes << " " << bad.frames << " " << bad.cell;
+}

@@ -123,5 +123,15 @@ TEST(DinoWmOptions, TheHorizonAndGoalStepsOfARecordReadBackAndOldRecordsHaveNone
   EXPECT_EQ(back.methods[0].episodes[1].horizon, 0);
 }
 
+TEST(DinoWmResolvedOptions, ValidateChecksTheSearchOptionsAndTheSourceRecord) {
+  DinoWmResolvedOptions r;
+  EXPECT_NO_THROW(r.validate());
+  r.source = json::array();
+  EXPECT_THROW(r.validate(), std::invalid_argument);
+  r = {};
+  r.options.samples = 1;
+  EXPECT_THROW(r.validate(), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace stamo

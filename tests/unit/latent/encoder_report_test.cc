@@ -98,5 +98,23 @@ TEST(EncoderReport, UnknownBackgroundIsRefusedNamingIt) {
   }
 }
 
+TEST(EncoderReportOptions, ValidateRefusesEmptyHorizonsAndUnknownBackgroundsEscapingThem) {
+  EXPECT_NO_THROW(EncoderReportOptions{}.validate());
+  EncoderReportOptions o;
+  o.horizons = {};
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o = {};
+  o.max_valid_episodes = 0;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o = {};
+  o.background = "bad\x01name";
+  try {
+    o.validate();
+    ADD_FAILURE() << "background accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()).find('\x01'), std::string::npos) << "control character echoed";
+  }
+}
+
 }  // namespace
 }  // namespace stamo

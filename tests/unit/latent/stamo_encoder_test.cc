@@ -280,5 +280,27 @@ TEST(EncoderTraining, ResumeFromACheckpointContinuesWhereItStopped) {
   EXPECT_THROW(train_stamo_encoder(frames, other, ckpt, true), std::invalid_argument);
 }
 
+TEST(StamoEncoderOptions, ValidateRefusesEachBadSizeNamingItAndTrainingOptionsOutOfRange) {
+  EXPECT_NO_THROW(StamoEncoderOptions{}.validate());
+  StamoEncoderOptions o;
+  o.grid = 4;  // not image_size / 8
+  try {
+    o.validate();
+    ADD_FAILURE() << "grid 4 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("grid"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(EncoderTrainingOptions{}.validate());
+  for (auto set : std::vector<void (*)(EncoderTrainingOptions&)>{
+           [](EncoderTrainingOptions& t) { t.steps = 0; }, [](EncoderTrainingOptions& t) { t.lr = -1; },
+           [](EncoderTrainingOptions& t) { t.warmup_fraction = 1.5; }, [](EncoderTrainingOptions& t) { t.threads = 0; },
+           [](EncoderTrainingOptions& t) { t.fg_threshold = 2; }, [](EncoderTrainingOptions& t) { t.checkpoint_every = -1; },
+           [](EncoderTrainingOptions& t) { t.model.dim = 0; }}) {
+    EncoderTrainingOptions t;
+    set(t);
+    EXPECT_THROW(t.validate(), std::invalid_argument);
+  }
+}
+
 }  // namespace
 }  // namespace stamo

@@ -43,5 +43,11 @@ TEST(PlanWarnings, AnUnremarkablePlanOrAFailedOneHasNone) {
   EXPECT_TRUE(plan_warnings(ok_plan(a), -inf, inf).empty());
 }
 
+TEST(PlanWarningOptions, ValidateRefusesThresholdsOutsideZeroToOne) {
+  EXPECT_NO_THROW(PlanWarningOptions{}.validate());
+  EXPECT_THROW((PlanWarningOptions{.low_confidence = 1.5}).validate(), std::invalid_argument);
+  EXPECT_THROW((PlanWarningOptions{.saturated_fraction = -0.1}).validate(), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace stamo

@@ -1,4 +1,5 @@
 #include "stamo/eval/runner.h"
+#include "stamo/eval/episode_planner.h"
 
 #include <gtest/gtest.h>
 
@@ -89,6 +90,24 @@ TEST(Runner, ModeAndGoalNamesParseOnlyTheirNames) {
   EXPECT_EQ(nlohmann::json(RunMode::kOpen), "open") << "reports spell the mode by name";
   EXPECT_EQ(nlohmann::json("mpc").get<RunMode>(), RunMode::kMpc);
   EXPECT_THROW((void)nlohmann::json(1).get<RunMode>(), std::invalid_argument);
+}
+
+TEST(RunOptions, ValidateRefusesBadBudgetsGoalsAndPlanOptions) {
+  EXPECT_NO_THROW(RunOptions{}.validate());
+  RunOptions r;
+  r.max_steps = -1;
+  EXPECT_THROW(r.validate(), std::invalid_argument);
+  r = {};
+  r.plan.min_waypoints = 0;
+  EXPECT_THROW(r.validate(), std::invalid_argument);
+  EXPECT_THROW(StamoEpisodeOptions{.plan = r.plan}.validate(), std::invalid_argument);
+  EXPECT_NO_THROW(GoalOptions{}.validate());
+  GoalOptions g;
+  g.expert_noise = -0.5;
+  EXPECT_THROW(g.validate(), std::invalid_argument);
+  g = {};
+  g.segment_steps = -3;
+  EXPECT_THROW(g.validate(), std::invalid_argument);
 }
 
 }  // namespace

@@ -384,5 +384,26 @@ TEST_F(PlanServerTest, ClientTimesOutWithAMessageWhenNoServiceRuns) {
   EXPECT_NE(r.message.find("no planning service matched"), std::string::npos) << r.message;
 }
 
+TEST(ServiceOptions, ServerAndClientOptionsValidateWithoutTouchingDds) {
+  EXPECT_NO_THROW(ServerOptions{}.validate());
+  ServerOptions s;
+  s.domain = 231;
+  EXPECT_THROW(s.validate(), std::invalid_argument);
+  s = {};
+  s.max_sample_bytes = 1;  // below max_request_bytes + 64 KiB
+  EXPECT_THROW(s.validate(), std::invalid_argument);
+  s = {};
+  s.dedup_capacity = -1;
+  EXPECT_THROW(s.validate(), std::invalid_argument);
+  EXPECT_NO_THROW(ClientOptions{}.validate());
+  ClientOptions c;
+  c.first_resend = std::chrono::milliseconds(2000);  // above max_resend
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  c = {};
+  c.timeout = std::chrono::milliseconds(0);
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(PlanClient(c), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace stamo::service

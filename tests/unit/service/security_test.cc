@@ -158,5 +158,16 @@ TEST_F(SecurityTest, ExplicitCaAndGovernanceOverrideTheParentDirectory) {
   EXPECT_EQ(f.governance, (tmp_ / "elsewhere" / "gov.p7s").string());
 }
 
+TEST(SecurityOptions, ValidateRefusesControlCharactersAndEmptyPluginNames) {
+  EXPECT_NO_THROW(SecurityOptions{}.validate());
+  SecurityOptions o;
+  o.dir = "id\nx";
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o = {};
+  o.dir = "identity";
+  o.crypto_library = "";
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace stamo::service

@@ -96,5 +96,18 @@ TEST(BackendRegistry, RejectsDuplicateNamesAndFindsByName) {
   EXPECT_EQ(r.names(), (std::vector<std::string>{"a", "b"}));
 }
 
+TEST(TestBackendOptions, ValidateRefusesAnEmptyNameBadSizesAndDelays) {
+  EXPECT_NO_THROW(TestBackendOptions{}.validate());
+  TestBackendOptions o;
+  o.name = "";
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o = {};
+  o.chunk = 0;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o = {};
+  o.delay_ms = -1;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace stamo::service

@@ -375,5 +375,21 @@ TEST(Policies, RandomActionsStayInBoundsAndNoisyExpertsAreClipped) {
   EXPECT_LT((spec.high - hi).maxCoeff(), 0.1 * spec.high[0]);
 }
 
+TEST(EnvironmentOptions, ValidateRefusesNegativeStepBudgetsAndRenderSizesOutOfRange) {
+  EXPECT_NO_THROW(EnvOptions{}.validate());
+  EXPECT_THROW((EnvOptions{.max_episode_steps = -1}).validate(), std::invalid_argument);
+  EXPECT_THROW(make_environment("reach", {.max_episode_steps = -1}), std::invalid_argument);
+  EXPECT_NO_THROW(RenderOptions{}.validate());
+  for (RenderOptions bad : {RenderOptions{.width = 0}, RenderOptions{.height = 5000}, RenderOptions{.supersample = 0},
+                            RenderOptions{.supersample = 5}}) {
+    try {
+      bad.validate();
+      ADD_FAILURE() << "accepted " << bad.width << "x" << bad.height << " supersample " << bad.supersample;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("render"), std::string::npos) << e.what();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace stamo::sim
