@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <vector>
 #include <fstream>
 #include <random>
 #include <thread>
@@ -476,7 +477,11 @@ TEST(ContactSheet, HasOneRowPerEpisodeAndOneColumnPerFrame) {
 TEST(ContactSheetOptions, ValidateRefusesEmptyOrHugeSheets) {
   using stamo::data::ContactSheetOptions;
   EXPECT_NO_THROW(ContactSheetOptions{}.validate());
-  for (ContactSheetOptions bad : {ContactSheetOptions{.episodes = 0}, ContactSheetOptions{.frames = -1},
-                                  ContactSheetOptions{.cell = 2000}, ContactSheetOptions{.separator = 65}})
+  std::vector<ContactSheetOptions> bads(4);
+  bads[0].episodes = 0;
+  bads[1].frames = -1;
+  bads[2].cell = 2000;
+  bads[3].separator = 65;
+  for (const ContactSheetOptions& bad : bads)
     EXPECT_THROW(bad.validate(), std::invalid_argument) << bad.episodes << " " << bad.frames << " " << bad.cell;
 }

@@ -45,8 +45,12 @@ TEST(PlanWarnings, AnUnremarkablePlanOrAFailedOneHasNone) {
 
 TEST(PlanWarningOptions, ValidateRefusesThresholdsOutsideZeroToOne) {
   EXPECT_NO_THROW(PlanWarningOptions{}.validate());
-  EXPECT_THROW((PlanWarningOptions{.low_confidence = 1.5}).validate(), std::invalid_argument);
-  EXPECT_THROW((PlanWarningOptions{.saturated_fraction = -0.1}).validate(), std::invalid_argument);
+  PlanWarningOptions o;
+  o.low_confidence = 1.5;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o = {};
+  o.saturated_fraction = -0.1;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
 }
 
 }  // namespace

@@ -100,7 +100,9 @@ TEST(RunOptions, ValidateRefusesBadBudgetsGoalsAndPlanOptions) {
   r = {};
   r.plan.min_waypoints = 0;
   EXPECT_THROW(r.validate(), std::invalid_argument);
-  EXPECT_THROW(StamoEpisodeOptions{.plan = r.plan}.validate(), std::invalid_argument);
+  StamoEpisodeOptions se;
+  se.plan = r.plan;
+  EXPECT_THROW(se.validate(), std::invalid_argument);
   EXPECT_NO_THROW(GoalOptions{}.validate());
   GoalOptions g;
   g.expert_noise = -0.5;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 #include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -377,11 +378,17 @@ TEST(Policies, RandomActionsStayInBoundsAndNoisyExpertsAreClipped) {
 
 TEST(EnvironmentOptions, ValidateRefusesNegativeStepBudgetsAndRenderSizesOutOfRange) {
   EXPECT_NO_THROW(EnvOptions{}.validate());
-  EXPECT_THROW((EnvOptions{.max_episode_steps = -1}).validate(), std::invalid_argument);
-  EXPECT_THROW(make_environment("reach", {.max_episode_steps = -1}), std::invalid_argument);
+  EnvOptions env;
+  env.max_episode_steps = -1;
+  EXPECT_THROW(env.validate(), std::invalid_argument);
+  EXPECT_THROW(make_environment("reach", env), std::invalid_argument);
   EXPECT_NO_THROW(RenderOptions{}.validate());
-  for (RenderOptions bad : {RenderOptions{.width = 0}, RenderOptions{.height = 5000}, RenderOptions{.supersample = 0},
-                            RenderOptions{.supersample = 5}}) {
+  std::vector<RenderOptions> bads(4);
+  bads[0].width = 0;
+  bads[1].height = 5000;
+  bads[2].supersample = 0;
+  bads[3].supersample = 5;
+  for (const RenderOptions& bad : bads) {
     try {
       bad.validate();
       ADD_FAILURE() << "accepted " << bad.width << "x" << bad.height << " supersample " << bad.supersample;
