@@ -145,6 +145,20 @@ Readout ridge_readout(const MatrixXd& x_train, const MatrixXd& y_train, const st
   return out;
 }
 
+std::string_view to_string(ForegroundBackground b) {
+  switch (b) {
+    case ForegroundBackground::kDataset: return "dataset";
+    case ForegroundBackground::kEpisode: return "episode";
+  }
+  return "unknown";
+}
+
+ForegroundBackground parse_foreground_background(std::string_view name) {
+  if (name == "dataset") return ForegroundBackground::kDataset;
+  if (name == "episode") return ForegroundBackground::kEpisode;
+  throw std::invalid_argument("unknown background '" + escape_for_message(name, 64) + "' (dataset, episode)");
+}
+
 void EncoderReportOptions::validate() const {
   if (max_train_episodes < 1)
     throw std::invalid_argument("encoder-report: max_train_episodes must be >= 1, got " + std::to_string(max_train_episodes));
@@ -155,9 +169,9 @@ void EncoderReportOptions::validate() const {
     if (k < 1) throw std::invalid_argument("encoder-report: every horizon must be >= 1, got " + std::to_string(k));
   if (!(fg_threshold >= 0 && fg_threshold <= 1))
     throw std::invalid_argument("encoder-report: fg_threshold must be in [0, 1], got " + std::to_string(fg_threshold));
-  if (background != "dataset" && background != "episode")
-    throw std::invalid_argument("encoder-report: background must be 'dataset' or 'episode', got '" +
-                                escape_for_message(background, 64) + "'");
+  if (background != ForegroundBackground::kDataset && background != ForegroundBackground::kEpisode)
+    throw std::invalid_argument("encoder-report: background must be dataset or episode, got " +
+                                std::to_string(static_cast<int>(background)));
 }
 
 EncoderReport encoder_report(const StamoEncoder& encoder, const data::Dataset& dataset,
@@ -262,7 +276,7 @@ EncoderReport encoder_report(const StamoEncoder& encoder, const data::Dataset& d
       zs.push_back(LatentState::from_flat(d.latent.row(i).transpose().cast<float>(), info.tokens, info.dim));
     const auto rec = encoder.decode_batch(zs);
     const cv::Mat ep_background =
-        o.background == "episode" ? estimate_background(imgs, 1000, o.seed + e) : background;
+        o.background == ForegroundBackground::kEpisode ? estimate_background(imgs, 1000, o.seed + e) : background;
     for (size_t i = 0; i < imgs.size(); ++i) {
       whole += squared_error(imgs[i], rec[i]);
       const cv::Mat m = foreground_mask(imgs[i], ep_background, o.fg_threshold);

@@ -43,7 +43,7 @@ nlohmann::json report_json(const EncoderReport& r) {
           {"valid_episodes", r.valid_episodes},
           {"valid_frames", r.valid_frames},
           {"reconstruction", {{"psnr_db", r.psnr}, {"ssim", r.ssim}, {"fg_psnr_db", r.fg_psnr},
-                              {"fg_fraction", r.fg_fraction}, {"background", r.background}}},
+                              {"fg_fraction", r.fg_fraction}, {"background", std::string(to_string(r.background))}}},
           {"readouts", rd},
           {"seconds", r.seconds}};
 }
@@ -54,7 +54,7 @@ void print_report(const EncoderReport& r) {
   std::printf("held-out: %d episodes, %d frames; ridge fitted on %d train episodes\n", r.valid_episodes,
               r.valid_frames, r.train_episodes);
   std::printf("reconstruction  PSNR %.2f dB   SSIM %.3f   foreground PSNR %.2f dB (%.1f%% of pixels, %s background)\n",
-              r.psnr, r.ssim, r.fg_psnr, 100 * r.fg_fraction, r.background == "episode" ? "per-episode" : "dataset");
+              r.psnr, r.ssim, r.fg_psnr, 100 * r.fg_fraction, r.background == ForegroundBackground::kEpisode ? "per-episode" : "dataset");
   std::vector<int> ks;
   if (!r.readouts.empty())
     for (const auto& [k, v] : r.readouts.front().motion) ks.push_back(k);
@@ -98,7 +98,7 @@ void run(const ReportArgs& a, const GlobalOptions& g) {
   o.max_train_episodes = a.max_train;
   o.max_valid_episodes = a.max_valid;
   o.seed = a.seed;
-  o.background = a.background;
+  o.background = parse_foreground_background(a.background);
   if (!a.states.empty()) {
     std::stringstream ss(a.states);
     std::string s;

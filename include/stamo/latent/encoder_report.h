@@ -4,12 +4,25 @@
 #include <functional>
 #include <map>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "stamo/data/dataset.h"
 #include "stamo/latent/stamo_encoder.h"
 
 namespace stamo {
+
+/// The empty scene the foreground is measured against. Its name is the spelling of
+/// `--background` and of the report's "background".
+enum class ForegroundBackground {
+  kDataset,  ///< "dataset": one median of the train frames
+  kEpisode,  ///< "episode": each held-out episode's own median (the table colour changes per episode)
+};
+/// "dataset", "episode".
+std::string_view to_string(ForegroundBackground b);
+/// Inverse of to_string; throws std::invalid_argument "unknown background 'x' (dataset, episode)" (x
+/// escaped, cut).
+ForegroundBackground parse_foreground_background(std::string_view name);
 
 /// What `stamo encoder-report` measures.
 struct EncoderReportOptions {
@@ -21,10 +34,10 @@ struct EncoderReportOptions {
   /// The empty scene the foreground is measured against: "dataset" (one median
   /// of train frames) or "episode" (the median of each held-out episode's own
   /// frames: under visual variation the table colour changes per episode).
-  std::string background = "dataset";
+  ForegroundBackground background = ForegroundBackground::kDataset;
   uint64_t seed = 0;              ///< background sampling and the ridge lambda split
   /// Throws std::invalid_argument naming the value: max_train_episodes and max_valid_episodes >= 1,
-  /// horizons non-empty and each >= 1, fg_threshold in [0, 1], background "dataset" or "episode".
+  /// horizons non-empty and each >= 1, fg_threshold in [0, 1], background dataset or episode.
   void validate() const;
 };
 
@@ -53,7 +66,7 @@ struct EncoderReport {
   int valid_episodes = 0, valid_frames = 0, train_episodes = 0;
   double psnr = 0, ssim = 0, fg_psnr = 0;  ///< held-out reconstructions
   double fg_fraction = 0;                  ///< share of held-out pixels that are foreground
-  std::string background;                  ///< EncoderReportOptions::background used
+  ForegroundBackground background = ForegroundBackground::kDataset;  ///< EncoderReportOptions::background used
   std::vector<FeatureReadouts> readouts;   ///< latent, dense, pooled_pixels
   double seconds = 0;
 };

@@ -63,14 +63,14 @@ TEST(EncoderReport, PerEpisodeBackgroundCountsOnlyTheMovingBodiesAsForeground) {
   const StamoEncoder enc({}, 1);  // untrained: only the foreground mask is under test
   EncoderReportOptions o;
   o.horizons = {1};
-  o.background = "dataset";
+  o.background = ForegroundBackground::kDataset;
   const EncoderReport whole = encoder_report(enc, ds, o);
-  o.background = "episode";
+  o.background = ForegroundBackground::kEpisode;
   const EncoderReport per = encoder_report(enc, ds, o);
   std::printf("foreground share: dataset median %.3f, per-episode median %.3f\n", whole.fg_fraction,
               per.fg_fraction);
-  EXPECT_EQ(whole.background, "dataset");
-  EXPECT_EQ(per.background, "episode");
+  EXPECT_EQ(whole.background, ForegroundBackground::kDataset);
+  EXPECT_EQ(per.background, ForegroundBackground::kEpisode);
   // The moving disc (r = 6) covers ~2.7% of a 64x64 frame; the static disc is
   // in every frame of its episode, so the episode median keeps it as background.
   EXPECT_GT(per.fg_fraction, 0.01);
@@ -83,22 +83,24 @@ TEST(EncoderReport, PerEpisodeBackgroundCountsOnlyTheMovingBodiesAsForeground) {
 }
 
 TEST(EncoderReport, UnknownBackgroundIsRefusedNamingIt) {
+  // A name is refused where it is parsed (--background), naming it; a value out of range by the report.
+  try {
+    (void)parse_foreground_background("median");
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'median'"), std::string::npos) << e.what();
+  }
   const fs::path dir = fs::path(STAMO_BINARY_DIR) / "test_tmp" / "encoder_report_bad";
   fs::remove_all(dir);
   fs::create_directories(dir);
   const data::Dataset ds(write_variation_dataset(dir));
   const StamoEncoder enc({}, 1);
   EncoderReportOptions o;
-  o.background = "median";
-  try {
-    encoder_report(enc, ds, o);
-    FAIL() << "expected std::invalid_argument";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("'median'"), std::string::npos) << e.what();
-  }
+  o.background = static_cast<ForegroundBackground>(9);
+  EXPECT_THROW(encoder_report(enc, ds, o), std::invalid_argument);
 }
 
-TEST(EncoderReportOptions, ValidateRefusesEmptyHorizonsAndUnknownBackgroundsEscapingThem) {
+TEST(EncoderReportOptions, ValidateRefusesEmptyHorizonsAndParsingRefusesUnknownBackgroundsEscapingThem) {
   EXPECT_NO_THROW(EncoderReportOptions{}.validate());
   EncoderReportOptions o;
   o.horizons = {};
@@ -107,9 +109,12 @@ TEST(EncoderReportOptions, ValidateRefusesEmptyHorizonsAndUnknownBackgroundsEsca
   o.max_valid_episodes = 0;
   EXPECT_THROW(o.validate(), std::invalid_argument);
   o = {};
-  o.background = "bad\x01name";
+  o.background = static_cast<ForegroundBackground>(7);
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  EXPECT_EQ(parse_foreground_background("episode"), ForegroundBackground::kEpisode);
+  EXPECT_EQ(to_string(ForegroundBackground::kDataset), "dataset");
   try {
-    o.validate();
+    (void)parse_foreground_background("bad\x01name");
     ADD_FAILURE() << "background accepted";
   } catch (const std::invalid_argument& e) {
     EXPECT_EQ(std::string(e.what()).find('\x01'), std::string::npos) << "control character echoed";

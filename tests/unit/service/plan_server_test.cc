@@ -402,7 +402,7 @@ TEST(ServiceOptions, ServerAndClientOptionsValidateWithoutTouchingDds) {
   c = {};
   c.timeout = std::chrono::milliseconds(0);
   EXPECT_THROW(c.validate(), std::invalid_argument);
-  EXPECT_THROW(PlanClient(c), std::invalid_argument);
+  EXPECT_THROW({ const PlanClient client(c); }, std::invalid_argument);
 }
 
 }  // namespace
