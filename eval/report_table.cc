@@ -47,7 +47,8 @@ std::string goal_text(const std::string& env, int stamo, int dwm) {
 std::string scalar(const nlohmann::json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
 
 /// One row per environment of the four-method comparison in `dir`: `header` (the Markdown header and
-/// its separator line), then for each env `row(env, file, report, methods, aggregates)`, or "not run".
+/// its separator line), then for each env its successes, the goal, `row(report, methods, aggregates)`
+/// (the four methods in kMethods' order) and the report's file name, or "not run".
 template <class Row>
 std::string env_table(const fs::path& dir, const char* header, Row row) {
   if (!fs::is_directory(dir)) throw std::invalid_argument(dir.string() + " is not a directory");
