@@ -51,7 +51,7 @@ std::string scale_text(double scale) {
 std::string ProbeReport::markdown(const std::string& units) const {
   const double s = display_scale();
   std::ostringstream md;
-  md << "Held-out MSE per action element, in " << scale_text(s) << units << " (lower is better)\n\n";
+  md << "Held-out MSE per action element, in " << scaled_units(units) << " (lower is better)\n\n";
   md << "| features | head |";
   for (int k : horizons) md << " k=" << k << " |";
   md << "\n|---|---|";
@@ -71,6 +71,33 @@ std::string ProbeReport::markdown(const std::string& units) const {
     md << "\n";
   }
   return md.str();
+}
+
+std::string ProbeReport::scaled_units(const std::string& units) const { return scale_text(display_scale()) + units; }
+
+ProbeReport ProbeReport::from_json(const nlohmann::json& j) {
+  const auto bad = [](const std::string& why) { return std::invalid_argument("not a probe output (" + why + ")"); };
+  if (!j.is_object() || !j.contains("entries") || !j["entries"].is_array() || !j.contains("horizons") ||
+      !j["horizons"].is_array())
+    throw bad("needs entries and horizons");
+  ProbeReport r;
+  for (const auto& h : j["horizons"]) {
+    if (!h.is_number_integer()) throw bad("a horizon is not an integer");
+    r.horizons.push_back(h.get<int>());
+  }
+  for (const auto& c : j["entries"]) {
+    if (!c.is_object() || !c.contains("features") || !c["features"].is_string() || !c.contains("head") ||
+        !c["head"].is_string() || !c.contains("horizon") || !c["horizon"].is_number_integer() ||
+        !c.contains("test_mse") || !c["test_mse"].is_number())
+      throw bad("an entry needs features, head, horizon and test_mse");
+    ProbeEntry e;
+    e.features = c["features"].get<std::string>();
+    e.head = c["head"].get<std::string>();
+    e.horizon = c["horizon"].get<int>();
+    e.test_mse = c["test_mse"].get<double>();
+    r.entries.push_back(std::move(e));
+  }
+  return r;
 }
 
 nlohmann::json ProbeReport::to_json() const {

@@ -7,9 +7,9 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
-#include <tuple>
 
 #include "stamo/common/atomic_file.h"
+#include "stamo/eval/probe.h"
 #include "stamo/eval/report.h"
 #include "stamo/eval/report_table.h"
 #include "number_text.h"
@@ -233,48 +233,35 @@ std::string probe_table(const std::vector<fs::path>& files, const fs::path& root
   std::vector<int> horizons;
   for (const auto& f : files) {
     const nlohmann::json j = nlohmann::json::parse(read_file_capped(root / f, 16u << 20, "probe output"), nullptr, false);
-    const auto bad = [&](const std::string& why) { return std::invalid_argument(f.string() + ": not a probe output (" + why + ")"); };
-    if (j.is_discarded()) throw bad("not JSON");
-    if (!j.is_object() || !j.contains("entries") || !j["entries"].is_array() || !j.contains("horizons") ||
-        !j["horizons"].is_array() || !j.contains("display_scale") || !j["display_scale"].is_number())
-      throw bad("needs entries, horizons and display_scale");
-    std::vector<int> hs;
-    for (const auto& h : j["horizons"]) {
-      if (!h.is_number_integer()) throw bad("a horizon is not an integer");
-      hs.push_back(h.get<int>());
+    if (j.is_discarded()) throw std::invalid_argument(f.string() + ": not a probe output (not JSON)");
+    ProbeReport r;
+    try {
+      r = ProbeReport::from_json(j);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(f.string() + ": " + e.what());
     }
     if (horizons.empty()) {
-      horizons = hs;
+      horizons = r.horizons;
       out << "| file | env | features | head |";
       for (int k : horizons) out << " k=" << k << " |";
       out << " units |\n|---|---|---|---|";
       for (size_t i = 0; i < horizons.size(); ++i) out << "---|";
       out << "---|\n";
-    } else if (hs != horizons) {
+    } else if (r.horizons != horizons) {
       throw std::invalid_argument(f.string() + ": its horizons differ from " + files.front().string() + "'s");
     }
-    const double scale = j["display_scale"].get<double>();
-    const int e = static_cast<int>(std::lround(std::log10(scale > 0 ? scale : 1.0)));
-    const std::string units = (e == 0 ? "" : "1e" + std::to_string(-e) + " ") +
-                              (j.contains("action_units") && j["action_units"].is_string() ? j["action_units"].get<std::string>()
-                                                                                          : std::string("(action units)^2"));
+    const double scale = r.display_scale();
+    if (!j.contains("display_scale") || !j["display_scale"].is_number() || j["display_scale"].get<double>() != scale)
+      throw std::invalid_argument(f.string() + ": not a probe output (needs a display_scale that matches its entries)");
+    const std::string units = r.scaled_units(j.contains("action_units") && j["action_units"].is_string()
+                                                 ? j["action_units"].get<std::string>()
+                                                 : std::string("(action units)^2"));
     const std::string env = j.contains("env") && j["env"].is_string() ? j["env"].get<std::string>() : "-";
-    std::vector<std::pair<std::string, std::string>> rows;
-    std::map<std::tuple<std::string, std::string, int>, double> cell;
-    for (const auto& c : j["entries"]) {
-      if (!c.is_object() || !c.contains("features") || !c["features"].is_string() || !c.contains("head") ||
-          !c["head"].is_string() || !c.contains("horizon") || !c["horizon"].is_number_integer() ||
-          !c.contains("test_mse") || !c["test_mse"].is_number())
-        throw bad("an entry needs features, head, horizon and test_mse");
-      const std::pair<std::string, std::string> key{c["features"].get<std::string>(), c["head"].get<std::string>()};
-      if (std::find(rows.begin(), rows.end(), key) == rows.end()) rows.push_back(key);
-      cell[{key.first, key.second, c["horizon"].get<int>()}] = c["test_mse"].get<double>();
-    }
-    for (const auto& [feat, head] : rows) {
+    for (const auto& [feat, head] : r.rows()) {
       out << "| `" << f.string() << "` | " << env << " | " << feat << " | " << head << " |";
       for (int k : horizons) {
-        const auto it = cell.find({feat, head, k});
-        out << " " << (it == cell.end() ? std::string("-") : fmt("%.3f", it->second * scale)) << " |";
+        const double v = r.mse(feat, head, k);
+        out << " " << (std::isfinite(v) ? fmt("%.3f", v * scale) : std::string("-")) << " |";
       }
       out << " " << units << " |\n";
     }

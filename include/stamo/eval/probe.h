@@ -62,6 +62,11 @@ struct ProbeReport {
   /// in the caption line (`units`: e.g. "m^2").
   std::string markdown(const std::string& units = "(action units)^2") const;
   nlohmann::json to_json() const;
+  /// `units` with the display scale in front ("1e-5 (action units)^2"; no prefix at scale 1).
+  std::string scaled_units(const std::string& units) const;
+  /// The report to_json() wrote (horizons, entries with features, head, horizon and test_mse; the
+  /// other fields of an entry are optional). Throws std::invalid_argument naming what is missing.
+  static ProbeReport from_json(const nlohmann::json& j);
 };
 
 /// Fits identical heads on every feature set at every horizon and measures
